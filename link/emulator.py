@@ -421,20 +421,19 @@ class Emulator:
 
     # -- feed ------------------------------------------------------------------------------------
     def _on_feed_readable(self) -> None:
+        # One datagram per readiness report: the selector (level-triggered) reports again at
+        # once if more is queued, and we save the failing receive that would end a drain loop.
         assert self._feed_sock is not None
-        while True:
-            try:
-                data, addr = self._feed_sock.recvfrom(feedmod.MAX_DATAGRAM_BYTES + 1)
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError:
-                return
-            try:
-                msg = feedmod.decode_feed(data)
-            except feedmod.FeedError:
-                self.network.netstats.feed_errors += 1
-                continue
-            self._on_feed(msg, addr)
+        try:
+            data, addr = self._feed_sock.recvfrom(feedmod.MAX_DATAGRAM_BYTES + 1)
+        except OSError:  # nothing after all (BlockingIOError), or an interrupted call
+            return
+        try:
+            msg = feedmod.decode_feed(data)
+        except feedmod.FeedError:
+            self.network.netstats.feed_errors += 1
+            return
+        self._on_feed(msg, addr)
 
     def _on_feed(self, feed: feedmod.Feed, addr: tuple[str, int]) -> None:
         ns = self.network.netstats

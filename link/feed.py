@@ -55,7 +55,10 @@ every 20 ms of sim time, see ``link.channel.GEOMETRY_PERIOD_S``).
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 MAGIC = b"SWLF"
 VERSION = 1
@@ -67,6 +70,8 @@ U32 = 0x1_0000_0000
 
 _HEADER = struct.Struct("<4sBBHIQHH")
 _FEED_NODE = struct.Struct("<HdddI")
+_FEED_NODE_DTYPE = np.dtype([("node", "<u2"), ("east_m", "<f8"), ("north_m", "<f8"),
+                             ("up_m", "<f8"), ("tx_bytes", "<u4")])  # packed, as _FEED_NODE
 _ACK_NODE = struct.Struct("<HI")
 HEADER_BYTES = _HEADER.size
 MAX_DATAGRAM_BYTES = 65507
@@ -112,14 +117,29 @@ class FeedAck:
 
 
 def encode_feed(feed: Feed) -> bytes:
-    if len(feed.nodes) > MAX_FEED_NODES:
-        raise ValueError(f"{len(feed.nodes)} nodes do not fit in one datagram")
-    flags = FLAG_LOCKSTEP if feed.lockstep else 0
-    parts = [_HEADER.pack(MAGIC, VERSION, KIND_FEED, flags, feed.seq & 0xFFFFFFFF,
-                          feed.time_usec, len(feed.nodes), 0)]
-    parts.extend(_FEED_NODE.pack(s.node, s.east_m, s.north_m, s.up_m, s.tx_bytes & 0xFFFFFFFF)
-                 for s in feed.nodes)
-    return b"".join(parts)
+    s = feed.nodes
+    return encode_feed_arrays(feed.time_usec, feed.seq, [n.node for n in s],
+                              [n.east_m for n in s], [n.north_m for n in s],
+                              [n.up_m for n in s], [n.tx_bytes for n in s], feed.lockstep)
+
+
+def encode_feed_arrays(time_usec: int, seq: int, node: Sequence[int] | np.ndarray,
+                       east_m: Sequence[float] | np.ndarray,
+                       north_m: Sequence[float] | np.ndarray, up_m: Sequence[float] | np.ndarray,
+                       tx_bytes: Sequence[int] | np.ndarray, lockstep: bool) -> bytes:
+    """A FEED from one array per field (the sim's per-frame path: one numpy pass, no objects)."""
+    count = len(node)
+    if count > MAX_FEED_NODES:
+        raise ValueError(f"{count} nodes do not fit in one datagram")
+    rec = np.empty(count, dtype=_FEED_NODE_DTYPE)
+    rec["node"] = node
+    rec["east_m"] = east_m
+    rec["north_m"] = north_m
+    rec["up_m"] = up_m
+    rec["tx_bytes"] = np.asarray(tx_bytes, dtype=np.int64) & 0xFFFFFFFF
+    flags = FLAG_LOCKSTEP if lockstep else 0
+    return _HEADER.pack(MAGIC, VERSION, KIND_FEED, flags, seq & 0xFFFFFFFF, time_usec, count,
+                        0) + rec.tobytes()
 
 
 def encode_ack(ack: FeedAck) -> bytes:
@@ -146,14 +166,13 @@ def decode(data: bytes) -> Feed | FeedAck:
         size = _FEED_NODE.size
         if len(data) != HEADER_BYTES + count * size:
             raise FeedError(f"FEED with {count} nodes must be {HEADER_BYTES + count * size} bytes")
-        nodes = tuple(NodeState(*_FEED_NODE.unpack_from(data, HEADER_BYTES + k * size))
-                      for k in range(count))
+        nodes = tuple(NodeState(*v) for v in _FEED_NODE.iter_unpack(data[HEADER_BYTES:]))
         return Feed(time_usec, seq, nodes, bool(flags & FLAG_LOCKSTEP))
     if kind == KIND_ACK:
         size = _ACK_NODE.size
         if len(data) != HEADER_BYTES + count * size:
             raise FeedError(f"ACK with {count} nodes must be {HEADER_BYTES + count * size} bytes")
-        pairs = tuple(_ACK_NODE.unpack_from(data, HEADER_BYTES + k * size) for k in range(count))
+        pairs = tuple(_ACK_NODE.iter_unpack(data[HEADER_BYTES:]))
         return FeedAck(time_usec, seq, pairs)
     raise FeedError(f"unknown datagram kind {kind}")
 

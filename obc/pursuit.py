@@ -31,6 +31,9 @@ A = TypeVar("A", float, np.ndarray)
 
 def wrap_2pi(angle_rad: A) -> A:
     """`angle_rad` mapped to [0, 2*pi) (never 2*pi itself, which float rounding can give)."""
+    if type(angle_rad) is float:  # the OBC's per-frame case; the same result as np.mod
+        w = angle_rad % TWO_PI
+        return 0.0 if w >= TWO_PI else w  # type: ignore[return-value]
     wrapped = np.mod(angle_rad, TWO_PI)
     if isinstance(wrapped, np.ndarray):
         return np.where(wrapped >= TWO_PI, 0.0, wrapped)

@@ -47,6 +47,10 @@ class KinematicFleet:
         unicycle.advance(self.uni, self.speed_mps, self.omega_radps, dt_s, nsteps)
         self._sync()
 
+    def warm_up(self) -> None:
+        """Load the compiled kernel now (a few hundred ms), not in the first frame."""
+        unicycle.advance(self.uni.copy(), self.speed_mps, self.omega_radps, 0.0, 1)
+
     def observe(self) -> np.ndarray:
         o = self._obs
         v, w, h = self.speed_mps, self.omega_radps, self.uni[:, 2]

@@ -8,8 +8,10 @@ answers and integrates the airframes over the frame with those commands held.
 ``lockstep``: a frame advances only once every OBC has answered the previous one, or after
 ``lockstep_timeout_s`` of wall time; an OBC that misses the deadline is marked *absent* and
 not waited for again until it answers, so one dead OBC slows the run for one timeout, not for
-every frame. With a radio network the sim first sends it the frame's FEED and waits for its
-ACK, and passes each OBC the byte counts that make radio delivery reproducible.
+every frame. The answers to frame k act from frame k+1 on (one frame of actuator delay, as in
+``realtime`` and on a real rig), so the sim integrates frame k while the OBCs compute. With a
+radio network the sim first sends it the frame's FEED and waits for its ACK, and passes each
+OBC the byte counts that make radio delivery reproducible.
 
 ``realtime``: frame k is sent at wall time k * period / speed_factor; answers that arrive
 before the next frame are applied, late ones on the frame after (as on a real rig).
@@ -94,6 +96,7 @@ class SimProcess:
         # one model (say, turbulence on) does not change another's draws.
         seeds = np.random.SeedSequence(cfg.seed).spawn(2)
         self.fleet = build_fleet(cfg, np.random.default_rng(seeds[0]))
+        self.fleet.warm_up()
         self.origin = geo.GeoOrigin(cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_m)
         self.sensors = SensorSuite(sensor_config(cfg.sensors), cfg.n, self.origin,
                                    np.random.default_rng(seeds[1]))
@@ -114,9 +117,10 @@ class SimProcess:
         self.link_addr = _address(cfg.link_feed) if cfg.link_feed else None
         self.time_us = 0
         self.frame = 0
-        self.answered = np.zeros(cfg.n, dtype=bool)
-        self.absent = np.zeros(cfg.n, dtype=bool)
-        self.ever_answered = np.zeros(cfg.n, dtype=bool)
+        self.uavs = frozenset(range(cfg.n))  # indices
+        self.absent: set[int] = set()  # not waited for until they answer again
+        self.pending: set[int] = set()  # present OBCs that have not answered this frame yet
+        self.node_ids = np.arange(1, cfg.n + 1)
         self.tx_bytes = [feed.TX_BYTES_UNKNOWN] * cfg.n  # RADIO_TX reported by each OBC
         self.rx_bytes: list[int | None] = [None] * cfg.n  # the link's ACK counts
         self.rx_sent: list[int | None] = [None] * cfg.n  # last RADIO_RX told to each OBC
@@ -137,57 +141,62 @@ class SimProcess:
             self.truth_file = open(run_dir / "truth.csv", "w", encoding="ascii")  # noqa: SIM115
             self.truth_file.write(TRUTH_HEADER + "\n")
         self._last_truth_flush = time.monotonic()
+        self._wall0 = self._last_status = time.monotonic()
         self._stop = False
 
     # -- outgoing ----------------------------------------------------------------------------
     def _feed_link(self, truth: Truth) -> None:
         """Send the frame's FEED (positions, time, the OBCs' RADIO_TX counts)."""
         assert self.link_addr is not None
-        nodes = [feed.NodeState(i + 1, float(truth.east_m[i]), float(truth.north_m[i]),
-                                float(-truth.down_m[i]), self.tx_bytes[i])
-                 for i in range(self.cfg.n)]
         # A radio network that stopped answering is not waited for until it answers again.
         self.ack_pending = self.cfg.lockstep and not self.link_absent
-        self.sock.sendto(feed.encode_feed(feed.Feed(self.time_us, self.frame, tuple(nodes),
-                                                    self.cfg.lockstep)), self.link_addr)
+        self.sock.sendto(feed.encode_feed_arrays(
+            self.time_us, self.frame, self.node_ids, truth.east_m, truth.north_m,
+            -truth.down_m, self.tx_bytes, self.cfg.lockstep), self.link_addr)
 
-    def _send_frame(self, truth: Truth, obs: np.ndarray) -> None:
+    def _frame_parts(self, t_us: int, frame: int, truth: Truth,
+                     obs: np.ndarray) -> list[list[bytes]]:
+        """Each OBC's MAVLink packets of frame `frame` (sim time `t_us`), RADIO_RX aside."""
         cfg = self.cfg
-        t = self.time_us
         state = self.fleet.state
         sens = self.sensors
         imu = sens.imu.sample(state, obs, 1.0 / cfg.imu_rate_hz)
-        sensor_packets = hilmsgs.hil_sensor(self.codec, t, imu, sens.mag.sample(state),
+        sensor_packets = hilmsgs.hil_sensor(self.codec, t_us, imu, sens.mag.sample(state),
                                             sens.baro.sample(state),
                                             sens.pitot.sample(obs, self.fleet.params))
-        if self.frame % cfg.frames_per(cfg.gps_rate_hz) == 0:
-            sens.gps.measure(t * 1e-6, state, obs)
-        gps_msgs = [hilmsgs.hil_gps(fix) for fix in sens.gps.due(t * 1e-6)]
-        vision_due = self.frame % cfg.frames_per(cfg.vision_rate_hz) == 0
+        if frame % cfg.frames_per(cfg.gps_rate_hz) == 0:
+            sens.gps.measure(t_us * 1e-6, state, obs)
+        gps_msgs = [hilmsgs.hil_gps(fix) for fix in sens.gps.due(t_us * 1e-6)]
+        vision_due = frame % cfg.frames_per(cfg.vision_rate_hz) == 0
         if vision_due:
             bearing, depression, rng = hilmsgs.target_bearings(truth, cfg.target_en_m)
+        frames = []
         for i in range(cfg.n):
-            parts = []
-            if cfg.lockstep and self.rx_bytes[i] is not None and self.rx_bytes[i] != \
-                    self.rx_sent[i]:
-                parts.append(fastmav.pack_named_int(self.codec, t // 1000, hil.RADIO_RX_NAME,
-                                                    self.rx_bytes[i]))
-                self.rx_sent[i] = self.rx_bytes[i]
-            parts.extend(fastmav.pack(fix[i], self.codec) for fix in gps_msgs)
+            parts = [fastmav.pack(fix[i], self.codec) for fix in gps_msgs]
             if vision_due and cfg.sees_target[i] and (
                     cfg.vision_range_m is None or rng[i] <= cfg.vision_range_m):
                 parts.append(fastmav.pack(hilmsgs.landing_target(
-                    t, float(bearing[i]), float(depression[i]),
+                    t_us, float(bearing[i]), float(depression[i]),
                     float(rng[i]) if cfg.vision_ranging else 0.0), self.codec))
             parts.append(sensor_packets[i])
-            datagram = b"".join(parts)
+            frames.append(parts)
+        return frames
+
+    def _send_frame(self, frames: list[list[bytes]]) -> None:
+        """Send each OBC its frame, led in lockstep by the radio network's latest RADIO_RX."""
+        t = self.time_us
+        stamp = self.epoch_us + t
+        for i, parts in enumerate(frames):
+            if self.cfg.lockstep and self.rx_bytes[i] is not None and self.rx_bytes[i] != \
+                    self.rx_sent[i]:
+                parts.insert(0, fastmav.pack_named_int(self.codec, t // 1000,
+                                                       hil.RADIO_RX_NAME, self.rx_bytes[i]))
+                self.rx_sent[i] = self.rx_bytes[i]
             # An OBC whose port is gone (crashed) is simply not answering.
             with contextlib.suppress(OSError):
-                self.sock.sendto(datagram, self.obc_addr[i])
+                self.sock.sendto(b"".join(parts), self.obc_addr[i])
             if self.tlogs:
-                stamp = self.epoch_us + t
-                for p in parts:
-                    self.tlogs[i].add(stamp, p)
+                self.tlogs[i].add_packets(stamp, parts)
 
     # -- incoming ----------------------------------------------------------------------------
     def _pump(self, timeout_s: float) -> None:
@@ -227,7 +236,8 @@ class SimProcess:
     def _on_obc_datagram(self, data: bytes) -> None:
         handled = False
         sysid = 0
-        for pkt in fastmav.packets(data):
+        pkts = fastmav.packets(data)
+        for pkt in pkts:
             sysid = pkt[5]
             if not 1 <= sysid <= self.cfg.n:
                 continue
@@ -240,13 +250,12 @@ class SimProcess:
                 handled = True
                 time_usec, _, controls = act
                 self.fleet.apply_controls(i, controls)
-                self.ever_answered[i] = True
                 if time_usec == self.time_us:
-                    self.answered[i] = True
+                    self.pending.discard(i)
                 else:
                     self.counters["late_answers"] += 1
-                if self.absent[i]:
-                    self.absent[i] = False
+                if i in self.absent:
+                    self.absent.discard(i)
                     self.absent_events.append({"t": self.time_us * 1e-6, "uav": sysid,
                                                "event": "answering"})
                     self._status(event={"uav": sysid, "event": "answering"})
@@ -259,7 +268,7 @@ class SimProcess:
             self.counters["bad_datagrams"] += 1
             return
         if self.tlogs:
-            self.tlogs[sysid - 1].add_datagram(self.epoch_us + self.time_us, data)
+            self.tlogs[sysid - 1].add_packets(self.epoch_us + self.time_us, pkts)
 
     def _wait_answers(self) -> None:
         """Until every present OBC answered this frame and the radio network acknowledged it."""
@@ -268,9 +277,9 @@ class SimProcess:
         now = time.monotonic()
         deadline = now + timeout
         ack_deadline = now + max(1.0, 2 * cfg.lockstep_timeout_s)
+        pending = self.pending
         while True:
-            waiting = ~self.answered & ~self.absent
-            if not waiting.any() and not self.ack_pending:
+            if not pending and not self.ack_pending:
                 return
             now = time.monotonic()
             if self.ack_pending and now >= ack_deadline:
@@ -281,13 +290,14 @@ class SimProcess:
                 self.absent_events.append(ev)
                 self._status(event=ev)
                 continue
-            if waiting.any() and now >= deadline:
-                for i in np.nonzero(waiting)[0]:
-                    self.absent[i] = True
+            if pending and now >= deadline:
+                for i in sorted(pending):
+                    self.absent.add(i)
                     self.counters["timeouts"] += 1
-                    ev = {"t": self.time_us * 1e-6, "uav": int(i) + 1, "event": "timeout"}
+                    ev = {"t": self.time_us * 1e-6, "uav": i + 1, "event": "timeout"}
                     self.absent_events.append(ev)
                     self._status(event=ev)
+                pending.clear()
                 continue
             try:
                 data = self.sock.recv(65536)
@@ -318,59 +328,21 @@ class SimProcess:
 
     def _status(self, **extra: Any) -> None:
         line = {"t": self.time_us * 1e-6, "frame": self.frame,
-                "absent": [int(i) + 1 for i in np.nonzero(self.absent)[0]], **extra}
+                "absent": sorted(i + 1 for i in self.absent), **extra}
         sys.stdout.write(json.dumps(line) + "\n")
         sys.stdout.flush()
 
     # -- the loop ----------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
         cfg = self.cfg
-        frame_us = cfg.frame_period_us
-        steps = cfg.steps_per_frame
-        truth_every = cfg.frames_per(cfg.truth_rate_hz)
-        end_us = int(round(cfg.duration_s * 1e6))
-        status_period = 1.0 / cfg.status_rate_hz
-        wall0 = time.monotonic()
-        last_status = wall0
+        self._wall0 = time.monotonic()
+        self._last_status = self._wall0
         self._status(event="start")
-        while not self._stop:
-            obs = self.fleet.observe()
-            truth = Truth.from_state(self.fleet.state, obs)
-            if self.frame % truth_every == 0 or self.time_us >= end_us:
-                self._record_truth(truth)
-            if self.time_us >= end_us:
-                break
-            if cfg.lockstep:
-                if self.link_addr is not None:
-                    self._feed_link(truth)
-                self.answered[:] = False
-                self._send_frame(truth, obs)
-                self._wait_answers()
-            else:
-                deadline = wall0 + self.time_us * 1e-6 / cfg.speed_factor
-                while (remaining := deadline - time.monotonic()) > 0:
-                    self._pump(remaining)
-                late_ms = (time.monotonic() - deadline) * 1e3
-                self.lateness_ms.append(late_ms)
-                if late_ms > frame_us * 1e-3 / cfg.speed_factor:
-                    self.counters["missed_frames"] += 1
-                if self.link_addr is not None:
-                    self._feed_link(truth)
-                self._send_frame(truth, obs)
-                self._pump(0.0)
-            self.fleet.advance(cfg.step_s, steps)
-            self.time_us += frame_us
-            self.frame += 1
-            self.counters["frames"] = self.frame
-            self._flush_logs()
-            now = time.monotonic()
-            if now - last_status >= status_period:
-                last_status = now
-                wall = now - wall0
-                self._status(rtf=(self.time_us * 1e-6) / wall if wall > 0 else 0.0,
-                             pos=[[round(float(e), 2), round(float(n), 2)] for e, n in
-                                  zip(truth.east_m, truth.north_m, strict=True)])
-        wall = time.monotonic() - wall0
+        if cfg.lockstep:
+            self._run_lockstep()
+        else:
+            self._run_realtime()
+        wall = time.monotonic() - self._wall0
         result = {"done": not self._stop, "t": self.time_us * 1e-6, "wall_s": wall,
                   "rtf": (self.time_us * 1e-6) / wall if wall > 0 else 0.0,
                   "counters": self.counters, "absent_events": self.absent_events}
@@ -381,6 +353,78 @@ class SimProcess:
                                      "max": float(arr.max())}
         self.close()
         return result
+
+    def _run_lockstep(self) -> None:
+        """Frame k: send the sensors at t_k, integrate [t_k, t_k+1] with the commands answered
+        to frame k-1 while the OBCs compute, prepare frame k+1, then collect frame k's answers,
+        which act from t_k+1 on.
+
+        The answers act one frame after the sensors they answer, as in --realtime and on a
+        real rig (where the OBC's computation and the serial link take time), and the sim's
+        own work overlaps the OBCs' instead of waiting for it.
+        """
+        cfg = self.cfg
+        end_us = int(round(cfg.duration_s * 1e6))
+        truth_every = cfg.frames_per(cfg.truth_rate_hz)
+        obs = self.fleet.observe()
+        truth = Truth.from_state(self.fleet.state, obs)
+        self._record_truth(truth)
+        frames = self._frame_parts(self.time_us, self.frame, truth, obs)
+        while not self._stop and self.time_us < end_us:
+            if self.link_addr is not None:
+                self._feed_link(truth)
+            self.pending = set(self.uavs - self.absent)
+            self._send_frame(frames)
+            self.fleet.advance(cfg.step_s, cfg.steps_per_frame)
+            obs = self.fleet.observe()
+            truth = Truth.from_state(self.fleet.state, obs)
+            t_next = self.time_us + cfg.frame_period_us
+            if t_next < end_us:
+                frames = self._frame_parts(t_next, self.frame + 1, truth, obs)
+            self._wait_answers()
+            self._end_frame(truth, truth_every, end_us)
+
+    def _run_realtime(self) -> None:
+        """Frame k is sent at wall time t_k / speed; answers that arrived by then act from t_k."""
+        cfg = self.cfg
+        end_us = int(round(cfg.duration_s * 1e6))
+        truth_every = cfg.frames_per(cfg.truth_rate_hz)
+        frame_ms = cfg.frame_period_us * 1e-3 / cfg.speed_factor
+        obs = self.fleet.observe()
+        truth = Truth.from_state(self.fleet.state, obs)
+        self._record_truth(truth)
+        while not self._stop and self.time_us < end_us:
+            deadline = self._wall0 + self.time_us * 1e-6 / cfg.speed_factor
+            while (remaining := deadline - time.monotonic()) > 0:
+                self._pump(remaining)
+            late_ms = (time.monotonic() - deadline) * 1e3
+            self.lateness_ms.append(late_ms)
+            if late_ms > frame_ms:
+                self.counters["missed_frames"] += 1
+            if self.link_addr is not None:
+                self._feed_link(truth)
+            self._send_frame(self._frame_parts(self.time_us, self.frame, truth, obs))
+            self._pump(0.0)
+            self.fleet.advance(cfg.step_s, cfg.steps_per_frame)
+            obs = self.fleet.observe()
+            truth = Truth.from_state(self.fleet.state, obs)
+            self._end_frame(truth, truth_every, end_us)
+
+    def _end_frame(self, truth: Truth, truth_every: int, end_us: int) -> None:
+        """The clock moves to the frame just integrated: truth, logs, status."""
+        self.time_us += self.cfg.frame_period_us
+        self.frame += 1
+        self.counters["frames"] = self.frame
+        if self.frame % truth_every == 0 or self.time_us >= end_us:
+            self._record_truth(truth)
+        self._flush_logs()
+        now = time.monotonic()
+        if now - self._last_status >= 1.0 / self.cfg.status_rate_hz:
+            self._last_status = now
+            wall = now - self._wall0
+            self._status(rtf=(self.time_us * 1e-6) / wall if wall > 0 else 0.0,
+                         pos=[[round(float(e), 2), round(float(n), 2)] for e, n in
+                              zip(truth.east_m, truth.north_m, strict=True)])
 
     def stop(self, *_: Any) -> None:
         self._stop = True

@@ -59,6 +59,11 @@ class SixdofFleet:
             self.controls[rows] = sd.deflections(self.airframe, self._normalised[rows])
             rows[:] = False
 
+    def warm_up(self) -> None:
+        """Load the compiled kernels now (a few hundred ms), not in the first frame."""
+        sd.step(self.state.copy(), self.controls, self.wind.array, self.params, 0.0, 1)
+        sd.observe(self.state, self.controls, self.wind.array, self.params, out=self._obs)
+
     def observe(self) -> np.ndarray:
         self._commit_controls()
         return sd.observe(self.state, self.controls, self.wind.array, self.params, out=self._obs)

@@ -1,15 +1,16 @@
 """MAVLink telemetry logs (.tlog): each packet preceded by its time, 8 bytes big-endian us.
 
 The format pymavlink's ``mavlogfile``, ``mavlogdump.py`` and MAVExplorer read. The writer
-buffers in memory and hands the buffer to the kernel every `flush_s` of wall time, so a killed
-process loses at most that much and the file is always readable up to its last whole packet.
+buffers in memory and hands the buffer to the kernel when flushed (the sim flushes every 0.2 s
+of wall time), so a killed process loses at most that much and the file is always readable up to
+its last whole packet.
 """
 
 from __future__ import annotations
 
 import os
 import struct
-import time
+from collections.abc import Iterable
 from pathlib import Path
 
 from link.fastmav import packets
@@ -18,25 +19,19 @@ _TS = struct.Struct(">Q")
 
 
 class TlogWriter:
-    def __init__(self, path: Path, flush_s: float = 0.2) -> None:
+    def __init__(self, path: Path) -> None:
         self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         self._buf = bytearray()
-        self._flush_s = flush_s
-        self._last = time.monotonic()
-
-    def add(self, time_us: int, packet: bytes) -> None:
-        self._buf += _TS.pack(time_us)
-        self._buf += packet
 
     def add_datagram(self, time_us: int, datagram: bytes) -> None:
-        for packet in packets(datagram):
-            self.add(time_us, packet)
+        self.add_packets(time_us, packets(datagram))
 
-    def maybe_flush(self) -> None:
-        now = time.monotonic()
-        if now - self._last >= self._flush_s:
-            self.flush()
-            self._last = now
+    def add_packets(self, time_us: int, pkts: Iterable[bytes | memoryview]) -> None:
+        stamp = _TS.pack(time_us)
+        buf = self._buf
+        for packet in pkts:
+            buf += stamp
+            buf += packet
 
     def flush(self) -> None:
         if self._buf and self._fd >= 0:

@@ -1,0 +1,114 @@
+"""The lockstep sim's frame contract, against hand-written OBCs on real UDP ports.
+
+`swarm sim --lockstep --no-radio` runs alone; the test answers each UAV's HIL_SENSOR itself, so
+it sees exactly when frames go out and what the sensors say. Two properties:
+
+* frame k+1 goes to no OBC before every OBC has answered frame k (one answer is held back
+  for 50 ms of wall time at one frame, and nobody hears of the next frame meanwhile);
+* an answer to frame k acts from frame k+1 on: the turn rate commanded in the answer to the
+  frame at T shows in the (noise-free) gyro of the frame at T + 2 periods, the first sample
+  taken after it acted, and not in the one at T + 1 period.
+"""
+
+from __future__ import annotations
+
+import select
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from sitl_util import ROOT, scenario_copy
+
+from link import fastmav, hil
+
+FRAME_US = 20_000  # sim.imu_rate_hz 50
+COMMAND_FROM_US = 500_000  # answers from this frame on command the turn rate below
+TURN_CMD = 0.5  # of full scale
+HOLD_AT_US = 700_000  # UAV 3's answer to this frame is held back
+HOLD_S = 0.05
+
+
+def test_frame_waits_for_every_answer_and_answers_act_one_frame_later(tmp_path: Path) -> None:
+    path = scenario_copy(tmp_path, "paper-fig6-three", **{"sensors.ideal": True})
+    ports = yaml.safe_load(path.read_text())["ports"]
+    n = 3
+    socks = []
+    for uav in range(1, n + 1):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.bind(("127.0.0.1", ports["obc_hil_base"] + uav))
+        socks.append(s)
+    codecs = [hil.new_mavlink(uav, hil.OBC_COMPID) for uav in range(1, n + 1)]
+    sim_addr = ("127.0.0.1", ports["sim"])
+    sim = subprocess.Popen([sys.executable, "-m", "swarm.cli", "sim", str(path), "--lockstep",
+                            "--no-radio", "--duration", "1.2", "--out", str(tmp_path / "run")],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    gyro_z: dict[int, dict[int, float]] = {uav: {} for uav in range(1, n + 1)}
+    heard_at: dict[tuple[int, int], float] = {}  # (uav, frame time) -> wall time received
+    answered_at: dict[tuple[int, int], float] = {}
+    held: tuple[float, int] | None = None  # (release wall time, frame time) of UAV 3's answer
+
+    def answer(uav: int, t_us: int) -> None:
+        controls = [0.0] * hil.N_CONTROLS
+        if t_us >= COMMAND_FROM_US:
+            controls[hil.CH_TURN_RATE] = TURN_CMD
+        socks[uav - 1].sendto(fastmav.pack_actuators(
+            codecs[uav - 1], t_us, controls, hil.ACTUATOR_MODE, hil.ACTUATOR_FLAG_LOCKSTEP),
+            sim_addr)
+        answered_at[(uav, t_us)] = time.monotonic()
+
+    try:
+        deadline = time.monotonic() + 60.0
+        while sim.poll() is None and time.monotonic() < deadline:
+            if held is not None and time.monotonic() >= held[0]:
+                answer(3, held[1])
+                held = None
+            ready, _, _ = select.select(socks, [], [], 0.005)
+            for s in ready:
+                uav = socks.index(s) + 1
+                data = s.recv(65536)
+                for pkt in fastmav.packets(data):
+                    if fastmav.message_id(pkt) != fastmav.HIL_SENSOR.msgid:
+                        continue
+                    sensor = fastmav.unpack_hil_sensor(pkt)
+                    assert sensor is not None
+                    t_us = int(sensor.time_usec)
+                    gyro_z[uav][t_us] = sensor.zgyro
+                    heard_at[(uav, t_us)] = time.monotonic()
+                    if uav == 3 and t_us == HOLD_AT_US:
+                        held = (time.monotonic() + HOLD_S, t_us)
+                    else:
+                        answer(uav, t_us)
+        out, err = sim.communicate(timeout=30)
+    finally:
+        if sim.poll() is None:
+            sim.kill()
+            sim.communicate()
+        for s in socks:
+            s.close()
+    assert sim.returncode == 0, err
+    assert '"done": true' in out
+
+    # Nobody heard of the frame after the held one before UAV 3 answered it.
+    nxt = HOLD_AT_US + FRAME_US
+    for uav in range(1, n + 1):
+        assert heard_at[(uav, nxt)] >= answered_at[(3, HOLD_AT_US)]
+    assert answered_at[(3, HOLD_AT_US)] - heard_at[(3, HOLD_AT_US)] >= HOLD_S
+    # Every frame was heard by every UAV, in order, with no gaps.
+    times = sorted(gyro_z[1])
+    assert times == list(range(0, times[-1] + 1, FRAME_US)) and times[-1] >= 1_000_000
+    assert all(sorted(gyro_z[u]) == times for u in range(1, n + 1))
+
+    omega = TURN_CMD * hil.TURN_RATE_FULL_SCALE_RADPS
+    for uav in range(1, n + 1):
+        g = gyro_z[uav]
+        # Before any command the unicycles fly straight; the answer to the frame at T acts
+        # over [T + 1, T + 2] periods, so the gyro at T + 1 period is still the old rate.
+        assert all(g[t] == 0.0 for t in times if t <= COMMAND_FROM_US + FRAME_US)
+        # The body yaw rate of a left (counter-clockwise) turn is -omega (NED, z down).
+        for t in times:
+            if t >= COMMAND_FROM_US + 2 * FRAME_US:
+                assert g[t] == pytest.approx(-omega, rel=1e-6), (uav, t)
