@@ -23,6 +23,7 @@ sim <-> OBC traffic, truth.csv) go to the run directory.
 from __future__ import annotations
 
 import contextlib
+import gc
 import json
 import select
 import signal
@@ -443,6 +444,11 @@ def main(cfg: SimConfig) -> int:
     proc = SimProcess(cfg)
     signal.signal(signal.SIGTERM, proc.stop)
     signal.signal(signal.SIGINT, proc.stop)
+    # The start-up objects (numpy, pymavlink, the fleet) never die: out of the collector's
+    # view, a full collection no longer walks them (a pause of tens of ms otherwise, which in
+    # realtime makes frames late).
+    gc.collect()
+    gc.freeze()
     result = proc.run()
     sys.stdout.write(json.dumps({"result": result}) + "\n")
     sys.stdout.flush()

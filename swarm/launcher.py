@@ -22,6 +22,7 @@ import os
 import selectors
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import time
@@ -43,6 +44,9 @@ START_TIMEOUT_S = 30.0
 STOP_GRACE_S = 5.0
 _PR_SET_PDEATHSIG = 1
 BATCH_NICE = 10  # OBCs and the radio network yield to the sim (raising niceness needs no rights)
+SIM_SLICE_NS = 100_000
+_SYS_SCHED_SETATTR = 314  # x86_64
+_SCHED_ATTR_SIZE = 56
 
 
 def _die_with_parent() -> None:
@@ -65,6 +69,19 @@ def _die_with_parent_batch() -> None:
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
     with contextlib.suppress(OSError):
         os.nice(BATCH_NICE)
+
+
+def _die_with_parent_short_slice() -> None:
+    """Also a short scheduler slice (EEVDF custom slice, Linux 6.12+: no rights needed; an
+    older kernel ignores it), so that a wake-up preempts what runs instead of waiting for the
+    end of its slice (1.4 ms by default here). Measured on realtime N = 50, one A/B pair of
+    runs: p99 lateness 4.1 -> 2.2 ms."""
+    _die_with_parent()
+    attr = struct.pack("<IIQiIQQQII", _SCHED_ATTR_SIZE, os.SCHED_OTHER, 0, 0, 0,
+                       SIM_SLICE_NS, 0, 0, 0, 0)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6", use_errno=True).syscall(
+            _SYS_SCHED_SETATTR, 0, ctypes.create_string_buffer(attr, len(attr)), 0)
 
 
 def _write_atomically(path: Path, text: str) -> None:
@@ -97,6 +114,7 @@ class Child:
     log: IO[str] | None = None
     started_wall: float = 0.0
     batch: bool = False
+    short_slice: bool = False
     buf: bytearray = field(default_factory=bytearray)
     eof: bool = False
 
@@ -106,7 +124,8 @@ class Child:
         self.proc = subprocess.Popen(
             self.argv, stdout=subprocess.PIPE, stderr=self.log, stdin=subprocess.DEVNULL,
             bufsize=0,
-            preexec_fn=_die_with_parent_batch if self.batch else _die_with_parent,
+            preexec_fn=_die_with_parent_batch if self.batch else (
+                _die_with_parent_short_slice if self.short_slice else _die_with_parent),
             env=dict(os.environ, PYTHONUNBUFFERED="1"))
         self.started_wall = time.monotonic()
 
@@ -266,7 +285,9 @@ class Supervisor:
             argv += ["--speed", str(self.opts.speed_factor)]
         if self.opts.duration_s is not None:
             argv += ["--duration", str(self.opts.duration_s)]
-        sim = Child("sim", argv, lay.log("sim"))
+        # In realtime the sim must wake on time at each frame's deadline; in lockstep it would
+        # only preempt the OBCs for each answer (measured: a few % slower).
+        sim = Child("sim", argv, lay.log("sim"), short_slice=not self.opts.lockstep)
         self.children["sim"] = sim
         sim.start()
         self._event("started", process="sim", pid=sim.pid)

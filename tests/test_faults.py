@@ -143,7 +143,9 @@ def test_lossy_radio_with_latency_spikes_still_settles(tmp_path):
 
 
 def test_hung_obc_is_timed_out_then_restarted(tmp_path):
-    run = Run(tmp_path, 300)
+    # Long enough that the hang timeout (5 s of wall time) passes well before the end even at
+    # 40x real time (the run flies on without the absent OBC, faster).
+    run = Run(tmp_path, 600)
     run.wait_for(50.0)
     victim = run.pid("obc-2")
     os.kill(victim, signal.SIGSTOP)  # it stops answering, but it is not dead
@@ -155,7 +157,7 @@ def test_hung_obc_is_timed_out_then_restarted(tmp_path):
     restart = [e for e in events if e["event"] == "restarted"]
     assert restart and restart[0]["process"] == "obc-2" and restart[0]["reason"] == "hung"
     assert s["sim"]["counters"]["timeouts"] >= 1
-    assert s["sim"]["t"] == pytest.approx(300.0)  # the run went on
+    assert s["sim"]["t"] == pytest.approx(600.0)  # the run went on
     assert_no_process_left(run.out)
 
 
