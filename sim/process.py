@@ -118,7 +118,7 @@ class SimProcess:
         self.link_addr = _address(cfg.link_feed) if cfg.link_feed else None
         self.time_us = 0
         self.frame = 0
-        self.uavs = frozenset(range(cfg.n))  # indices
+        self.uavs = set(range(cfg.n))  # indices
         self.absent: set[int] = set()  # not waited for until they answer again
         self.pending: set[int] = set()  # present OBCs that have not answered this frame yet
         self.node_ids = np.arange(1, cfg.n + 1)
@@ -143,6 +143,8 @@ class SimProcess:
             self.truth_file.write(TRUTH_HEADER + "\n")
         self._last_truth_flush = time.monotonic()
         self._wall0 = self._last_status = time.monotonic()
+        self._end_us = int(round(cfg.duration_s * 1e6))
+        self._truth_every = cfg.frames_per(cfg.truth_rate_hz)
         self._stop = False
 
     # -- outgoing ----------------------------------------------------------------------------
@@ -365,36 +367,26 @@ class SimProcess:
         own work overlaps the OBCs' instead of waiting for it.
         """
         cfg = self.cfg
-        end_us = int(round(cfg.duration_s * 1e6))
-        truth_every = cfg.frames_per(cfg.truth_rate_hz)
-        obs = self.fleet.observe()
-        truth = Truth.from_state(self.fleet.state, obs)
-        self._record_truth(truth)
+        obs, truth = self._first_frame()
         frames = self._frame_parts(self.time_us, self.frame, truth, obs)
-        while not self._stop and self.time_us < end_us:
+        while not self._stop and self.time_us < self._end_us:
             if self.link_addr is not None:
                 self._feed_link(truth)
-            self.pending = set(self.uavs - self.absent)
+            self.pending = self.uavs - self.absent
             self._send_frame(frames)
-            self.fleet.advance(cfg.step_s, cfg.steps_per_frame)
-            obs = self.fleet.observe()
-            truth = Truth.from_state(self.fleet.state, obs)
+            obs, truth = self._integrate_frame()
             t_next = self.time_us + cfg.frame_period_us
-            if t_next < end_us:
+            if t_next < self._end_us:
                 frames = self._frame_parts(t_next, self.frame + 1, truth, obs)
             self._wait_answers()
-            self._end_frame(truth, truth_every, end_us)
+            self._end_frame(truth)
 
     def _run_realtime(self) -> None:
         """Frame k is sent at wall time t_k / speed; answers that arrived by then act from t_k."""
         cfg = self.cfg
-        end_us = int(round(cfg.duration_s * 1e6))
-        truth_every = cfg.frames_per(cfg.truth_rate_hz)
         frame_ms = cfg.frame_period_us * 1e-3 / cfg.speed_factor
-        obs = self.fleet.observe()
-        truth = Truth.from_state(self.fleet.state, obs)
-        self._record_truth(truth)
-        while not self._stop and self.time_us < end_us:
+        obs, truth = self._first_frame()
+        while not self._stop and self.time_us < self._end_us:
             deadline = self._wall0 + self.time_us * 1e-6 / cfg.speed_factor
             while (remaining := deadline - time.monotonic()) > 0:
                 self._pump(remaining)
@@ -406,17 +398,27 @@ class SimProcess:
                 self._feed_link(truth)
             self._send_frame(self._frame_parts(self.time_us, self.frame, truth, obs))
             self._pump(0.0)
-            self.fleet.advance(cfg.step_s, cfg.steps_per_frame)
-            obs = self.fleet.observe()
-            truth = Truth.from_state(self.fleet.state, obs)
-            self._end_frame(truth, truth_every, end_us)
+            obs, truth = self._integrate_frame()
+            self._end_frame(truth)
 
-    def _end_frame(self, truth: Truth, truth_every: int, end_us: int) -> None:
+    def _first_frame(self) -> tuple[np.ndarray, Truth]:
+        obs = self.fleet.observe()
+        truth = Truth.from_state(self.fleet.state, obs)
+        self._record_truth(truth)
+        return obs, truth
+
+    def _integrate_frame(self) -> tuple[np.ndarray, Truth]:
+        """Advance the airframes over the frame; what they look like at its end."""
+        self.fleet.advance(self.cfg.step_s, self.cfg.steps_per_frame)
+        obs = self.fleet.observe()
+        return obs, Truth.from_state(self.fleet.state, obs)
+
+    def _end_frame(self, truth: Truth) -> None:
         """The clock moves to the frame just integrated: truth, logs, status."""
         self.time_us += self.cfg.frame_period_us
         self.frame += 1
         self.counters["frames"] = self.frame
-        if self.frame % truth_every == 0 or self.time_us >= end_us:
+        if self.frame % self._truth_every == 0 or self.time_us >= self._end_us:
             self._record_truth(truth)
         self._flush_logs()
         now = time.monotonic()

@@ -26,6 +26,7 @@ import struct
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -124,10 +125,14 @@ class Child:
         self.proc = subprocess.Popen(
             self.argv, stdout=subprocess.PIPE, stderr=self.log, stdin=subprocess.DEVNULL,
             bufsize=0,
-            preexec_fn=_die_with_parent_batch if self.batch else (
-                _die_with_parent_short_slice if self.short_slice else _die_with_parent),
+            preexec_fn=self._preexec(),
             env=dict(os.environ, PYTHONUNBUFFERED="1"))
         self.started_wall = time.monotonic()
+
+    def _preexec(self) -> Callable[[], None]:
+        if self.batch:
+            return _die_with_parent_batch
+        return _die_with_parent_short_slice if self.short_slice else _die_with_parent
 
     @property
     def pid(self) -> int | None:
