@@ -8,6 +8,7 @@ turn in the accelerometer.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -39,17 +40,23 @@ class KinematicFleet:
     def n(self) -> int:
         return int(self.uni.shape[0])
 
-    def apply_controls(self, uav: int, controls: Sequence[float]) -> None:
-        cmd = max(-1.0, min(1.0, float(controls[hil.CH_TURN_RATE])))
-        self.omega_radps[uav] = cmd * hil.TURN_RATE_FULL_SCALE_RADPS
+    def apply_controls(self, uav: int, controls: Sequence[float]) -> bool:
+        """Take `uav`'s turn-rate command; False, and the previous one kept, when it is not a
+        finite number."""
+        cmd = float(controls[hil.CH_TURN_RATE])
+        if not math.isfinite(cmd):
+            return False
+        self.omega_radps[uav] = max(-1.0, min(1.0, cmd)) * hil.TURN_RATE_FULL_SCALE_RADPS
+        return True
 
     def advance(self, dt_s: float, nsteps: int) -> None:
         unicycle.advance(self.uni, self.speed_mps, self.omega_radps, dt_s, nsteps)
         self._sync()
 
     def warm_up(self) -> None:
-        """Load the compiled kernel now (a few hundred ms), not in the first frame."""
+        """Load the compiled kernels now (a few hundred ms), not in the first frame."""
         unicycle.advance(self.uni.copy(), self.speed_mps, self.omega_radps, 0.0, 1)
+        sd.ned_to_body(self.state, np.zeros(3))  # the magnetometer's
 
     def observe(self) -> np.ndarray:
         o = self._obs

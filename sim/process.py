@@ -9,9 +9,10 @@ answers and integrates the airframes over the frame with those commands held.
 ``lockstep_timeout_s`` of wall time; an OBC that misses the deadline is marked *absent* and
 not waited for again until it answers, so one dead OBC slows the run for one timeout, not for
 every frame. The answers to frame k act from frame k+1 on (one frame of actuator delay, as in
-``realtime`` and on a real rig), so the sim integrates frame k while the OBCs compute. With a
-radio network the sim first sends it the frame's FEED and waits for its ACK, and passes each
-OBC the byte counts that make radio delivery reproducible.
+``realtime`` and on a real rig), so the sim integrates frame k while the OBCs compute, and an
+OBC that has answered frame k gets frame k+1 at once. With a radio network the sim first sends
+it the frame's FEED and waits for its ACK, and passes each OBC the byte counts that make radio
+delivery reproducible.
 
 ``realtime``: frame k is sent at wall time k * period / speed_factor; answers that arrive
 before the next frame are applied, late ones on the frame after (as on a real rig).
@@ -31,6 +32,7 @@ import socket
 import struct
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +61,16 @@ RECV_SLICE_US = 20_000  # lockstep: the kernel returns from a receive at least t
 def _address(text: str) -> tuple[str, int]:
     host, _, port = text.rpartition(":")
     return host or "127.0.0.1", int(port)
+
+
+@dataclass
+class Ahead:
+    """Lockstep: frame k+1, ready while frame k's answers are collected."""
+
+    t_us: int
+    frames: list[list[bytes]]  # each OBC's packets
+    unsent: set[int]  # OBCs not sent it yet
+    early: list[bytes] = field(default_factory=list)  # answers to it, held until its turn
 
 
 class Stop(Exception):
@@ -127,8 +139,10 @@ class SimProcess:
         self.rx_sent: list[int | None] = [None] * cfg.n  # last RADIO_RX told to each OBC
         self.ack_pending = False
         self.link_absent = False
+        self.ahead: Ahead | None = None  # lockstep: the next frame, while this one is collected
+        self.early: list[bytes] = []  # answers to the next frame that came during this one
         self.counters = {"frames": 0, "late_answers": 0, "timeouts": 0, "bad_datagrams": 0,
-                         "link_ack_timeouts": 0, "missed_frames": 0}
+                         "link_ack_timeouts": 0, "missed_frames": 0, "bad_controls": 0}
         self.lateness_ms: list[float] = []
         self.absent_events: list[dict[str, Any]] = []
         run_dir = Path(cfg.run_dir) if cfg.run_dir else None
@@ -185,21 +199,32 @@ class SimProcess:
             frames.append(parts)
         return frames
 
-    def _send_frame(self, frames: list[list[bytes]]) -> None:
-        """Send each OBC its frame, led in lockstep by the radio network's latest RADIO_RX."""
-        t = self.time_us
-        stamp = self.epoch_us + t
+    def _send_frame(self, frames: list[list[bytes]], t_us: int,
+                    which: set[int] | None = None) -> None:
+        """Send each OBC (those in `which`, or all) its frame at sim time `t_us`."""
         for i, parts in enumerate(frames):
-            if self.cfg.lockstep and self.rx_bytes[i] is not None and self.rx_bytes[i] != \
-                    self.rx_sent[i]:
-                parts.insert(0, fastmav.pack_named_int(self.codec, t // 1000,
-                                                       hil.RADIO_RX_NAME, self.rx_bytes[i]))
-                self.rx_sent[i] = self.rx_bytes[i]
-            # An OBC whose port is gone (crashed) is simply not answering.
-            with contextlib.suppress(OSError):
-                self.sock.sendto(b"".join(parts), self.obc_addr[i])
-            if self.tlogs:
-                self.tlogs[i].add_packets(stamp, parts)
+            if which is None or i in which:
+                self._send_one(i, parts, t_us)
+
+    def _send_one(self, i: int, parts: list[bytes], t_us: int) -> None:
+        """OBC `i`'s frame, led in lockstep by the radio network's latest RADIO_RX count."""
+        if self.cfg.lockstep and self.rx_bytes[i] is not None and self.rx_bytes[i] != \
+                self.rx_sent[i]:
+            parts.insert(0, fastmav.pack_named_int(self.codec, t_us // 1000,
+                                                   hil.RADIO_RX_NAME, self.rx_bytes[i]))
+            self.rx_sent[i] = self.rx_bytes[i]
+        # An OBC whose port is gone (crashed) is simply not answering.
+        with contextlib.suppress(OSError):
+            self.sock.sendto(b"".join(parts), self.obc_addr[i])
+        if self.tlogs:
+            self.tlogs[i].add_packets(self.epoch_us + t_us, parts)
+
+    def _send_ahead(self, i: int) -> None:
+        """Lockstep: OBC `i` answered this frame; it gets the next one now if that is ready."""
+        ahead = self.ahead
+        if ahead is not None and i in ahead.unsent and not self.ack_pending:
+            ahead.unsent.discard(i)
+            self._send_one(i, ahead.frames[i], ahead.t_us)
 
     # -- incoming ----------------------------------------------------------------------------
     def _pump(self, timeout_s: float) -> None:
@@ -235,47 +260,65 @@ class SimProcess:
         for node, count in ack.rx_bytes:
             if 1 <= node <= self.cfg.n:
                 self.rx_bytes[node - 1] = count
+        if self.ahead is not None:  # who answered before the ACK gets the next frame now
+            for i in sorted(self.ahead.unsent - self.pending - self.absent):
+                self._send_ahead(i)
 
     def _on_obc_datagram(self, data: bytes) -> None:
-        handled = False
-        sysid = 0
         pkts = fastmav.packets(data)
+        sysid = 0
+        act = None
+        radio_tx = None
         for pkt in pkts:
-            sysid = pkt[5]
-            if not 1 <= sysid <= self.cfg.n:
+            if not 1 <= pkt[5] <= self.cfg.n:
                 continue
-            i = sysid - 1
             mid = fastmav.message_id(pkt)
             if mid == fastmav.HIL_ACTUATOR_CONTROLS.msgid:
                 act = fastmav.unpack_actuators(pkt)
-                if act is None:
-                    continue
-                handled = True
-                time_usec, _, controls = act
-                self.fleet.apply_controls(i, controls)
-                if time_usec == self.time_us:
-                    self.pending.discard(i)
-                else:
-                    self.counters["late_answers"] += 1
-                if i in self.absent:
-                    self.absent.discard(i)
-                    self.absent_events.append({"t": self.time_us * 1e-6, "uav": sysid,
-                                               "event": "answering"})
-                    self._status(event={"uav": sysid, "event": "answering"})
+                if act is not None:
+                    sysid = pkt[5]
             elif mid == hil.MSG_ID_NAMED_VALUE_INT:
                 named = fastmav.unpack_named_int(pkt)
                 if named is not None and named[0] == hil.RADIO_TX_NAME:
-                    handled = True
-                    self.tx_bytes[i] = named[1] & 0xFFFFFFFF
-        if not handled:
+                    sysid = pkt[5]
+                    radio_tx = named[1] & 0xFFFFFFFF
+        if not sysid:
             self.counters["bad_datagrams"] += 1
             return
+        i = sysid - 1
+        ahead = self.ahead
+        if act is not None and ahead is not None and act[0] == ahead.t_us:
+            # An answer to the frame sent ahead: it acts (and its RADIO_TX count goes to the
+            # radio network) only once this frame is done, as if it had come after it.
+            ahead.early.append(data)
+            return
         if self.tlogs:
-            self.tlogs[sysid - 1].add_packets(self.epoch_us + self.time_us, pkts)
+            self.tlogs[i].add_packets(self.epoch_us + self.time_us, pkts)
+        if radio_tx is not None:
+            self.tx_bytes[i] = radio_tx
+        if act is None:
+            return
+        time_usec, _, controls = act
+        if not self.fleet.apply_controls(i, controls):
+            self.counters["bad_controls"] += 1  # an answer all the same: its last command holds
+        if i in self.absent:
+            self.absent.discard(i)
+            self.absent_events.append({"t": self.time_us * 1e-6, "uav": sysid,
+                                       "event": "answering"})
+            self._status(event={"uav": sysid, "event": "answering"})
+        if time_usec != self.time_us:
+            self.counters["late_answers"] += 1
+            return
+        self.pending.discard(i)
+        if self.cfg.lockstep:
+            self._send_ahead(i)
 
     def _wait_answers(self) -> None:
         """Until every present OBC answered this frame and the radio network acknowledged it."""
         cfg = self.cfg
+        early, self.early = self.early, []
+        for data in early:
+            self._on_obc_datagram(data)
         timeout = cfg.first_frame_timeout_s if self.frame == 0 else cfg.lockstep_timeout_s
         now = time.monotonic()
         deadline = now + timeout
@@ -360,25 +403,35 @@ class SimProcess:
     def _run_lockstep(self) -> None:
         """Frame k: send the sensors at t_k, integrate [t_k, t_k+1] with the commands answered
         to frame k-1 while the OBCs compute, prepare frame k+1, then collect frame k's answers,
-        which act from t_k+1 on.
+        which act from t_k+1 on; an OBC that has answered frame k (and once the radio network
+        acknowledged it) is sent frame k+1 at once.
 
         The answers act one frame after the sensors they answer, as in --realtime and on a
         real rig (where the OBC's computation and the serial link take time), and the sim's
-        own work overlaps the OBCs' instead of waiting for it.
+        own work overlaps the OBCs' instead of waiting for it. Frame k+1 holds nothing that
+        depends on frame k's answers (its state was integrated with frame k-1's, its RADIO_RX
+        counts come from frame k's ACK), so sending it early changes no OBC's inputs, only
+        keeps the fast OBCs busy while the slowest one finishes; an answer to it that comes
+        before frame k is done is held until then.
         """
         cfg = self.cfg
         obs, truth = self._first_frame()
         frames = self._frame_parts(self.time_us, self.frame, truth, obs)
+        unsent = set(self.uavs)
         while not self._stop and self.time_us < self._end_us:
             if self.link_addr is not None:
                 self._feed_link(truth)
             self.pending = self.uavs - self.absent
-            self._send_frame(frames)
+            self._send_frame(frames, self.time_us, unsent)
             obs, truth = self._integrate_frame()
             t_next = self.time_us + cfg.frame_period_us
             if t_next < self._end_us:
-                frames = self._frame_parts(t_next, self.frame + 1, truth, obs)
+                self.ahead = Ahead(t_next, self._frame_parts(t_next, self.frame + 1, truth, obs),
+                                   set(self.uavs))
             self._wait_answers()
+            if self.ahead is not None:
+                frames, unsent = self.ahead.frames, self.ahead.unsent
+                self.early, self.ahead = self.ahead.early, None
             self._end_frame(truth)
 
     def _run_realtime(self) -> None:
@@ -396,7 +449,8 @@ class SimProcess:
                 self.counters["missed_frames"] += 1
             if self.link_addr is not None:
                 self._feed_link(truth)
-            self._send_frame(self._frame_parts(self.time_us, self.frame, truth, obs))
+            self._send_frame(self._frame_parts(self.time_us, self.frame, truth, obs),
+                             self.time_us)
             self._pump(0.0)
             obs, truth = self._integrate_frame()
             self._end_frame(truth)

@@ -106,8 +106,7 @@ class Magnetometer:
 
     def sample(self, state: np.ndarray) -> np.ndarray:
         """(N, 3) field in body axes, gauss."""
-        rot = sd.rotation_matrices(state[:, sd.X_E0 : sd.X_E3 + 1])
-        body = np.einsum("nji,j->ni", rot, self.field_ned)  # R^T m
+        body = sd.ned_to_body(state, self.field_ned)
         return body + _noise(self._rng, self.cfg.noise_gauss, body.shape, self._ideal)
 
 

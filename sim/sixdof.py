@@ -404,6 +404,50 @@ def rotation_matrices(e: np.ndarray) -> np.ndarray:
     return r
 
 
+@numba.njit(cache=True)
+def _ned_to_body(state, v_ned, out):
+    for i in range(state.shape[0]):
+        r = _rotation(state[i, X_E0], state[i, X_E1], state[i, X_E2], state[i, X_E3])
+        out[i, 0] = r[0] * v_ned[0] + r[3] * v_ned[1] + r[6] * v_ned[2]
+        out[i, 1] = r[1] * v_ned[0] + r[4] * v_ned[1] + r[7] * v_ned[2]
+        out[i, 2] = r[2] * v_ned[0] + r[5] * v_ned[1] + r[8] * v_ned[2]
+    return out
+
+
+def ned_to_body(state: np.ndarray, v_ned: np.ndarray) -> np.ndarray:
+    """(N, 3) body-axes components R^T v of one NED vector `v_ned` (3,), for each UAV's
+    attitude in `state` (N, 13)."""
+    return _ned_to_body(state, np.asarray(v_ned, dtype=float), np.empty((state.shape[0], 3)))
+
+
+def deflection_limits(af: Airframe) -> np.ndarray:
+    """What :func:`deflect_rows` needs of an airframe: elevator, aileron, rudder and elevon
+    throws (rad; elevon 0 when the airframe has separate surfaces)."""
+    return np.array([af.elevator_max_rad, af.aileron_max_rad, af.rudder_max_rad,
+                     af.elevon_max_rad])
+
+
+@numba.njit(cache=True)
+def deflect_rows(normalised, rows, limits, out):
+    """Rows `rows` (bool, N) of `out` (N, 4 kernel controls) from the normalised commands;
+    see :func:`deflections`."""
+    de_max, da_max, dr_max, elevon = limits[0], limits[1], limits[2], limits[3]
+    for i in range(normalised.shape[0]):
+        if not rows[i]:
+            continue
+        de = min(max(normalised[i, 0], -1.0), 1.0) * de_max
+        da = min(max(normalised[i, 1], -1.0), 1.0) * da_max
+        if elevon > 0.0:
+            left = min(max(de + da, -elevon), elevon)
+            right = min(max(de - da, -elevon), elevon)
+            de = 0.5 * (left + right)
+            da = 0.5 * (left - right)
+        out[i, U_DE] = de
+        out[i, U_DA] = da
+        out[i, U_DR] = min(max(normalised[i, 2], -1.0), 1.0) * dr_max
+        out[i, U_DT] = min(max(normalised[i, 3], 0.0), 1.0)
+
+
 def deflections(af: Airframe, normalised: np.ndarray) -> np.ndarray:
     """(N, 4) kernel controls from normalised commands (N, 4) ``elevator aileron rudder
     throttle``: surfaces in -1..1 (1 = the airframe's maximum deflection, same sign as the
@@ -411,18 +455,7 @@ def deflections(af: Airframe, normalised: np.ndarray) -> np.ndarray:
     ``delta_e +- delta_a`` is then limited to the elevon throw."""
     cmd = np.asarray(normalised, dtype=float)
     out = np.empty_like(cmd)
-    de = np.clip(cmd[:, 0], -1.0, 1.0) * af.elevator_max_rad
-    da = np.clip(cmd[:, 1], -1.0, 1.0) * af.aileron_max_rad
-    if af.has_elevons:
-        lim = af.elevon_max_rad
-        left = np.clip(de + da, -lim, lim)
-        right = np.clip(de - da, -lim, lim)
-        de = 0.5 * (left + right)
-        da = 0.5 * (left - right)
-    out[:, 0] = de
-    out[:, 1] = da
-    out[:, 2] = np.clip(cmd[:, 2], -1.0, 1.0) * af.rudder_max_rad
-    out[:, 3] = np.clip(cmd[:, 3], 0.0, 1.0)
+    deflect_rows(cmd, np.ones(cmd.shape[0], dtype=np.bool_), deflection_limits(af), out)
     return out
 
 

@@ -8,6 +8,7 @@ once per frame, held over the frame's RK4 steps like the controls.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -36,33 +37,44 @@ class SixdofFleet:
         gusts = None if turbulence is None else DrydenGusts(DRYDEN_LEVELS[turbulence], n, rng)
         self.wind = Wind(n, steady_wind_ned_mps, gusts)
         self._obs = np.zeros((n, sd.NOBS))
-        # The frame's answers, converted to deflections once for all (one numpy pass per frame
-        # instead of one per UAV: the conversion is row by row, so the result is the same).
+        # The frame's answers, converted to deflections once for all (one kernel call per
+        # frame instead of one per UAV: the conversion is row by row, so the result is the same).
         self._normalised = np.zeros((n, 4))
+        self._limits = sd.deflection_limits(airframe)
         self._answered = np.zeros(n, dtype=bool)
 
     @property
     def n(self) -> int:
         return int(self.state.shape[0])
 
-    def apply_controls(self, uav: int, controls: Sequence[float]) -> None:
+    def apply_controls(self, uav: int, controls: Sequence[float]) -> bool:
+        """Take `uav`'s answer (acts from the next advance); False, and the previous command
+        kept, when a channel it flies by is not a finite number."""
+        e, a, r, t = (controls[hil.CH_ELEVATOR], controls[hil.CH_AILERON],
+                      controls[hil.CH_RUDDER], controls[hil.CH_THROTTLE])
+        if not (math.isfinite(e) and math.isfinite(a) and math.isfinite(r)
+                and math.isfinite(t)):
+            return False
         row = self._normalised[uav]
-        row[0] = controls[hil.CH_ELEVATOR]
-        row[1] = controls[hil.CH_AILERON]
-        row[2] = controls[hil.CH_RUDDER]
-        row[3] = controls[hil.CH_THROTTLE]
+        row[0] = e
+        row[1] = a
+        row[2] = r
+        row[3] = t
         self._answered[uav] = True
+        return True
 
     def _commit_controls(self) -> None:
         if self._answered.any():
-            rows = self._answered
-            self.controls[rows] = sd.deflections(self.airframe, self._normalised[rows])
-            rows[:] = False
+            sd.deflect_rows(self._normalised, self._answered, self._limits, self.controls)
+            self._answered[:] = False
 
     def warm_up(self) -> None:
         """Load the compiled kernels now (a few hundred ms), not in the first frame."""
         sd.step(self.state.copy(), self.controls, self.wind.array, self.params, 0.0, 1)
         sd.observe(self.state, self.controls, self.wind.array, self.params, out=self._obs)
+        sd.ned_to_body(self.state, np.zeros(3))  # the magnetometer's
+        sd.deflect_rows(self._normalised, np.zeros(self.n, dtype=np.bool_), self._limits,
+                        self.controls.copy())
 
     def observe(self) -> np.ndarray:
         self._commit_controls()

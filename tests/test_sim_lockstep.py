@@ -1,17 +1,22 @@
 """The lockstep sim's frame contract, against hand-written OBCs on real UDP ports.
 
 `swarm sim --lockstep --no-radio` runs alone; the test answers each UAV's HIL_SENSOR itself, so
-it sees exactly when frames go out and what the sensors say. Two properties:
+it sees exactly when frames go out and what the sensors say. Three properties:
 
-* frame k+1 goes to no OBC before every OBC has answered frame k (one answer is held back
-  for 50 ms of wall time at one frame, and nobody hears of the next frame meanwhile);
+* frame k+1 goes to an OBC as soon as that OBC has answered frame k (its content does not
+  depend on frame k's answers), frame k+2 to none before every OBC has answered frame k: one
+  answer is held back for 50 ms of wall time at one frame; meanwhile the other UAVs hear of the
+  next frame, and nobody of the one after;
 * an answer to frame k acts from frame k+1 on: the turn rate commanded in the answer to the
   frame at T shows in the (noise-free) gyro of the frame at T + 2 periods, the first sample
-  taken after it acted, and not in the one at T + 1 period.
+  taken after it acted, and not in the one at T + 1 period;
+* an answer whose command is not a finite number (NaN) is counted (`bad_controls`) and counts
+  as an answer, and the UAV keeps its previous command.
 """
 
 from __future__ import annotations
 
+import json
 import select
 import socket
 import subprocess
@@ -30,9 +35,10 @@ COMMAND_FROM_US = 500_000  # answers from this frame on command the turn rate be
 TURN_CMD = 0.5  # of full scale
 HOLD_AT_US = 700_000  # UAV 3's answer to this frame is held back
 HOLD_S = 0.05
+NAN_AT_US = 900_000  # UAV 2 answers this frame with a NaN turn rate
 
 
-def test_frame_waits_for_every_answer_and_answers_act_one_frame_later(tmp_path: Path) -> None:
+def test_next_frame_goes_ahead_and_answers_act_one_frame_later(tmp_path: Path) -> None:
     path = scenario_copy(tmp_path, "paper-fig6-three", **{"sensors.ideal": True})
     ports = yaml.safe_load(path.read_text())["ports"]
     n = 3
@@ -55,6 +61,8 @@ def test_frame_waits_for_every_answer_and_answers_act_one_frame_later(tmp_path: 
         controls = [0.0] * hil.N_CONTROLS
         if t_us >= COMMAND_FROM_US:
             controls[hil.CH_TURN_RATE] = TURN_CMD
+        if uav == 2 and t_us == NAN_AT_US:
+            controls[hil.CH_TURN_RATE] = float("nan")
         socks[uav - 1].sendto(fastmav.pack_actuators(
             codecs[uav - 1], t_us, controls, hil.ACTUATOR_MODE, hil.ACTUATOR_FLAG_LOCKSTEP),
             sim_addr)
@@ -90,13 +98,24 @@ def test_frame_waits_for_every_answer_and_answers_act_one_frame_later(tmp_path: 
         for s in socks:
             s.close()
     assert sim.returncode == 0, err
-    assert '"done": true' in out
+    result = json.loads(out.strip().splitlines()[-1])["result"]
+    assert result["done"]
+    # The NaN command was refused (counted), the frame answered all the same: no timeout,
+    # and UAV 2 kept turning at the rate it had (the gyro check below).
+    assert result["counters"]["bad_controls"] == 1
+    assert result["counters"]["timeouts"] == 0
 
-    # Nobody heard of the frame after the held one before UAV 3 answered it.
+    # While UAV 3 held its answer, the others were sent the next frame (and answered it);
+    # UAV 3 got it after its answer, and nobody heard of the frame after the next one before.
     nxt = HOLD_AT_US + FRAME_US
+    released = answered_at[(3, HOLD_AT_US)]
+    assert released - heard_at[(3, HOLD_AT_US)] >= HOLD_S
+    assert heard_at[(3, nxt)] >= released
+    for uav in (1, 2):
+        assert heard_at[(uav, nxt)] < released
+        assert answered_at[(uav, nxt)] < released
     for uav in range(1, n + 1):
-        assert heard_at[(uav, nxt)] >= answered_at[(3, HOLD_AT_US)]
-    assert answered_at[(3, HOLD_AT_US)] - heard_at[(3, HOLD_AT_US)] >= HOLD_S
+        assert heard_at[(uav, nxt + FRAME_US)] >= released
     # Every frame was heard by every UAV, in order, with no gaps.
     times = sorted(gyro_z[1])
     assert times == list(range(0, times[-1] + 1, FRAME_US)) and times[-1] >= 1_000_000
