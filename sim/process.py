@@ -9,10 +9,10 @@ answers and integrates the airframes over the frame with those commands held.
 ``lockstep_timeout_s`` of wall time; an OBC that misses the deadline is marked *absent* and
 not waited for again until it answers, so one dead OBC slows the run for one timeout, not for
 every frame. The answers to frame k act from frame k+1 on (one frame of actuator delay, as in
-``realtime`` and on a real rig), so the sim integrates frame k while the OBCs compute, and an
-OBC that has answered frame k gets frame k+1 at once. With a radio network the sim first sends
-it the frame's FEED and waits for its ACK, and passes each OBC the byte counts that make radio
-delivery reproducible.
+``realtime`` and on a real rig), so the sim integrates frame k while the OBCs compute, and the
+OBCs get frame k+1 as soon as it is ready, before frame k's answers are in. With a radio network
+the sim sends it each frame's FEED and waits for its ACK, and passes each OBC the byte counts
+that make radio delivery reproducible.
 
 ``realtime``: frame k is sent at wall time k * period / speed_factor; answers that arrive
 before the next frame are applied, late ones on the frame after (as on a real rig).
@@ -69,7 +69,7 @@ class Ahead:
 
     t_us: int
     frames: list[list[bytes]]  # each OBC's packets
-    unsent: set[int]  # OBCs not sent it yet
+    sent: bool = False
     early: list[bytes] = field(default_factory=list)  # answers to it, held until its turn
 
 
@@ -199,32 +199,35 @@ class SimProcess:
             frames.append(parts)
         return frames
 
-    def _send_frame(self, frames: list[list[bytes]], t_us: int,
-                    which: set[int] | None = None) -> None:
-        """Send each OBC (those in `which`, or all) its frame at sim time `t_us`."""
+    def _send_frame(self, frames: list[list[bytes]], t_us: int, log: bool = True) -> None:
+        """Send each OBC its frame at sim time `t_us`, led in lockstep by the radio network's
+        latest RADIO_RX count; with `log`, into the tlogs at once."""
         for i, parts in enumerate(frames):
-            if which is None or i in which:
-                self._send_one(i, parts, t_us)
+            if self.cfg.lockstep and self.rx_bytes[i] is not None and self.rx_bytes[i] != \
+                    self.rx_sent[i]:
+                parts.insert(0, fastmav.pack_named_int(self.codec, t_us // 1000,
+                                                       hil.RADIO_RX_NAME, self.rx_bytes[i]))
+                self.rx_sent[i] = self.rx_bytes[i]
+            # An OBC whose port is gone (crashed) is simply not answering.
+            with contextlib.suppress(OSError):
+                self.sock.sendto(b"".join(parts), self.obc_addr[i])
+        if log:
+            self._log_frame(frames, t_us)
 
-    def _send_one(self, i: int, parts: list[bytes], t_us: int) -> None:
-        """OBC `i`'s frame, led in lockstep by the radio network's latest RADIO_RX count."""
-        if self.cfg.lockstep and self.rx_bytes[i] is not None and self.rx_bytes[i] != \
-                self.rx_sent[i]:
-            parts.insert(0, fastmav.pack_named_int(self.codec, t_us // 1000,
-                                                   hil.RADIO_RX_NAME, self.rx_bytes[i]))
-            self.rx_sent[i] = self.rx_bytes[i]
-        # An OBC whose port is gone (crashed) is simply not answering.
-        with contextlib.suppress(OSError):
-            self.sock.sendto(b"".join(parts), self.obc_addr[i])
+    def _log_frame(self, frames: list[list[bytes]], t_us: int) -> None:
         if self.tlogs:
-            self.tlogs[i].add_packets(self.epoch_us + t_us, parts)
+            stamp = self.epoch_us + t_us
+            for i, parts in enumerate(frames):
+                self.tlogs[i].add_packets(stamp, parts)
 
-    def _send_ahead(self, i: int) -> None:
-        """Lockstep: OBC `i` answered this frame; it gets the next one now if that is ready."""
+    def _send_ahead(self) -> None:
+        """Lockstep: send every OBC the next frame, once the radio network acknowledged this
+        one (the next frame's RADIO_RX counts are in that ACK)."""
         ahead = self.ahead
-        if ahead is not None and i in ahead.unsent and not self.ack_pending:
-            ahead.unsent.discard(i)
-            self._send_one(i, ahead.frames[i], ahead.t_us)
+        if ahead is not None and not ahead.sent and not self.ack_pending:
+            ahead.sent = True
+            # into the tlogs after this frame's answers, so that each stays in sim-time order
+            self._send_frame(ahead.frames, ahead.t_us, log=False)
 
     # -- incoming ----------------------------------------------------------------------------
     def _pump(self, timeout_s: float) -> None:
@@ -260,9 +263,7 @@ class SimProcess:
         for node, count in ack.rx_bytes:
             if 1 <= node <= self.cfg.n:
                 self.rx_bytes[node - 1] = count
-        if self.ahead is not None:  # who answered before the ACK gets the next frame now
-            for i in sorted(self.ahead.unsent - self.pending - self.absent):
-                self._send_ahead(i)
+        self._send_ahead()
 
     def _on_obc_datagram(self, data: bytes) -> None:
         pkts = fastmav.packets(data)
@@ -310,8 +311,6 @@ class SimProcess:
             self.counters["late_answers"] += 1
             return
         self.pending.discard(i)
-        if self.cfg.lockstep:
-            self._send_ahead(i)
 
     def _wait_answers(self) -> None:
         """Until every present OBC answered this frame and the radio network acknowledged it."""
@@ -401,36 +400,34 @@ class SimProcess:
         return result
 
     def _run_lockstep(self) -> None:
-        """Frame k: send the sensors at t_k, integrate [t_k, t_k+1] with the commands answered
-        to frame k-1 while the OBCs compute, prepare frame k+1, then collect frame k's answers,
-        which act from t_k+1 on; an OBC that has answered frame k (and once the radio network
-        acknowledged it) is sent frame k+1 at once.
+        """Frame k: integrate [t_k, t_k+1] with the commands answered to frame k-1 while the
+        OBCs compute frame k, prepare frame k+1 and send it as soon as the radio network has
+        acknowledged frame k, then collect frame k's answers, which act from t_k+1 on.
 
         The answers act one frame after the sensors they answer, as in --realtime and on a
         real rig (where the OBC's computation and the serial link take time), and the sim's
         own work overlaps the OBCs' instead of waiting for it. Frame k+1 holds nothing that
         depends on frame k's answers (its state was integrated with frame k-1's, its RADIO_RX
-        counts come from frame k's ACK), so sending it early changes no OBC's inputs, only
-        keeps the fast OBCs busy while the slowest one finishes; an answer to it that comes
-        before frame k is done is held until then.
+        counts come from frame k's ACK), so sending it before they are in changes no OBC's
+        inputs; it keeps an OBC that has answered frame k from waiting for the slowest one.
+        An answer to frame k+1 that comes before frame k is done is held until then.
         """
         cfg = self.cfg
         obs, truth = self._first_frame()
-        frames = self._frame_parts(self.time_us, self.frame, truth, obs)
-        unsent = set(self.uavs)
+        self._send_frame(self._frame_parts(self.time_us, self.frame, truth, obs), self.time_us)
         while not self._stop and self.time_us < self._end_us:
             if self.link_addr is not None:
                 self._feed_link(truth)
             self.pending = self.uavs - self.absent
-            self._send_frame(frames, self.time_us, unsent)
             obs, truth = self._integrate_frame()
             t_next = self.time_us + cfg.frame_period_us
             if t_next < self._end_us:
-                self.ahead = Ahead(t_next, self._frame_parts(t_next, self.frame + 1, truth, obs),
-                                   set(self.uavs))
+                self.ahead = Ahead(t_next, self._frame_parts(t_next, self.frame + 1, truth, obs))
+                self._send_ahead()
             self._wait_answers()
             if self.ahead is not None:
-                frames, unsent = self.ahead.frames, self.ahead.unsent
+                self._send_ahead()  # if the radio network stopped answering
+                self._log_frame(self.ahead.frames, self.ahead.t_us)
                 self.early, self.ahead = self.ahead.early, None
             self._end_frame(truth)
 

@@ -3,10 +3,10 @@
 `swarm sim --lockstep --no-radio` runs alone; the test answers each UAV's HIL_SENSOR itself, so
 it sees exactly when frames go out and what the sensors say. Three properties:
 
-* frame k+1 goes to an OBC as soon as that OBC has answered frame k (its content does not
-  depend on frame k's answers), frame k+2 to none before every OBC has answered frame k: one
-  answer is held back for 50 ms of wall time at one frame; meanwhile the other UAVs hear of the
-  next frame, and nobody of the one after;
+* frame k+1 goes out before frame k's answers are in (its content does not depend on them),
+  frame k+2 not before every OBC has answered frame k: one answer is held back for 50 ms of
+  wall time at one frame; meanwhile every UAV hears of the next frame (and the others answer
+  it), nobody of the one after;
 * an answer to frame k acts from frame k+1 on: the turn rate commanded in the answer to the
   frame at T shows in the (noise-free) gyro of the frame at T + 2 periods, the first sample
   taken after it acted, and not in the one at T + 1 period;
@@ -105,17 +105,17 @@ def test_next_frame_goes_ahead_and_answers_act_one_frame_later(tmp_path: Path) -
     assert result["counters"]["bad_controls"] == 1
     assert result["counters"]["timeouts"] == 0
 
-    # While UAV 3 held its answer, the others were sent the next frame (and answered it);
-    # UAV 3 got it after its answer, and nobody heard of the frame after the next one before.
+    # Frame k+1 went out without waiting for frame k's answers (while UAV 3 held its answer,
+    # every UAV heard of the next frame, and the others answered it); frame k+2 waited for
+    # all of frame k's.
     nxt = HOLD_AT_US + FRAME_US
     released = answered_at[(3, HOLD_AT_US)]
     assert released - heard_at[(3, HOLD_AT_US)] >= HOLD_S
-    assert heard_at[(3, nxt)] >= released
-    for uav in (1, 2):
-        assert heard_at[(uav, nxt)] < released
-        assert answered_at[(uav, nxt)] < released
     for uav in range(1, n + 1):
+        assert heard_at[(uav, nxt)] < released
         assert heard_at[(uav, nxt + FRAME_US)] >= released
+    for uav in (1, 2):
+        assert answered_at[(uav, nxt)] < released
     # Every frame was heard by every UAV, in order, with no gaps.
     times = sorted(gyro_z[1])
     assert times == list(range(0, times[-1] + 1, FRAME_US)) and times[-1] >= 1_000_000
