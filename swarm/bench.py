@@ -79,10 +79,10 @@ def make_plan(quick: bool, ns: Iterable[int] | None = None,
         raise ValueError("N must be at least 1")
     rig_n = None if chosen is None else tuple(n for n in chosen if n >= 2)
     if quick:
-        lock: tuple[tuple[int, float], ...] = ((3, 10.0),)
+        lock: tuple[tuple[int, float], ...] = ((3, 30.0),)  # over a second of wall time
         real: tuple[tuple[int, float], ...] = ((7, 4.0),)
         if rig_n is not None:
-            lock = tuple((n, 10.0) for n in rig_n)
+            lock = tuple((n, 30.0) for n in rig_n)
             real = tuple((n, 4.0) for n in rig_n)
     else:
         lock = tuple((n, lockstep_sim_s(n)) for n in (rig_n or LOCKSTEP_N))
