@@ -155,7 +155,9 @@ def test_full_plan_covers_the_issue_and_quick_stays_tiny() -> None:
     assert dict(full.realtime) == {7: 60.0, 30: 60.0, 50: 300.0, 100: 60.0}  # the 5-min hold
     assert full.link_radios == 100
     quick = bench.make_plan(quick=True)
-    assert sum(s for _, s in quick.lockstep + quick.realtime) + quick.rss_s <= 20
+    assert sum(s for _, s in quick.realtime) + quick.rss_s <= 10  # wall seconds
+    assert [n for n, _ in quick.lockstep] == [3]
+    assert all(s <= 30 for _, s in quick.lockstep)  # sim seconds: about a second at 30x
     one = bench.make_plan(quick=False, ns=[100, 1], duration_s=5.0)
     assert one.fdm_n == (1, 100) and one.lockstep == ((100, 5.0),)  # N = 1 is no rig
     with pytest.raises(ValueError):
