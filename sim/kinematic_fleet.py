@@ -54,9 +54,8 @@ class KinematicFleet:
         self._sync()
 
     def warm_up(self) -> None:
-        """Load the compiled kernels now (a few hundred ms), not in the first frame."""
+        """Load the compiled kernel now (a few hundred ms), not in the first frame."""
         unicycle.advance(self.uni.copy(), self.speed_mps, self.omega_radps, 0.0, 1)
-        sd.ned_to_body(self.state, np.zeros(3))  # the magnetometer's
 
     def observe(self) -> np.ndarray:
         o = self._obs

@@ -103,6 +103,8 @@ class Magnetometer:
         self.field_ned = cfg.field_gauss * np.array(
             [math.cos(inc) * math.cos(dec), math.cos(inc) * math.sin(dec), math.sin(inc)]
         )
+        # the compiled kernel loaded now, not in the first frame
+        sd.ned_to_body(np.zeros((1, sd.NSTATE)), self.field_ned)
 
     def sample(self, state: np.ndarray) -> np.ndarray:
         """(N, 3) field in body axes, gauss."""

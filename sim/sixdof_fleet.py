@@ -72,7 +72,6 @@ class SixdofFleet:
         """Load the compiled kernels now (a few hundred ms), not in the first frame."""
         sd.step(self.state.copy(), self.controls, self.wind.array, self.params, 0.0, 1)
         sd.observe(self.state, self.controls, self.wind.array, self.params, out=self._obs)
-        sd.ned_to_body(self.state, np.zeros(3))  # the magnetometer's
         sd.deflect_rows(self._normalised, np.zeros(self.n, dtype=np.bool_), self._limits,
                         self.controls.copy())
 
