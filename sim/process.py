@@ -32,7 +32,7 @@ import socket
 import struct
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -70,7 +70,6 @@ class Ahead:
     t_us: int
     frames: list[list[bytes]]  # each OBC's packets
     sent: bool = False
-    early: list[bytes] = field(default_factory=list)  # answers to it, held until its turn
 
 
 class Stop(Exception):
@@ -140,7 +139,7 @@ class SimProcess:
         self.ack_pending = False
         self.link_absent = False
         self.ahead: Ahead | None = None  # lockstep: the next frame, while this one is collected
-        self.early: list[bytes] = []  # answers to the next frame that came during this one
+        self.held: list[bytes] = []  # lockstep: answers to the frame sent ahead, until its turn
         self.counters = {"frames": 0, "late_answers": 0, "timeouts": 0, "bad_datagrams": 0,
                          "link_ack_timeouts": 0, "missed_frames": 0, "bad_controls": 0}
         self.lateness_ms: list[float] = []
@@ -291,7 +290,7 @@ class SimProcess:
         if act is not None and ahead is not None and act[0] == ahead.t_us:
             # An answer to the frame sent ahead: it acts (and its RADIO_TX count goes to the
             # radio network) only once this frame is done, as if it had come after it.
-            ahead.early.append(data)
+            self.held.append(data)
             return
         if self.tlogs:
             self.tlogs[i].add_packets(self.epoch_us + self.time_us, pkts)
@@ -315,8 +314,8 @@ class SimProcess:
     def _wait_answers(self) -> None:
         """Until every present OBC answered this frame and the radio network acknowledged it."""
         cfg = self.cfg
-        early, self.early = self.early, []
-        for data in early:
+        held, self.held = self.held, []  # the answers to this frame that came during the last
+        for data in held:
             self._on_obc_datagram(data)
         timeout = cfg.first_frame_timeout_s if self.frame == 0 else cfg.lockstep_timeout_s
         now = time.monotonic()
@@ -334,6 +333,7 @@ class SimProcess:
                 ev = {"t": self.time_us * 1e-6, "process": "link", "event": "timeout"}
                 self.absent_events.append(ev)
                 self._status(event=ev)
+                self._send_ahead()  # with the RADIO_RX counts it has
                 continue
             if pending and now >= deadline:
                 for i in sorted(pending):
@@ -426,9 +426,8 @@ class SimProcess:
                 self._send_ahead()
             self._wait_answers()
             if self.ahead is not None:
-                self._send_ahead()  # if the radio network stopped answering
                 self._log_frame(self.ahead.frames, self.ahead.t_us)
-                self.early, self.ahead = self.ahead.early, None
+                self.ahead = None
             self._end_frame(truth)
 
     def _run_realtime(self) -> None:
