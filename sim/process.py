@@ -306,7 +306,11 @@ class SimProcess:
             self.absent_events.append({"t": self.time_us * 1e-6, "uav": sysid,
                                        "event": "answering"})
             self._status(event={"uav": sysid, "event": "answering"})
-        if time_usec != self.time_us:
+        if self.cfg.lockstep:
+            on_time = time_usec == self.time_us
+        else:  # the answer to frame k acts from t_k+1: late once the sim integrated past that
+            on_time = time_usec >= self.time_us - self.cfg.frame_period_us
+        if not on_time:
             self.counters["late_answers"] += 1
             return
         self.pending.discard(i)

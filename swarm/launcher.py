@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import json
 import os
 import selectors
@@ -46,6 +47,7 @@ STOP_GRACE_S = 5.0
 _PR_SET_PDEATHSIG = 1
 BATCH_NICE = 10  # OBCs and the radio network yield to the sim (raising niceness needs no rights)
 SIM_SLICE_NS = 100_000
+AUTOGROUP = "/proc/self/autogroup"
 _SYS_SCHED_SETATTR = 314  # x86_64
 _SCHED_ATTR_SIZE = 56
 
@@ -56,20 +58,31 @@ def _die_with_parent() -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-def _die_with_parent_batch() -> None:
+def _die_with_parent_batch(group_nice: bool) -> None:
     """Also SCHED_BATCH and nice BATCH_NICE: a woken OBC or radio network does not preempt the
     sim mid-frame, and the sim gets a CPU as soon as it is runnable.
 
     The sim sends N datagrams per frame; with normal wake-up preemption each sendto hands
     the CPU to the OBC it woke, and the sim's frame takes N context switches longer. The sim's
-    loop is the rig's critical path: with the OBCs niced, lockstep at N = 50 on 2 cores ran
-    at 3.0x real time instead of 2.1x (the same CPU, less waiting for it).
+    loop is the rig's critical path: with the OBCs SCHED_BATCH, lockstep at N = 50 on 2 cores
+    ran at 3.0x real time instead of 2.1x (the same CPU, less waiting for it).
+
+    Each child has its own session, so with the kernel's autogroups (on by default in desktop
+    and server kernels) each is its own scheduling group, and a nice value only weighs against
+    the other processes of its group: against the sim, the group's nice counts (sched(7)).
+    With `group_nice` (realtime) the group is niced too: the sim then takes a CPU from the
+    OBCs when a deadline wakes it. Measured on realtime N = 50 (2-minute runs): p99 lateness
+    0.18-0.23 -> 0.11-0.13 ms and 10 % less CPU; in lockstep 1-8 % slower (N = 7, 5 A/B
+    pairs: the sim preempts the OBCs for each answer), so not there.
     """
     _die_with_parent()
     with contextlib.suppress(OSError, AttributeError):
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
     with contextlib.suppress(OSError):
         os.nice(BATCH_NICE)
+    if group_nice:
+        with contextlib.suppress(OSError), open(AUTOGROUP, "w", encoding="ascii") as f:
+            f.write(str(BATCH_NICE))  # a kernel without autogroups has no such file
 
 
 def _die_with_parent_short_slice() -> None:
@@ -115,6 +128,7 @@ class Child:
     log: IO[str] | None = None
     started_wall: float = 0.0
     batch: bool = False
+    group_nice: bool = False  # with batch: its autogroup niced too
     short_slice: bool = False
     buf: bytearray = field(default_factory=bytearray)
     eof: bool = False
@@ -131,7 +145,7 @@ class Child:
 
     def _preexec(self) -> Callable[[], None]:
         if self.batch:
-            return _die_with_parent_batch
+            return functools.partial(_die_with_parent_batch, self.group_nice)
         return _die_with_parent_short_slice if self.short_slice else _die_with_parent
 
     @property
@@ -262,7 +276,8 @@ class Supervisor:
                            "--restart", str(self.restarts.get(f"obc-{uav}", 0)), *self._common())
         if self.opts.lockstep:
             argv.append("--lockstep")
-        return Child(f"obc-{uav}", argv, self.layout.log(f"obc-{uav}"), batch=True)
+        return Child(f"obc-{uav}", argv, self.layout.log(f"obc-{uav}"), batch=True,
+                     group_nice=not self.opts.lockstep)
 
     def _event(self, what: str, **fields: Any) -> None:
         ev = {"wall_s": round(time.time(), 3), "sim_t": self.last_status.get("t"),
@@ -303,7 +318,7 @@ class Supervisor:
         link = Child("link", self._swarm(
             "link", "--nodes", str(scn.n + 1), "--dir", str(lay.radio_dir), "--config",
             str(lay.link_config), "--feed-port", str(scn.ports.link_feed), "--stats",
-            str(lay.link_stats)), lay.log("link"), batch=True)
+            str(lay.link_stats)), lay.log("link"), batch=True, group_nice=not self.opts.lockstep)
         self.children["link"] = link
         link.start()
         deadline = time.monotonic() + START_TIMEOUT_S

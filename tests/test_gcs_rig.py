@@ -339,3 +339,24 @@ def _rows(frame: str) -> set[int]:
         if m:
             rows.add(int(m.group(1)))
     return rows
+
+
+def _autogroup_nice(pid: int) -> int | None:
+    """The nice value of a process's autogroup (None on a kernel without autogroups)."""
+    try:
+        text = Path(f"/proc/{pid}/autogroup").read_text()
+    except OSError:
+        return None
+    return int(text.split("nice")[1])
+
+
+def test_in_realtime_the_obcs_and_radio_network_yield_to_the_sim(rig: Rig) -> None:
+    """SCHED_BATCH and nice 10, for the process and for its session's scheduling group (the
+    nice that weighs against the sim, in another session); the sim keeps the defaults."""
+    pids = json.loads((rig.out / "endpoints.json").read_text())["pids"]
+    assert {"sim", "link", "obc-1", "obc-2", "obc-3"} <= set(pids)
+    for name, pid in pids.items():
+        yields = name == "link" or name.startswith("obc-")
+        assert os.sched_getscheduler(pid) == (os.SCHED_BATCH if yields else os.SCHED_OTHER), name
+        assert os.getpriority(os.PRIO_PROCESS, pid) == (10 if yields else 0), name
+        assert _autogroup_nice(pid) in ((10 if yields else 0), None), name

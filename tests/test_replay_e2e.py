@@ -15,7 +15,6 @@ import pytest
 from gcs_rig import Client, Rig, gcs, param_events
 from sitl_util import assert_no_process_left, produced, scenario_copy, swarm
 
-from link import fastmav, hil
 from link import frames as xbee
 from obc import journal
 from obc.journal import Channel, Kind
@@ -72,29 +71,15 @@ def differing_paths(a: Any, b: Any, path: str = "") -> list[str]:
     return [] if a == b else [path]
 
 
-def content(datagram: bytes, skip_radio_rx: bool = True) -> list[tuple[int, bytes]]:
-    """(message id, payload) of each packet, without the header's sequence number and CRC, and
-    without the RADIO_RX sync count."""
-    out = []
-    for pkt in fastmav.packets(datagram):
-        payload = bytes(pkt[10:10 + pkt[1]])
-        if skip_radio_rx and fastmav.message_id(pkt) == hil.MSG_ID_NAMED_VALUE_INT and \
-                hil.RADIO_RX_NAME in payload:
-            continue
-        out.append((fastmav.message_id(pkt), payload))
-    return out
-
-
-def tlog(path: Path) -> list[tuple[int, int, bytes]]:
-    """(time since the first record in us, message id, payload) of a tlog, RADIO_RX left out."""
+def tlog(path: Path) -> list[tuple[int, bytes]]:
+    """(time since the first record in us, packet) of each record of a tlog."""
     data = path.read_bytes()
     out, pos, t0 = [], 0, None
     while pos < len(data):
         stamp = int.from_bytes(data[pos:pos + 8], "big")
         length = 12 + data[pos + 9] + (13 if data[pos + 10] & 1 else 0)
-        packet = data[pos + 8:pos + 8 + length]
         t0 = stamp if t0 is None else t0
-        out += [(stamp - t0, mid, body) for mid, body in content(packet)]
+        out.append((stamp - t0, data[pos + 8:pos + 8 + length]))
         pos += 8 + length
     return out
 
@@ -104,37 +89,19 @@ def test_two_lockstep_runs_of_one_scenario_are_the_same(twin_runs: tuple[Path, P
 
     Identical, byte for byte: truth.csv; every OBC journal's header, OUTPUT records and core
     EVENT records (so every actuator command, radio broadcast, telemetry packet and mode change,
-    at the same sim time), and the drop counters of the exit records; the sim's sensor packets
-    to each OBC and the OBCs' answers (payloads, in order, at the same sim time); the radio
-    frames each OBC read, in order, but for their RSSI byte (below); summary.json and the
-    other JSON files except for:
+    at the same sim time), and the drop counters of the exit records; every datagram the sim
+    sent each OBC (sequence numbers, CRCs and RADIO_RX sync counts included) and the byte
+    stream each OBC read from its radio (RSSI included: each transmission went on air at the
+    same link time), in order; each tlog but for a constant offset of its time stamps
+    (wall-clock epoch at the sim's start + sim time); summary.json and the other JSON files
+    except for wall-clock durations and speeds (run wall_time_s, sim wall_s and rtf, the radio
+    network's wall_time_s), process ids, the wall-clock stamps of supervision events, and the
+    OBCs' exit statistics (wall-clock-dependent counts such as radio sync timeouts).
 
-    * wall-clock durations and speeds (run wall_time_s, sim wall_s and rtf, the radio
-      network's wall_time_s), process ids, and the wall-clock stamps of supervision events;
-    * tlog timestamps: wall-clock epoch at the sim's start + sim time, so they differ by a
-      constant (compared here relative to the first record);
-    * MAVLink sequence numbers (and so CRCs) of the sim's packets, and the frames that carry
-      a RADIO_RX sync count: see below;
-    * the OBCs' exit statistics (wall-clock-dependent counts such as radio sync timeouts).
-
-    Not deterministic: the link time at which the radio network stamps an OBC's
-    transmission. In lockstep the sim sends FEED k and at once frame k (it does not wait for
-    the FEED's ACK), so an OBC may already have answered frame k and written that frame's
-    radio bytes before the radio network has handled FEED k. link/emulator.py then reads them
-    early: its main loop reads any readable port at the current link time (frame k-1's until
-    FEED k is handled), and its lockstep read (`_sync_reads`) reads each OBC's port up to the
-    RADIO_TX count and then drains whatever else is already there, at frame k-1's time too.
-    Such a transmission goes on air one frame early, depending on scheduling: its reception
-    lands one frame earlier (RADIO_RX counts, hence the sim's datagrams and the journals' INPUT
-    records, differ on those frames) with the RSSI of the positions one frame earlier (one dBm
-    off, now and then). Reading only up to the RADIO_TX counts in lockstep (not registering
-    the UAVs' ports in the main loop then) makes the journals identical byte for byte; that was
-    checked with a patched copy. The OBC side of the race (reading radio bytes as soon as they
-    arrive, not on the frame their RADIO_RX count assigns them to) is closed: in lockstep
-    obc/process.py reads exactly the RADIO_RX count. In this configuration no output changes
-    (broadcasts are slotted away from the 1 Hz pursuit updates, and neighbour estimates use
-    the sender's time stamp), but it could (a broadcast that lands just before or after a
-    pursuit update, radio latency settings, ground-station requests over the radio).
+    What makes radio delivery reproducible: in lockstep each OBC reads exactly the RADIO_RX
+    count of its frame from its radio, and the radio network reads each OBC's port only when
+    a FEED asks, up to that OBC's RADIO_TX count (link/emulator.py, `_sync_reads`), so a
+    transmission is stamped with the frame it was written in whatever the scheduling.
     """
     a, b = twin_runs
     for run in twin_runs:
@@ -153,18 +120,11 @@ def test_two_lockstep_runs_of_one_scenario_are_the_same(twin_runs: tuple[Path, P
         ja, jb = (journal.read(r / "journal" / f"uav-{uav}.journal") for r in (a, b))
         assert ja.header == jb.header
         assert produced(ja) == produced(jb), f"UAV {uav}: outputs or events differ"
-        for channel in (Channel.SIM,):
-            sa, sb = (inputs(j, channel) for j in (ja, jb))
-            assert [content(x) for x in sa] == [content(x) for x in sb]
-        assert radio_frames(ja) == radio_frames(jb)
+        assert inputs(ja, Channel.SIM) == inputs(jb, Channel.SIM)
+        ra, rb = (b"".join(inputs(j, Channel.RADIO)) for j in (ja, jb))
+        assert len(xbee.FrameParser(1).feed(ra)) > DURATION_S and ra == rb  # 1 Hz broadcasts
         ta, tb = (tlog(r / "tlog" / f"uav-{uav}.tlog") for r in (a, b))
         assert len(ta) > 2 * FRAMES and ta == tb  # sensor frames, answers, GPS, ...
-
-
-def radio_frames(j: journal.Journal) -> list[bytes]:
-    """The API frames an OBC read from its radio, in order, with their RSSI byte left out."""
-    frames = xbee.FrameParser(1).feed(b"".join(inputs(j, Channel.RADIO)))
-    return [f.data[:9] + f.data[10:] if f.data[0] == xbee.RX64 else f.data for f in frames]
 
 
 def inputs(j: journal.Journal, channel: Channel) -> list[bytes]:
