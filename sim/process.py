@@ -479,7 +479,8 @@ class SimProcess:
         if now - self._last_status >= 1.0 / self.cfg.status_rate_hz:
             self._last_status = now
             wall = now - self._wall0
-            self._status(rtf=(self.time_us * 1e-6) / wall if wall > 0 else 0.0,
+            extra = {} if self.cfg.lockstep else {"missed": self.counters["missed_frames"]}
+            self._status(rtf=(self.time_us * 1e-6) / wall if wall > 0 else 0.0, **extra,
                          pos=[[round(float(e), 2), round(float(n), 2)] for e, n in
                               zip(truth.east_m, truth.north_m, strict=True)])
 

@@ -473,7 +473,8 @@ class Supervisor:
                 f"{self.scn.name}: t = {st.get('t', 0.0):7.1f} / {duration:g} s   "
                 f"RTF {st.get('rtf', 0.0):5.1f}x   settled: "
                 f"{'yes' if self.settled_now() else 'no '}"
-                + (f"   absent: {absent}" if absent else ""))
+                + (f"   absent: {absent}" if absent else "")
+                + (f"   frames missed: {st['missed']}" if st.get("missed") else ""))
 
     def _given_up_names(self) -> set[str]:
         return {e["process"] for e in self.events if e["event"] == "given-up"}

@@ -101,6 +101,24 @@ def test_realtime_run_settles_to_the_same_formation(tmp_path):
     assert 38 < s["sim"]["wall_s"] < 60
 
 
+def test_realtime_faster_than_the_machine_can_says_so_and_still_completes(tmp_path):
+    """x500: a 20 ms frame every 0.04 ms of wall time, more than any machine keeps up with."""
+    scn = scenario_copy(tmp_path, "paper-fig6-three")
+    out = tmp_path / "run"
+    proc = swarm("run", str(scn), "--out", str(out), "--quiet", "--realtime", "--speed", "500",
+                 "--duration", "20", timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert_no_process_left(out)
+    sim = json.loads((out / "summary.json").read_text())["sim"]
+    missed = sim["counters"]["missed_frames"]
+    assert 0 < missed <= sim["counters"]["frames"] == 1000
+    warning = [line for line in proc.stderr.splitlines() if "did not keep up" in line]
+    assert warning == [f"swarm run: warning: realtime x500 did not keep up: {missed} of 1000 "
+                       "frames went out more than a frame period late (p99 "
+                       f"{sim['lateness_ms']['p99']:.1f} ms, max {sim['lateness_ms']['max']:.1f} "
+                       "ms); try fewer UAVs, a lower --speed or --lockstep"]
+
+
 def _modes(journal_path: Path) -> Counter:
     jr = read_journal(journal_path)
     modes: Counter = Counter()
