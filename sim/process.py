@@ -136,6 +136,7 @@ class SimProcess:
         self.tx_bytes = [feed.TX_BYTES_UNKNOWN] * cfg.n  # RADIO_TX reported by each OBC
         self.rx_bytes: list[int | None] = [None] * cfg.n  # the link's ACK counts
         self.rx_sent: list[int | None] = [None] * cfg.n  # last RADIO_RX told to each OBC
+        self.answered_us = [-1] * cfg.n  # frame time of the answer whose command each UAV holds
         self.ack_pending = False
         self.link_absent = False
         self.ahead: Ahead | None = None  # lockstep: the next frame, while this one is collected
@@ -299,13 +300,18 @@ class SimProcess:
         if act is None:
             return
         time_usec, _, controls = act
-        if not self.fleet.apply_controls(i, controls):
-            self.counters["bad_controls"] += 1  # an answer all the same: its last command holds
         if i in self.absent:
             self.absent.discard(i)
             self.absent_events.append({"t": self.time_us * 1e-6, "uav": sysid,
                                        "event": "answering"})
             self._status(event={"uav": sysid, "event": "answering"})
+        if time_usec < self.answered_us[i]:
+            # overtaken by the answer to a later frame: the newer command stays
+            self.counters["late_answers"] += 1
+            return
+        self.answered_us[i] = min(time_usec, self.time_us)  # no frame after ours: a bad stamp
+        if not self.fleet.apply_controls(i, controls):
+            self.counters["bad_controls"] += 1  # an answer all the same: its last command holds
         if self.cfg.lockstep:
             on_time = time_usec == self.time_us
         else:  # the answer to frame k acts from t_k+1: late once the sim integrated past that

@@ -5,8 +5,9 @@ log readable up to its last complete record, and `swarm report` and `swarm repla
 What a SIGKILL loses (none of it is a partial record; each writer hands whole records to the
 kernel with one write): the journals, what the OBC gathered since its last flush (every
 JOURNAL_FLUSH_S of wall time, obc/process.py); the tlogs and truth.csv, what the sim gathered
-since its last flush (every 0.2 s of wall time, sim/process.py; at a lockstep speed of 10x
-real time that is up to 2 s of sim time); the files written only at a clean exit:
+since its last flush (every 0.2 s of wall time, sim/process.py); in sim time that is those
+wall times times the run's speed (at 40x real time, 2 s and 8 s); the files written only at a
+clean exit:
 link-stats.json (the radio network's counters: it writes them on exit or SIGUSR1),
 sim-result.json and run.json (the launcher's, at the end of the run), and each OBC's exit
 record (its I/O statistics and drop counters).
@@ -26,9 +27,10 @@ from sitl_util import assert_no_process_left, pid_alive, scenario_copy, swarm
 
 from obc import journal
 from obc.journal import Channel, Kind
+from obc.process import JOURNAL_FLUSH_S
 from swarm.trajectory import read_truth
 
-KILL_AT_S = 12.0
+KILL_AT_S = 40.0  # long enough to see truth.csv grow a few times (its speed, below)
 
 
 def tlog_records(path: Path) -> tuple[int, int]:
@@ -44,13 +46,31 @@ def tlog_records(path: Path) -> tuple[int, int]:
     return records, len(data) - pos
 
 
+def fly_to(rig: Rig, t_s: float, timeout_s: float = 120.0) -> float:
+    """Wait until the run's sim time reaches `t_s`; return its speed (sim s per wall s), from
+    the moments truth.csv grew (the sim flushes it every 0.2 s of wall time)."""
+    grew: list[tuple[float, float]] = []
+    deadline = time.monotonic() + timeout_s
+    last = rig.sim_time()
+    while last < t_s:
+        assert rig.proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.002)
+        now = rig.sim_time()
+        if now != last:
+            grew.append((time.monotonic(), now))
+            last = now
+    assert len(grew) >= 3, grew
+    (w0, s0), (w1, s1) = grew[0], grew[-1]
+    return (s1 - s0) / (w1 - w0)
+
+
 def test_sigkill_of_the_whole_run_leaves_readable_logs(tmp_path: Path) -> None:
     scn = scenario_copy(tmp_path, "paper-fig6-three", duration=1000)
     rig = Rig(scn, tmp_path / "run", "--lockstep")
     run = rig.out
     try:
         ends = rig.wait_started()
-        rig.wait_sim_time(KILL_AT_S)
+        speed = fly_to(rig, KILL_AT_S)
         pids = [pid for pid in ends["pids"].values() if pid] + [rig.proc.pid]
         for pid in pids:  # children first, the launcher last: nobody gets to clean up
             os.kill(pid, signal.SIGKILL)
@@ -77,7 +97,10 @@ def test_sigkill_of_the_whole_run_leaves_readable_logs(tmp_path: Path) -> None:
             "event"] != "exit"  # killed: no exit record
         last_frame = max(r.time_us for r in j.records
                          if r.kind == Kind.OUTPUT and r.channel == Channel.SIM) * 1e-6
-        assert last_frame >= t_truth - 1.0, (uav, last_frame, t_truth)
+        # the journal's last flush was at most JOURNAL_FLUSH_S of wall time before the kill
+        # (the speed measured over 40 s of flight, give or take 25 %), truth.csv's at most 0.2 s
+        assert last_frame >= t_truth - 1.25 * speed * JOURNAL_FLUSH_S - 0.1, \
+            (uav, last_frame, t_truth, speed)
 
         tlog = run / "tlog" / f"uav-{uav}.tlog"
         records, tail = tlog_records(tlog)

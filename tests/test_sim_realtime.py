@@ -7,7 +7,8 @@ answers each UAV's HIL_SENSOR itself:
   UAV 2 answers each frame 5 ms after it heard it, and its command shows in the (noise-free)
   gyro two frames after the frame it answered, and not one frame after;
 * an answer that comes after the next frame was sent and integrated is late: UAV 3 holds its
-  answer to one frame for 100 ms, and that is the run's only late answer.
+  answer to one frame for 100 ms, and that is the run's only late answer; it commands the
+  opposite turn, and never acts, since answers to later frames came before it.
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def test_answers_before_the_next_deadline_act_from_it_and_later_ones_are_late(
     def answer(uav: int, t_us: int) -> None:
         controls = [0.0] * hil.N_CONTROLS
         if t_us >= COMMAND_FROM_US:
-            controls[hil.CH_TURN_RATE] = TURN_CMD
+            controls[hil.CH_TURN_RATE] = -TURN_CMD if (uav, t_us) == (3, HOLD_AT_US) else TURN_CMD
         socks[uav - 1].sendto(fastmav.pack_actuators(
             codecs[uav - 1], t_us, controls, hil.ACTUATOR_MODE, 0), sim_addr)
 
@@ -99,8 +100,9 @@ def test_answers_before_the_next_deadline_act_from_it_and_later_ones_are_late(
     times = sorted(gyro_z[2])
     assert times == list(range(0, times[-1] + 1, FRAME_US)) and times[-1] >= 700_000
     omega = TURN_CMD * hil.TURN_RATE_FULL_SCALE_RADPS
-    g = gyro_z[2]
-    assert all(g[t] == 0.0 for t in times if t <= COMMAND_FROM_US + FRAME_US)
-    for t in times:
-        if t >= COMMAND_FROM_US + 2 * FRAME_US:
-            assert g[t] == pytest.approx(-omega, rel=1e-6), t
+    for uav in (2, 3):
+        g = gyro_z[uav]
+        assert all(g[t] == 0.0 for t in times if t <= COMMAND_FROM_US + FRAME_US)
+        for t in times:
+            if t >= COMMAND_FROM_US + 2 * FRAME_US:
+                assert g[t] == pytest.approx(-omega, rel=1e-6), (uav, t)
