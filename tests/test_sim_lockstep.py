@@ -16,19 +16,14 @@ it sees exactly when frames go out and what the sensors say. Three properties:
 
 from __future__ import annotations
 
-import json
-import select
-import socket
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-import yaml
-from sitl_util import ROOT, scenario_copy
+from hand_obcs import hand_obcs
+from sitl_util import scenario_copy
 
-from link import fastmav, hil
+from link import hil
 
 FRAME_US = 20_000  # sim.imu_rate_hz 50
 COMMAND_FROM_US = 500_000  # answers from this frame on command the turn rate below
@@ -40,65 +35,35 @@ NAN_AT_US = 900_000  # UAV 2 answers this frame with a NaN turn rate
 
 def test_next_frame_goes_ahead_and_answers_act_one_frame_later(tmp_path: Path) -> None:
     path = scenario_copy(tmp_path, "paper-fig6-three", **{"sensors.ideal": True})
-    ports = yaml.safe_load(path.read_text())["ports"]
     n = 3
-    socks = []
-    for uav in range(1, n + 1):
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        s.bind(("127.0.0.1", ports["obc_hil_base"] + uav))
-        socks.append(s)
-    codecs = [hil.new_mavlink(uav, hil.OBC_COMPID) for uav in range(1, n + 1)]
-    sim_addr = ("127.0.0.1", ports["sim"])
-    sim = subprocess.Popen([sys.executable, "-m", "swarm.cli", "sim", str(path), "--lockstep",
-                            "--no-radio", "--duration", "1.2", "--out", str(tmp_path / "run")],
-                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     gyro_z: dict[int, dict[int, float]] = {uav: {} for uav in range(1, n + 1)}
     heard_at: dict[tuple[int, int], float] = {}  # (uav, frame time) -> wall time received
     answered_at: dict[tuple[int, int], float] = {}
     held: tuple[float, int] | None = None  # (release wall time, frame time) of UAV 3's answer
 
-    def answer(uav: int, t_us: int) -> None:
-        controls = [0.0] * hil.N_CONTROLS
-        if t_us >= COMMAND_FROM_US:
-            controls[hil.CH_TURN_RATE] = TURN_CMD
-        if uav == 2 and t_us == NAN_AT_US:
-            controls[hil.CH_TURN_RATE] = float("nan")
-        socks[uav - 1].sendto(fastmav.pack_actuators(
-            codecs[uav - 1], t_us, controls, hil.ACTUATOR_MODE, hil.ACTUATOR_FLAG_LOCKSTEP),
-            sim_addr)
-        answered_at[(uav, t_us)] = time.monotonic()
+    with hand_obcs(path, n, "--lockstep", "--duration", "1.2",
+                   "--out", str(tmp_path / "run")) as obcs:
 
-    try:
-        deadline = time.monotonic() + 60.0
-        while sim.poll() is None and time.monotonic() < deadline:
+        def answer(uav: int, t_us: int) -> None:
+            turn = TURN_CMD if t_us >= COMMAND_FROM_US else 0.0
+            if uav == 2 and t_us == NAN_AT_US:
+                turn = float("nan")
+            obcs.answer(uav, t_us, turn, hil.ACTUATOR_FLAG_LOCKSTEP)
+            answered_at[(uav, t_us)] = time.monotonic()
+
+        for _ in obcs.running():
             if held is not None and time.monotonic() >= held[0]:
                 answer(3, held[1])
                 held = None
-            ready, _, _ = select.select(socks, [], [], 0.005)
-            for s in ready:
-                uav = socks.index(s) + 1
-                data = s.recv(65536)
-                for pkt in fastmav.packets(data):
-                    if fastmav.message_id(pkt) != fastmav.HIL_SENSOR.msgid:
-                        continue
-                    sensor = fastmav.unpack_hil_sensor(pkt)
-                    assert sensor is not None
-                    t_us = int(sensor.time_usec)
-                    gyro_z[uav][t_us] = sensor.zgyro
-                    heard_at[(uav, t_us)] = time.monotonic()
-                    if uav == 3 and t_us == HOLD_AT_US:
-                        held = (time.monotonic() + HOLD_S, t_us)
-                    else:
-                        answer(uav, t_us)
-        out, err = sim.communicate(timeout=30)
-    finally:
-        if sim.poll() is None:
-            sim.kill()
-            sim.communicate()
-        for s in socks:
-            s.close()
-    assert sim.returncode == 0, err
-    result = json.loads(out.strip().splitlines()[-1])["result"]
+            for uav, sensor in obcs.heard(0.005):
+                t_us = int(sensor.time_usec)
+                gyro_z[uav][t_us] = sensor.zgyro
+                heard_at[(uav, t_us)] = time.monotonic()
+                if uav == 3 and t_us == HOLD_AT_US:
+                    held = (time.monotonic() + HOLD_S, t_us)
+                else:
+                    answer(uav, t_us)
+        result = obcs.result()
     assert result["done"]
     # The NaN command was refused (counted), the frame answered all the same: no timeout,
     # and UAV 2 kept turning at the rate it had (the gyro check below).
