@@ -1,0 +1,85 @@
+"""Monte Carlo sweeps: many runs over starts, gains, wind and radio loss, on Dask.
+
+    swarm sweep SWEEP.yaml [--out DIR] [--workers N] [--scheduler tcp://HOST:8786] [--resume]
+    swarm sweep rerun SWEEP_DIR RUN_ID [--out DIR]
+
+The first flies every run of the sweep file (this machine's cores through a Dask LocalCluster,
+or the Dask cluster at --scheduler), appending each finished run's row to DIR/runs.csv, and ends
+with cells.json, summary.md, the plots and the per-cell table. The second turns one row into an
+ordinary run directory (logs, journals, plots) and checks that it reproduces the row.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from swarm.errors import UsageError
+from swarm.progress import ProgressLine
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("sweep", help="a sweep YAML file, or `rerun` followed by SWEEP_DIR RUN_ID")
+    p.add_argument("rest", nargs="*", help=argparse.SUPPRESS)
+    p.add_argument("--out", type=Path, help="sweep directory (default runs/sweep-NAME-TIME); "
+                   "for rerun, the run directory")
+    p.add_argument("--workers", type=int, help="local Dask workers (default: every core)")
+    p.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://HOST:8786")
+    p.add_argument("--resume", action="store_true",
+                   help="fly only the runs missing from --out's runs.csv")
+    p.add_argument("--batch", type=int, help="unicycle runs flown together per task")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.sweep == "rerun":
+        return _rerun(args)
+    if args.rest:
+        raise UsageError(f"unexpected arguments {' '.join(args.rest)!r} after the sweep file")
+    from swarm.sweep import engine, results
+    from swarm.sweep import spec as spec_mod
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be at least 1")
+    if args.batch is not None and args.batch < 1:
+        raise UsageError(f"--batch {args.batch}: must be at least 1")
+    if args.workers is not None and args.scheduler is not None:
+        raise UsageError("--workers is for the local cluster; the --scheduler's cluster has "
+                         "its own workers")
+    if args.resume and args.out is None:
+        raise UsageError("--resume needs --out: the sweep directory to complete")
+    spec = spec_mod.load(args.sweep)
+    out = args.out or Path("runs") / f"sweep-{spec.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    line = ProgressLine(enabled=False if args.quiet else None)
+    started = time.perf_counter()
+    rows = engine.execute(spec, out, workers=args.workers, scheduler=args.scheduler,
+                          resume=args.resume, batch=args.batch, show=line.show)
+    wall = time.perf_counter() - started
+    line.done()
+    stats = results.write(out, spec, rows, wall)
+    print(results.table(stats))
+    failed = sum(1 for r in rows.values() if r.get("error"))
+    print(f"{len(rows)} runs ({failed} failed) in {wall:.1f} s of wall time; sweep directory: "
+          f"{out}")
+    return 0
+
+
+def _rerun(args: argparse.Namespace) -> int:
+    if len(args.rest) != 2:
+        raise UsageError("usage: swarm sweep rerun SWEEP_DIR RUN_ID [--out DIR]")
+    from swarm.sweep.rerun import rerun
+
+    sweep_dir, rid = Path(args.rest[0]), args.rest[1]
+    result = rerun(sweep_dir, rid, args.out)
+    diffs = result.differences()
+    print(f"{rid}: run directory {result.out}")
+    if result.recorded is None:
+        print(f"{rid}: not yet in {sweep_dir / 'runs.csv'}: nothing to compare")
+        return 0
+    if diffs:
+        print(f"{rid}: DIFFERS from the sweep's row: " + "; ".join(diffs))
+        return 1
+    print(f"{rid}: reproduces the sweep's row (d = {result.row['d']}, settled: "
+          f"{result.row['settled']}, settling time {result.row['settling_time_s']} s)")
+    return 0

@@ -1,0 +1,87 @@
+"""What a sweep keeps of one run: the row of ``runs.csv``.
+
+The formation figures come from :func:`swarm.report.analyse` (the same analysis as every
+``summary.json``); the closest approach of two UAVs and the share of time in a fallback mode
+are computed here, from the trajectory.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from swarm.scenario import Scenario
+from swarm.trajectory import Trajectory
+
+METRIC_COLUMNS = ("d", "settled", "settling_time_s", "sep_error_deg", "radius_error_m",
+                  "radius_m", "analytic_radius_m", "min_distance_m", "min_distance_time_s",
+                  "fallback_share")
+
+
+def closest_approach(time_s: np.ndarray, east_m: np.ndarray, north_m: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest distance between any two UAVs over the samples (m), and when (s).
+
+    `east_m`, `north_m` are (T, n) for one run or (T, runs, n) for many; the results are then
+    arrays of shape () or (runs,). Squared distances are compared, one square root at the end.
+    """
+    n = east_m.shape[-1]
+    best = np.full(east_m.shape[1:-1], np.inf)
+    when = np.zeros(east_m.shape[1:-1], dtype=int)
+    for i in range(n):
+        for j in range(i + 1, n):
+            d2 = (east_m[..., i] - east_m[..., j]) ** 2 + (north_m[..., i] - north_m[..., j]) ** 2
+            t = np.argmin(d2, axis=0)
+            v = np.take_along_axis(d2, t[None, ...], axis=0)[0] if d2.ndim > 1 else d2[t]
+            closer = v < best
+            best = np.where(closer, v, best)
+            when = np.where(closer, t, when)
+    return np.sqrt(best), time_s[when] - time_s[0]
+
+
+def metrics(summary: dict[str, Any], closest: tuple[float, float],
+            fallback_share: float | None) -> dict[str, Any]:
+    """The row's formation columns from a summary's `analytic` and `measured` blocks."""
+    meas = summary["measured"]
+    ana = summary.get("analytic")
+    sep_err = meas.get("separation_error_deg")
+    rad_err = meas.get("radius_error_m")
+    return {
+        "d": int(meas["d"]),
+        "settled": bool(meas["settled"]),
+        "settling_time_s": meas["settling_time_s"],
+        "sep_error_deg": None if sep_err is None else float(max(sep_err)),
+        "radius_error_m": None if rad_err is None else float(max(abs(x) for x in rad_err)),
+        "radius_m": float(np.mean(meas["radius_m"])),
+        "analytic_radius_m": None if ana is None else float(ana["radius_m"]),
+        "min_distance_m": float(closest[0]),
+        "min_distance_time_s": float(closest[1]),
+        "fallback_share": fallback_share,
+    }
+
+
+def blind_share(scn: Scenario, traj: Trajectory) -> float:
+    """Unicycle level: the share of agent-samples without the target (the paper's blind mode,
+    rho = 1): agents that never see it, and any beyond the vision range."""
+    sees = np.broadcast_to(np.asarray(scn.agents.sees_target), traj.east_m.shape)
+    if scn.sim.vision_range_m is not None:
+        tx, ty = scn.target_en_m
+        near = np.hypot(traj.east_m - tx, traj.north_m - ty) <= scn.sim.vision_range_m
+        sees = sees & near
+    return float(1.0 - sees.mean())
+
+
+def unicycle_metrics(scn: Scenario, traj: Trajectory, analysis: dict[str, Any]
+                     ) -> dict[str, Any]:
+    """The row of a unicycle-level run (the fast path and `swarm simulate` alike)."""
+    return metrics(analysis, closest_approach(traj.time_s, traj.east_m, traj.north_m),
+                   blind_share(scn, traj))
+
+
+def fallback_share_of(summary: dict[str, Any]) -> float | None:
+    """The share of UAV-time in a fallback mode, from a rig run's summary (per-UAV shares)."""
+    shares = summary.get("measured", {}).get("fallback_share")
+    if not isinstance(shares, list) or not shares:
+        return None
+    return float(np.mean([float(x) for x in shares]))

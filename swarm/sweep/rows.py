@@ -1,0 +1,109 @@
+"""``runs.csv``: one row per finished run, appended durably as runs finish.
+
+Each row is written as one line and flushed to disk (``fsync``) before the sweep counts the run
+done, so a crash, a Ctrl-C or a lost scheduler loses no finished run; a line torn by a kill is
+dropped on reading (and cut off before the next append). Values are JSON (numbers, true/false,
+lists; an empty field is null), so other tools read them with any CSV reader and ``json.loads``.
+At the end of a sweep the file is rewritten sorted by run id, so an interrupted and resumed
+sweep ends with the same file order as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from swarm.sweep.metrics import METRIC_COLUMNS
+
+KEY_COLUMNS = ("run_id", "cell", "index", "seed")
+META_COLUMNS = ("wall_s", "worker", "error")
+# Columns that depend on where and when a run was flown, not on the run itself.
+CIRCUMSTANTIAL = ("wall_s", "worker")
+
+
+def columns(varied_paths: Sequence[str]) -> list[str]:
+    return [*KEY_COLUMNS, *varied_paths, "initial", *METRIC_COLUMNS, *META_COLUMNS]
+
+
+def encode(row: dict[str, Any], cols: Sequence[str]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(
+        [_encode_value(c, row.get(c)) for c in cols])
+    return buf.getvalue()
+
+
+def _encode_value(col: str, value: Any) -> str:
+    if value is None:
+        return ""
+    if col in ("run_id", "cell", "worker", "error"):
+        return str(value)
+    return json.dumps(value)
+
+
+def _decode_value(col: str, text: str) -> Any:
+    if text == "":
+        return None
+    if col in ("run_id", "cell", "worker", "error"):
+        return text
+    return json.loads(text)
+
+
+class RowLog:
+    """The rows of one sweep directory."""
+
+    def __init__(self, path: Path, cols: Sequence[str]) -> None:
+        self.path = path
+        self.cols = list(cols)
+
+    def read(self) -> dict[str, dict[str, Any]]:
+        """Every complete row, by run id (a torn last line is cut off the file)."""
+        if not self.path.exists():
+            return {}
+        data = self.path.read_bytes()
+        end = data.rfind(b"\n") + 1
+        if end < len(data):
+            with open(self.path, "r+b") as f:
+                f.truncate(end)
+            data = data[:end]
+        lines = data.decode("utf-8").splitlines()
+        if not lines:
+            return {}
+        header = next(csv.reader([lines[0]]))
+        if header != self.cols:
+            raise ValueError(f"{self.path}: its columns are not this sweep's "
+                             f"({', '.join(header)})")
+        out = {}
+        for values in csv.reader(lines[1:]):
+            if len(values) != len(self.cols):
+                continue
+            try:
+                row = {c: _decode_value(c, v) for c, v in zip(self.cols, values, strict=True)}
+            except ValueError:
+                continue
+            out[row["run_id"]] = row
+        return out
+
+    def append(self, rows: Iterable[dict[str, Any]]) -> None:
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        text = "".join(encode(r, self.cols) for r in rows)
+        with open(self.path, "a", encoding="utf-8") as f:
+            if new:
+                f.write(",".join(self.cols) + "\n")
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+
+    def rewrite_sorted(self, rows: dict[str, dict[str, Any]]) -> None:
+        tmp = self.path.with_suffix(".csv.tmp")
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(",".join(self.cols) + "\n")
+            for rid in sorted(rows):
+                f.write(encode(rows[rid], self.cols))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.path)

@@ -1,0 +1,142 @@
+"""Sweep files: cells, derived seeds and draws; every bad file stops before anything runs with one
+line naming the file, the field, the value and what is allowed (exit 2, no traceback)."""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from swarm import cli
+from swarm.schema import ConfigError
+from swarm.sweep import spec as spec_mod
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = {
+    "name": "basin",
+    "base": str(ROOT / "scenarios" / "paper-fig6-three.yaml"),
+    "level": "unicycle",
+    "seed": 3,
+    "runs": 4,
+    "vary": {"agents.initial": {"random": {"half_width": 300}}, "agents.k": [0.1, 0.2]},
+}
+
+
+def sweep(**changes: object) -> dict:
+    data = copy.deepcopy(BASE)
+    for key, value in changes.items():
+        if value is None:
+            data.pop(key)
+        else:
+            data[key] = value
+    return data
+
+
+def test_cells_are_the_grid_crossed_with_explicit_cells_and_seeds_are_keyed_by_cell():
+    s = spec_mod.from_mapping(sweep(vary={"agents.k": [0.1, 0.2], "agents.speed": [12, 15]},
+                                    cells=[{"agents.sees_target": "all"},
+                                           {"agents.sees_target": [1, 3]}]))
+    cells = s.cells()
+    assert [c.id for c in cells] == [f"c{i:02d}" for i in range(8)]
+    assert dict(cells[5].values) == {"agents.k": 0.2, "agents.speed": 12,
+                                     "agents.sees_target": [1, 3]}
+    run = s.run(cells[5], 2)
+    assert run.scenario.agents.k == 0.2 and run.scenario.agents.speed_mps == 12
+    assert run.scenario.agents.sees_target == (True, False, True)
+    # The seed of a run depends on its cell's values and index, not on the cell's place: a
+    # sweep with the axes written in another order flies the same runs.
+    other = spec_mod.from_mapping(sweep(vary={"agents.speed": [15, 12], "agents.k": [0.2, 0.1]},
+                                        cells=[{"agents.sees_target": [1, 3]},
+                                               {"agents.sees_target": "all"}]))
+    twin = next(c for c in other.cells() if dict(c.values) == dict(cells[5].values))
+    assert other.run(twin, 2).seed == run.seed
+    assert len({s.run(c, i).seed for c in cells for i in range(4)}) == 32
+
+
+def test_draws_are_per_run_reproducible_and_within_bounds():
+    s = spec_mod.from_mapping(sweep(vary={"agents.initial": {"random": {"half_width": 250}},
+                                          "agents.rho": {"uniform": [0.05, 0.95]},
+                                          "agents.n": [3, 5]}, runs=20))
+    for cell in s.cells():
+        n = dict(cell.values)["agents.n"]
+        runs = s.runs_of(cell)
+        rhos = np.array([r.scenario.agents.rho for r in runs])
+        assert rhos.shape == (20, n) and rhos.min() >= 0.05 and rhos.max() <= 0.95
+        starts = np.array([r.scenario.initial_states() for r in runs])
+        assert np.abs(starts[:, :, :2]).max() <= 250
+        assert len({tuple(r.scenario.agents.rho) for r in runs}) == 20
+        again = s.run(cell, 7)
+        assert again.scenario.to_dict() == runs[7].scenario.to_dict() and again.seed == runs[7].seed
+
+
+def test_resolved_sweep_reloads_to_the_same_runs(tmp_path):
+    s = spec_mod.from_mapping(sweep(), "x.yaml", ROOT)
+    spec_mod.write_resolved(s, tmp_path / "sweep.yaml")
+    again = spec_mod.load(tmp_path / "sweep.yaml")
+    assert again.to_dict() == s.to_dict()
+    assert again.find("c01-00003").scenario.to_dict() == s.find("c01-00003").scenario.to_dict()
+
+
+# (change to the sweep file, field named in the message, words of the message)
+BAD = [
+    ({"vary": {"agents.rhoo": [0.1, 0.2]}}, "agents.rhoo", "unknown key"),
+    ({"vary": {"agents.k": []}}, "vary.agents.k", "a non-empty list"),
+    ({"vary": {"agents.k": "fast"}}, "vary.agents.k", "a non-empty list of values"),
+    ({"vary": {"agents.k": [0.1, -0.2]}}, "agents.k", "a number in (0, inf]"),
+    ({"vary": {"agents.rho": {"uniform": [0.05, 1.5]}}}, "agents.rho[0]", "(0, 1]"),
+    ({"vary": {"agents.rho": {"uniform": [0.5]}}}, "vary.agents.rho.uniform", "[lo, hi]"),
+    ({"vary": {"agents.k": {"random": {"half_width": 3}}}}, "vary.agents.k",
+     "only for agents.initial"),
+    ({"vary": {"link.loss_probability": [0, 0.1]}}, "vary.link.loss_probability",
+     "need level: rig"),
+    ({"vary": {"agents.n": [3, 5]}}, "vary.agents.n", "drawn agents.rho"),
+    ({"vary": {"agents.k.x": [1]}}, "agents.k.x", "a path into a mapping"),
+    ({"runs": 0}, "runs", "an integer in [1, inf]"),
+    ({"level": "hardware"}, "level", "one of 'unicycle', 'rig'"),
+    ({"base": "nowhere.yaml"}, "base", "a readable scenario file"),
+    ({"base": None}, "base", "this required field"),
+    ({"cells": [{"agents.k": 0.1}, {"agents.k": 0.1}]}, "cells[1]", "different from the"),
+    ({"frobnicate": 1}, "frobnicate", "unknown key"),
+]
+
+
+@pytest.mark.parametrize(("change", "field", "words"), BAD)
+def test_bad_sweep_files_name_the_field(change, field, words):
+    with pytest.raises(ConfigError) as err:
+        spec_mod.from_mapping(sweep(**change), "bad.yaml", ROOT)
+    text = str(err.value)
+    assert f"{field}:" in text and words in text, text
+
+
+def test_a_rig_sweep_may_not_vary_ports():
+    with pytest.raises(ConfigError, match="ports.sim"):
+        spec_mod.from_mapping(sweep(level="rig", vary={"ports.sim": [15000, 16000]}))
+
+
+def test_bad_sweep_file_exits_2_with_one_line(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(sweep(vary={"agents.rho": {"uniform": [0.05, 1.5]}})))
+    proc = subprocess.run([sys.executable, "-m", "swarm.cli", "sweep", str(path), "--out",
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert lines[0].startswith(f"swarm sweep: {path} (cell c00")
+    assert "agents.rho[0]: 1.5 is not allowed; expected a number in (0, 1]" in lines[0]
+    assert not (tmp_path / "out").exists()  # nothing ran, nothing was written
+
+
+def test_a_cell_that_would_be_invalid_is_reported_before_any_run(tmp_path, capsys):
+    path = tmp_path / "cells.yaml"
+    path.write_text(yaml.safe_dump(sweep(vary={"agents.k": [0.1, 0.2]},
+                                         cells=[{"agents.sees_target": "all"},
+                                                {"agents.sees_target": [1, 9]}])))
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "cell c01" in err and "agents.sees_target[1]: 9 is not allowed" in err
+    assert not (tmp_path / "out").exists()
