@@ -1,0 +1,219 @@
+"""`swarm sweep` end to end: the fast path against `swarm simulate` run by run, Ctrl-C and
+--resume, a worker killed mid-sweep, and `swarm sweep rerun` of a unicycle row."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from numpy.testing import assert_allclose
+
+from swarm import report
+from swarm.simulate import simulate
+from swarm.sweep import rows
+from swarm.sweep import spec as spec_mod
+from swarm.sweep.metrics import METRIC_COLUMNS, unicycle_metrics
+
+ROOT = Path(__file__).resolve().parents[1]
+# Figs. 6-8's fragile gains: some starts encircle, some do not.
+SMALL = {
+    "name": "fig6-small",
+    "base": str(ROOT / "scenarios" / "paper-fig6-three.yaml"),
+    "level": "unicycle",
+    "seed": 5,
+    "runs": 12,
+    "vary": {"agents.initial": {"random": {"half_width": 300}}, "agents.k": [0.2, 0.25]},
+}
+# Long enough to interrupt: 2 x 30 Table I runs of 1500 s, two runs per task.
+LONG = {
+    "name": "table1-long",
+    "base": str(ROOT / "scenarios" / "paper-table1-d3.yaml"),
+    "level": "unicycle",
+    "seed": 9,
+    "runs": 30,
+    "vary": {"agents.initial": {"random": {"half_width": 300}}, "agents.k": [0.1, 0.12]},
+}
+
+
+def write(tmp: Path, data: dict) -> Path:
+    path = tmp / f"{data['name']}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def swarm(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "swarm.cli", *args], capture_output=True,
+                          text=True, timeout=timeout, cwd=ROOT,
+                          env=dict(os.environ, MPLBACKEND="Agg"))
+
+
+def read_rows(sweep_dir: Path) -> dict[str, dict]:
+    spec = spec_mod.load(sweep_dir / "sweep.yaml")
+    return rows.RowLog(sweep_dir / "runs.csv", rows.columns(spec.varied_paths)).read()
+
+
+def intrinsic(table: dict[str, dict]) -> dict[str, dict]:
+    """The rows without where and when they were flown."""
+    return {rid: {c: v for c, v in r.items() if c not in rows.CIRCUMSTANTIAL}
+            for rid, r in table.items()}
+
+
+def close(a: object, b: object) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=0, abs_tol=1e-6)
+    return a == b
+
+
+def test_fast_path_rows_equal_swarm_simulate_run_by_run(tmp_path):
+    sweep_file = write(tmp_path, SMALL)
+    out = tmp_path / "sweep"
+    proc = swarm("sweep", str(sweep_file), "--out", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    got = read_rows(out)
+    assert sorted(got) == [f"c{c:02d}-{i:05d}" for c in range(2) for i in range(12)]
+    spec = spec_mod.load(out / "sweep.yaml")
+    settled = 0
+    for rid, row in got.items():
+        run = spec.find(rid)
+        scn = run.scenario
+        traj = simulate(scn)
+        a = scn.agents
+        ref = unicycle_metrics(scn, traj, report.analyse(traj, scn.target_en_m, list(a.rho),
+                                                         a.k, a.speed_mps))
+        for col in METRIC_COLUMNS:  # to 1e-6 deg and 1e-6 m, as the issue asks
+            assert close(row[col], ref[col]), (rid, col, row[col], ref[col])
+        assert row["agents.k"] == a.k and row["error"] is None
+        assert_allclose(row["initial"], [[e, n, math.degrees(h)]
+                                         for e, n, h in scn.initial_states()], atol=1e-9)
+        settled += row["settled"]
+    # These gains encircle from some starts only: the sweep must see both outcomes.
+    assert 0 < settled < len(got)
+    cells = json.loads((out / "cells.json").read_text())
+    assert [c["runs"] for c in cells] == [12, 12]
+    assert sum(c["settled"] for c in cells) == settled
+    for f in ("summary.md", "d-distribution.png", "settling-time.png"):
+        assert (out / f).stat().st_size > 0
+
+    # `swarm simulate` of one run's scenario file gives that row's formation.
+    rid = next(r for r, row in got.items() if row["settled"])
+    scn_file = tmp_path / "one.yaml"
+    scn_file.write_text(yaml.safe_dump(spec.find(rid).mapping))
+    sim = swarm("simulate", str(scn_file), "--out", str(tmp_path / "one"), "--quiet")
+    assert sim.returncode == 0, sim.stderr
+    summary = json.loads((tmp_path / "one" / "summary.json").read_text())
+    assert summary["measured"]["d"] == got[rid]["d"]
+    assert close(summary["measured"]["settling_time_s"], got[rid]["settling_time_s"])
+    assert close(max(summary["measured"]["separation_error_deg"]), got[rid]["sep_error_deg"])
+
+    # `swarm sweep rerun` turns the row into a run directory whose summary is the row.
+    again = swarm("sweep", "rerun", str(out), rid, "--out", str(tmp_path / "rerun"))
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert "reproduces the sweep's row" in again.stdout
+    for f in ("truth.csv", "summary.json", "trajectory.png", "scenario.yaml"):
+        assert (tmp_path / "rerun" / f).stat().st_size > 0
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory) -> dict[str, dict]:
+    tmp = tmp_path_factory.mktemp("ref")
+    proc = swarm("sweep", str(write(tmp, LONG)), "--out", str(tmp / "sweep"), "--quiet",
+                 "--batch", "2")
+    assert proc.returncode == 0, proc.stderr
+    return read_rows(tmp / "sweep")
+
+
+def wait_rows(path: Path, at_least: int, proc: subprocess.Popen, timeout_s: float = 300) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if path.exists() and path.read_text().count("\n") > at_least:
+            return
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    raise AssertionError(f"fewer than {at_least} rows in {path} after {timeout_s} s")
+
+
+def test_ctrl_c_then_resume_gives_the_rows_of_an_uninterrupted_sweep(tmp_path, uninterrupted):
+    sweep_file = write(tmp_path, LONG)
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "swarm.cli", "sweep", str(sweep_file), "--out", str(out),
+           "--quiet", "--batch", "2"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        wait_rows(out / "runs.csv", 6, proc)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "--resume" in err and "Traceback" not in err, err
+    partial = read_rows(out)
+    assert 6 <= len(partial) < 60
+    assert intrinsic(partial) == {k: v for k, v in intrinsic(uninterrupted).items()
+                                  if k in partial}
+    # Without --resume the directory is refused; with it only the missing runs fly.
+    refused = swarm("sweep", str(sweep_file), "--out", str(out), "--quiet")
+    assert refused.returncode == 2 and "--resume" in refused.stderr
+    resumed = swarm("sweep", str(sweep_file), "--out", str(out), "--quiet", "--resume",
+                    "--batch", "2")
+    assert resumed.returncode == 0, resumed.stderr
+    final = read_rows(out)
+    assert intrinsic(final) == intrinsic(uninterrupted)
+    # The file is in run-id order, each run once.
+    ids = [line.split(",", 1)[0] for line in (out / "runs.csv").read_text().splitlines()[1:]]
+    assert ids == sorted(uninterrupted)
+
+
+def _start(cmd: list[str], log: Path) -> subprocess.Popen:
+    return subprocess.Popen(cmd, stdout=open(log, "w"), stderr=subprocess.STDOUT,  # noqa: SIM115
+                            start_new_session=True)
+
+
+def test_a_worker_killed_mid_sweep_loses_and_doubles_nothing(tmp_path, uninterrupted):
+    dask = str(Path(sys.executable).parent / "dask")
+    sched_file = tmp_path / "scheduler.json"
+    procs = [_start([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                     "--no-dashboard", "--scheduler-file", str(sched_file)],
+                    tmp_path / "scheduler.log")]
+    try:
+        deadline = time.monotonic() + 60
+        while not sched_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        for i in range(2):
+            procs.append(_start([dask, "worker", address, "--nworkers", "1", "--nthreads", "1",
+                                 "--no-nanny", "--no-dashboard", "--name", f"w{i}"],
+                                tmp_path / f"worker{i}.log"))
+        out = tmp_path / "sweep"
+        sweep = subprocess.Popen(
+            [sys.executable, "-m", "swarm.cli", "sweep", str(write(tmp_path, LONG)), "--out",
+             str(out), "--quiet", "--batch", "2", "--scheduler", address], cwd=ROOT,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        deadline = time.monotonic() + 300
+        while len({r["worker"] for r in read_rows(out).values()}) < 2 if (
+                out / "runs.csv").exists() else True:
+            assert sweep.poll() is None and time.monotonic() < deadline, sweep.communicate()
+            time.sleep(0.05)
+        procs[1].kill()  # SIGKILL: the worker's tasks in flight are lost with it
+        _, err = sweep.communicate(timeout=600)
+        assert sweep.returncode == 0, err
+        final = read_rows(out)
+        assert intrinsic(final) == intrinsic(uninterrupted)
+        ids = [line.split(",", 1)[0] for line in (out / "runs.csv").read_text().splitlines()[1:]]
+        assert len(ids) == len(set(ids)) == 60
+        workers = {r["worker"] for r in final.values()}
+        assert len(workers) == 2  # both flew runs before one was killed
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=30)
