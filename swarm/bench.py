@@ -10,7 +10,10 @@ Sections (each can be run alone):
 * ``realtime``: whole-rig ``--realtime`` runs, N = 7, 30, 50, 100: lateness of the sensor
   frames (p50, p99, max), missed frames, CPU; N = 50 holds for 5 minutes (the target's hold);
 * ``link``: the radio network with 100 radios at channel saturation (:func:`link.bench.bench_link`);
-* ``obc_rss``: resident memory of the OBC processes of a small realtime run, while they fly.
+* ``obc_rss``: resident memory of the OBC processes of a small realtime run, while they fly;
+* ``sweep``: 1000 Table I runs by ``swarm sweep``'s unicycle fast path against ``swarm simulate``
+  once per run, Dask's LocalCluster against a process pool, and a sweep of 20 short 6-DOF rig
+  runs: CPU share and the engine's overhead per run (:mod:`swarm.bench_sweep`).
 
 ``quick`` keeps every key with tiny N and durations (lockstep N = 3, realtime N = 7, a few
 seconds each); the document's ``plan`` says what was measured. Numbers are plain floats; dicts
@@ -35,7 +38,7 @@ from typing import Any
 
 from swarm.bench_rig import LAUNCHER, RigError, RigResult, RigSpec, run_rig
 
-SECTIONS = ("fdm", "jsbsim", "lockstep", "realtime", "link", "obc_rss")
+SECTIONS = ("fdm", "jsbsim", "lockstep", "realtime", "link", "obc_rss", "sweep")
 FDM_N = (1, 7, 30, 100)
 LOCKSTEP_N = (3, 7, 30, 100)
 REALTIME_N = (7, 30, 50, 100)
@@ -68,6 +71,11 @@ class Plan:
     link_s: float
     rss_n: int
     rss_s: float
+    sweep_runs: int = 1000  # unicycle fast-path runs (Table I, 1500 s each)
+    sweep_simulate_runs: int = 5  # the same runs by `swarm simulate`, one process each
+    rig_sweep_runs: int = 20
+    rig_sweep_s: float = 20.0  # simulated seconds of each rig run of the sweep
+    rig_alone_s: float = 60.0  # the run timed alone and as a sweep task
 
 
 def make_plan(quick: bool, ns: Iterable[int] | None = None,
@@ -98,6 +106,9 @@ def make_plan(quick: bool, ns: Iterable[int] | None = None,
         jsbsim_steps=5_000 if quick else 20_000, lockstep=lock, realtime=real,
         link_radios=100, link_s=2.0 if quick else 10.0,
         rss_n=3, rss_s=4.0 if quick else 10.0,
+        sweep_runs=40 if quick else 1000, sweep_simulate_runs=1 if quick else 5,
+        rig_sweep_runs=2 if quick else 20, rig_sweep_s=5.0 if quick else 20.0,
+        rig_alone_s=5.0 if quick else 60.0,
     )
 
 
@@ -232,6 +243,12 @@ def targets(doc: dict[str, Any]) -> list[dict[str, Any]]:
             hold["p99_ms"] < 2.0 and full, "ms")
         add(f"realtime at N=50: no missed frames over {hold['sim_s']:g} s", hold["missed_frames"],
             0.0, hold["missed_frames"] == 0 and full, "frames")
+    sweep = doc.get("sweep")
+    if sweep is not None and sweep.get("runs") == 1000:
+        add("1000 unicycle Table I runs in under 10 s of wall time", sweep["dask_wall_s"],
+            10.0, sweep["dask_wall_s"] < 10.0, "s")
+        add("sweep fast path at least 100x the rate of swarm simulate once per run",
+            sweep["speedup_vs_simulate"], 100.0, sweep["speedup_vs_simulate"] >= 100.0, "x")
     if "obc_rss_mb" in doc:
         add("an OBC process under 60 MB resident", doc["obc_rss_mb"], 60.0,
             doc["obc_rss_mb"] < 60.0, "MB")
@@ -276,7 +293,8 @@ class Suite:
         return {"fdm": {str(n) for n in p.fdm_n}, "jsbsim": {None},
                 "lockstep": {str(n) for n, _ in p.lockstep},
                 "realtime": {str(n) for n, _ in p.realtime},
-                "link": {str(p.link_radios)}, "obc_rss": {str(p.rss_n)}}[section]
+                "link": {str(p.link_radios)}, "obc_rss": {str(p.rss_n)},
+                "sweep": {None}}[section]
 
     def run(self, sections: Iterable[str]) -> dict[str, Any]:
         wanted = [s for s in SECTIONS if s in set(sections)]
@@ -382,6 +400,27 @@ class Suite:
                  "link_rss_mb": res.rss_mb.get("link", 0.0)}
         self.doc["obc_memory"] = entry
         self.report("obc_rss", str(n), entry)
+
+    def _sweep(self, workdir: Path) -> None:
+        from swarm import bench_sweep
+
+        p = self.plan
+        try:
+            res = bench_sweep.unicycle(p.sweep_runs, p.sweep_simulate_runs)
+        except (RuntimeError, OSError, ValueError, subprocess.SubprocessError) as exc:
+            self._error("sweep", None, exc)
+        else:
+            self.doc["sweep"] = res
+            self.doc["sweep_unicycle_runs_per_s"] = res["sweep_unicycle_runs_per_s"]
+            self.doc["simulate_runs_per_s"] = res["simulate_runs_per_s"]
+            self.report("sweep", None, res)
+        try:
+            rig = bench_sweep.rig(p.rig_sweep_runs, p.rig_sweep_s, p.rig_alone_s)
+        except (RuntimeError, OSError, ValueError, subprocess.SubprocessError) as exc:
+            self._error("sweep", "rig", exc)
+            return
+        self.doc["rig_sweep"] = rig
+        self.report("sweep", "rig", rig)
 
     # -- derived figures -------------------------------------------------------------------
     def _derived(self) -> None:

@@ -60,6 +60,22 @@ def row(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> str:
         text = (f"{e['rss_mb_max']:.1f} MB resident (largest of {e['n']} OBCs in flight; mean "
                 f"{e['rss_mb_mean']:.1f}, peak {e['hwm_mb_max']:.1f}); sim "
                 f"{e['sim_rss_mb']:.0f} MB, link {e['link_rss_mb']:.0f} MB")
+    elif section == "sweep" and key is None:
+        e = entry
+        text = (f"{e['runs']} Table I runs in {e['dask_wall_s']:.1f} s on {e['workers']} Dask "
+                f"workers ({e['sweep_unicycle_runs_per_s']:.1f} runs/s; process pool "
+                f"{e['process_pool_wall_s']:.1f} s); swarm simulate once per run "
+                f"{e['simulate_runs_per_s']:.2f} runs/s (x{e['speedup_vs_simulate']:.0f}), "
+                f"simulate() {e['simulate_fn_runs_per_s']:.2f} runs/s "
+                f"(x{e['speedup_vs_simulate_fn']:.0f})")
+    elif section == "sweep":
+        e = entry
+        text = (f"{e['runs']} rig runs of {e['sim_s']:g} s ({e['scenario']}) in "
+                f"{e['wall_s']:.1f} s, CPU {100 * e['cpu_share']:.0f} % of the machine; a "
+                f"{e['alone_sim_s']:g} s run alone {e['alone_wall_s']:.1f} s, as a sweep task "
+                f"{e['as_sweep_task_wall_s']:.1f} s (engine overhead "
+                f"{e['engine_overhead_per_run_s']:+.1f} s per run, "
+                f"{e['engine_overhead_with_startup_s']:+.1f} s with the cluster's start)")
     else:
         text = str(entry)
     return f"{section:<10} {n:>4}  {text}"
@@ -140,6 +156,12 @@ def markdown(doc: dict[str, Any]) -> str:
         om = doc["obc_memory"]
         rows.append(f"| OBC process, resident | {om['rss_mb_max']:.1f} MB (peak "
                     f"{om['hwm_mb_max']:.1f} MB) |")
+    if "sweep" in doc:
+        rows.append("| " + row("sweep", None, doc["sweep"], doc).split("  ", 1)[1].strip()
+                    + " |")
+    if "rig_sweep" in doc:
+        rows.append("| " + row("sweep", "rig", doc["rig_sweep"], doc).split("  ", 1)[1].strip()
+                    + " |")
     if rows:
         out += ["| other | |", "|---|---|", *rows, ""]
     tg = doc.get("targets")
@@ -226,6 +248,10 @@ def rows(doc: dict[str, Any]) -> list[str]:
         out.append(row("link", str(doc["link"]["n_radios"]), doc["link"], doc))
     if "obc_memory" in doc:
         out.append(row("obc_rss", str(doc["obc_memory"]["n"]), doc["obc_memory"], doc))
+    if "sweep" in doc:
+        out.append(row("sweep", None, doc["sweep"], doc))
+    if "rig_sweep" in doc:
+        out.append(row("sweep", "rig", doc["rig_sweep"], doc))
     out += [row(e["section"], e["n"], {"error": e["error"]}, doc) for e in doc.get("errors", [])]
     return out
 

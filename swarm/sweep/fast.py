@@ -31,7 +31,7 @@ from obc import pursuit
 from swarm import report
 from swarm.scenario import Scenario
 from swarm.simulate import chunks, step_counts, turn_rates
-from swarm.sweep.metrics import unicycle_metrics
+from swarm.sweep.metrics import closest_approach, unicycle_metrics
 from swarm.trajectory import Trajectory
 
 
@@ -48,8 +48,8 @@ class Flown:
     """Recorded samples of a batch of runs."""
 
     time_s: np.ndarray  # (T,)
-    east_m: np.ndarray  # (T, runs, n)
-    north_m: np.ndarray  # (T, runs, n)
+    east_m: np.ndarray  # (runs, T, n): each run's samples contiguous
+    north_m: np.ndarray  # (runs, T, n)
 
 
 @dataclass
@@ -101,9 +101,9 @@ def fly(scns: Sequence[Scenario]) -> Flown:
     pieces = list(chunks(total, every_pursuit, every_record))
     samples = 1 + sum(1 for p in pieces if p[2])
     t_rec = np.empty(samples)
-    e_rec = np.empty((samples, runs, n))
-    n_rec = np.empty((samples, runs, n))
-    t_rec[0], e_rec[0], n_rec[0] = 0.0, east, north
+    e_rec = np.empty((runs, samples, n))
+    n_rec = np.empty((runs, samples, n))
+    t_rec[0], e_rec[:, 0], n_rec[:, 0] = 0.0, east, north
     step = first.sim.step_s
     two_pi = 2.0 * math.pi
     row = 1
@@ -122,15 +122,14 @@ def fly(scns: Sequence[Scenario]) -> Flown:
         heading = np.mod(heading + m * held.delta_rad, two_pi)
         if record:
             t_rec[row] = (s + m) * step
-            e_rec[row], n_rec[row] = east, north
+            e_rec[:, row], n_rec[:, row] = east, north
             row += 1
     return Flown(t_rec, e_rec, n_rec)
 
 
 def trajectory(flown: Flown, r: int, scn: Scenario) -> Trajectory:
     """Run `r` of a batch as an ordinary trajectory (course and speed are not recorded)."""
-    east = np.ascontiguousarray(flown.east_m[:, r, :])
-    north = np.ascontiguousarray(flown.north_m[:, r, :])
+    east, north = flown.east_m[r], flown.north_m[r]
     shape = east.shape
     return Trajectory(flown.time_s, east, north, np.full(shape, scn.agents.altitude_m),
                       np.zeros(shape), np.full(shape, scn.agents.speed_mps))
@@ -139,10 +138,12 @@ def trajectory(flown: Flown, r: int, scn: Scenario) -> Trajectory:
 def rows(scns: Sequence[Scenario]) -> list[dict[str, object]]:
     """The formation columns of every run: what `swarm simulate` would report for each."""
     flown = fly(scns)
+    closest_m, closest_s = closest_approach(flown.time_s, flown.east_m.transpose(1, 0, 2),
+                                            flown.north_m.transpose(1, 0, 2))
     out = []
     for r, scn in enumerate(scns):
         traj = trajectory(flown, r, scn)
         a = scn.agents
         analysis = report.analyse(traj, scn.target_en_m, list(a.rho), a.k, a.speed_mps)
-        out.append(unicycle_metrics(scn, traj, analysis))
+        out.append(unicycle_metrics(scn, traj, analysis, (closest_m[r], closest_s[r])))
     return out

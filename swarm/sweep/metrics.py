@@ -72,11 +72,13 @@ def blind_share(scn: Scenario, traj: Trajectory) -> float:
     return float(1.0 - sees.mean())
 
 
-def unicycle_metrics(scn: Scenario, traj: Trajectory, analysis: dict[str, Any]
-                     ) -> dict[str, Any]:
-    """The row of a unicycle-level run (the fast path and `swarm simulate` alike)."""
-    return metrics(analysis, closest_approach(traj.time_s, traj.east_m, traj.north_m),
-                   blind_share(scn, traj))
+def unicycle_metrics(scn: Scenario, traj: Trajectory, analysis: dict[str, Any],
+                     closest: tuple[float, float] | None = None) -> dict[str, Any]:
+    """The row of a unicycle-level run (the fast path and `swarm simulate` alike); `closest`
+    when already computed for a batch of runs."""
+    if closest is None:
+        closest = closest_approach(traj.time_s, traj.east_m, traj.north_m)
+    return metrics(analysis, closest, blind_share(scn, traj))
 
 
 def fallback_share_of(summary: dict[str, Any]) -> float | None:

@@ -1,0 +1,134 @@
+"""The sweep figures of `swarm bench`: how fast many runs go, and what the engine costs.
+
+* unicycle: N random starts of the paper's Table I case (7 agents, 1500 s each) flown by
+  ``swarm sweep``'s fast path on this machine's Dask LocalCluster (wall time from the call to
+  the last row, the cluster's start included), the same tasks on a ``ProcessPoolExecutor``
+  (the alternative engine, measured for the comparison), and a few runs of the same scenarios by
+  calling ``swarm simulate`` once per run (a subprocess each, as a shell loop does) and by its
+  ``simulate()`` in one process;
+* rig: a sweep of short 3-UAV 6-DOF rig runs (``paper-fig7-sixdof``): the share of the
+  machine's CPU kept busy over the sweep (from ``/proc/stat``), and the engine's overhead per
+  run (a task's wall time against the same run started alone with ``swarm run``).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from swarm.bench_rig import read_machine_busy_s
+
+ROOT = Path(__file__).resolve().parents[1]
+TABLE1 = ROOT / "scenarios" / "paper-table1-d3.yaml"
+SIXDOF3 = ROOT / "scenarios" / "paper-fig7-sixdof.yaml"
+
+
+def _sweep(tmp: Path, name: str, base: Path, level: str, runs: int,
+           extra: dict[str, Any] | None = None) -> Path:
+    data: dict[str, Any] = {"name": name, "base": str(base), "level": level, "seed": 1,
+                            "runs": runs, "vary": {"agents.initial":
+                                                   {"random": {"half_width": 300}}}}
+    data.update(extra or {})
+    path = tmp / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def unicycle(runs: int, simulate_runs: int, workers: int | None = None) -> dict[str, Any]:
+    from swarm.simulate import simulate
+    from swarm.sweep import engine, tasks
+    from swarm.sweep import spec as spec_mod
+
+    nworkers = workers or engine.default_workers()
+    with tempfile.TemporaryDirectory(prefix="swarm-bench-sweep-") as tmp_s:
+        tmp = Path(tmp_s)
+        spec = spec_mod.load(_sweep(tmp, "bench-table1", TABLE1, "unicycle", runs))
+        started = time.perf_counter()
+        rows = engine.execute(spec, tmp / "dask", workers=nworkers)
+        dask_wall = time.perf_counter() - started
+        if len(rows) != runs or any(r.get("error") for r in rows.values()):
+            raise RuntimeError("the benchmark sweep did not fly every run")
+
+        plan = engine.plan(spec, set(), nworkers, None)
+        started = time.perf_counter()
+        with concurrent.futures.ProcessPoolExecutor(nworkers) as pool:
+            done = list(pool.map(tasks.fly_unicycle, [spec] * len(plan),
+                                 [list(t.keys) for t in plan]))
+        pool_wall = time.perf_counter() - started
+        if sum(len(d) for d in done) != runs:
+            raise RuntimeError("the process pool did not fly every run")
+
+        runs_alone = [spec.run(spec.cells()[0], i) for i in range(simulate_runs)]
+        scns = [r.scenario for r in runs_alone]
+        started = time.perf_counter()
+        for i, run in enumerate(runs_alone):
+            path = tmp / f"run{i}.yaml"
+            path.write_text(yaml.safe_dump(run.mapping))
+            subprocess.run([sys.executable, "-m", "swarm.cli", "simulate", str(path), "--out",
+                            str(tmp / f"sim{i}"), "--quiet"], check=True, capture_output=True,
+                           env=dict(os.environ, MPLBACKEND="Agg"), timeout=600)
+        cli_wall = time.perf_counter() - started
+        simulate(scns[0], 10.0)  # the kernel compiled or loaded before timing
+        started = time.perf_counter()
+        for scn in scns:
+            simulate(scn)
+        fn_wall = time.perf_counter() - started
+    sweep_rate = runs / dask_wall
+    cli_rate = simulate_runs / cli_wall
+    return {
+        "runs": runs, "workers": nworkers, "scenario": TABLE1.name,
+        "sweep_unicycle_runs_per_s": sweep_rate, "dask_wall_s": dask_wall,
+        "process_pool_wall_s": pool_wall, "process_pool_runs_per_s": runs / pool_wall,
+        "simulate_runs": simulate_runs, "simulate_runs_per_s": cli_rate,
+        "simulate_fn_runs_per_s": simulate_runs / fn_wall,
+        "speedup_vs_simulate": sweep_rate / cli_rate,
+        "speedup_vs_simulate_fn": sweep_rate / (simulate_runs / fn_wall),
+    }
+
+
+def rig(runs: int, sim_s: float, alone_s: float, workers: int | None = None) -> dict[str, Any]:
+    from swarm.sweep import engine, tasks
+    from swarm.sweep import spec as spec_mod
+
+    nworkers = workers or engine.default_workers()
+    with tempfile.TemporaryDirectory(prefix="swarm-bench-rigsweep-") as tmp_s:
+        tmp = Path(tmp_s)
+        spec = spec_mod.load(_sweep(tmp, "bench-rig", SIXDOF3, "rig", runs,
+                                    {"set": {"duration": sim_s}}))
+        busy0, t0 = read_machine_busy_s(), time.monotonic()
+        rows = engine.execute(spec, tmp / "sweep", workers=nworkers)
+        busy1, t1 = read_machine_busy_s(), time.monotonic()
+        if len(rows) != runs or any(r.get("error") for r in rows.values()):
+            raise RuntimeError("the benchmark rig sweep did not fly every run: " + json.dumps(
+                [r.get("error") for r in rows.values() if r.get("error")][:2]))
+        share = (busy1 - busy0) / ((t1 - t0) * (os.cpu_count() or 1))
+
+        alone = spec_mod.load(_sweep(tmp, "bench-rig-alone", SIXDOF3, "rig", 1,
+                                     {"set": {"duration": alone_s}}))
+        run = alone.run(alone.cells()[0], 0)
+        started = time.perf_counter()
+        tasks.fly_rig_into(run, tmp / "alone")
+        alone_wall = time.perf_counter() - started
+        started = time.perf_counter()
+        one = engine.execute(alone, tmp / "as-sweep", workers=1)
+        sweep_wall = time.perf_counter() - started
+        task_wall = next(iter(one.values()))["wall_s"]
+    walls = sorted(r["wall_s"] for r in rows.values())
+    return {
+        "runs": runs, "sim_s": sim_s, "workers": nworkers, "scenario": SIXDOF3.name,
+        "wall_s": t1 - t0, "cpu_share": share, "runs_per_min": 60.0 * runs / (t1 - t0),
+        "run_wall_s_median": walls[len(walls) // 2],
+        "alone_sim_s": alone_s, "alone_wall_s": alone_wall,
+        "as_sweep_task_wall_s": task_wall, "as_sweep_total_wall_s": sweep_wall,
+        "engine_overhead_per_run_s": task_wall - alone_wall,
+        "engine_overhead_with_startup_s": sweep_wall - alone_wall,
+    }
