@@ -13,7 +13,6 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from obc import pursuit
-from sim import unicycle
 from swarm.scenario import Scenario
 from swarm.trajectory import Trajectory
 
@@ -77,6 +76,8 @@ def step_counts(scn: Scenario, duration_s: float) -> tuple[int, int, int]:
 def simulate(scn: Scenario, duration_s: float | None = None,
              progress: Callable[[float], None] | None = None) -> Trajectory:
     """Integrate the scenario; `progress(sim_time_s)` is called every recorded sample."""
+    from sim import unicycle  # the compiled kernel: not loaded by the sweep's fast path
+
     duration = scn.duration_s if duration_s is None else duration_s
     step = scn.sim.step_s
     total, every_pursuit, _ = step_counts(scn, duration)

@@ -104,7 +104,7 @@ def fly_rig_into(run: RunSpec, out: Path) -> None:
         last = lines[-1] if lines else f"exit status {proc.returncode}"
         if proc.returncode == 0:
             return
-        if "in use" not in last:  # a port taken between the check and the bind: try others
+        if "in use" not in last and "cannot be used" not in last:  # a port taken meanwhile
             break
     raise RuntimeError(f"swarm run failed: {last}")
 
