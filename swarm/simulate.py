@@ -33,7 +33,8 @@ def turn_rates(east_m: np.ndarray, north_m: np.ndarray, heading_rad: np.ndarray,
     phi_t = pursuit.bearing(pursuit.line_of_sight(east_m, north_m, tx, ty), heading_rad)
     phi_n = pursuit.bearing(pursuit.line_of_sight(east_m, north_m, east_m[..., nxt],
                                                   north_m[..., nxt]), heading_rad)
-    range_m = np.hypot(east_m - tx, north_m - ty)
+    ranged = vision_range_m is not None or range_schedule_near_m is not None
+    range_m = np.hypot(east_m - tx, north_m - ty) if ranged else None
     sees = sees_target if vision_range_m is None else sees_target & (range_m <= vision_range_m)
     rho_used = pursuit.effective_rho(rho, sees, range_m, range_schedule_near_m)
     phi_t = np.where(sees, phi_t, 0.0)

@@ -48,8 +48,8 @@ class Flown:
     """Recorded samples of a batch of runs."""
 
     time_s: np.ndarray  # (T,)
-    east_m: np.ndarray  # (runs, T, n): each run's samples contiguous
-    north_m: np.ndarray  # (runs, T, n)
+    east_m: np.ndarray  # (T, runs, n)
+    north_m: np.ndarray  # (T, runs, n)
 
 
 @dataclass
@@ -71,19 +71,47 @@ class HeldTurn:
     def piece(self, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """(gain, turn) of a piece of `steps` steps."""
         if steps not in self._cache:
-            delta = self.delta_rad
-            half = 0.5 * delta
-            stage = (1.0 + 4.0 * np.exp(1j * half) + np.exp(1j * delta)) / 6.0
-            s_half = np.sin(half)
+            half = 0.5 * self.delta_rad
+            e_half = _cis(half)
+            u = steps * half
+            e_u = _cis(u)
+            stage = (1.0 + 4.0 * e_half + e_half * e_half) / 6.0
+            s_half = e_half.imag
             with np.errstate(invalid="ignore", divide="ignore"):
-                ratio = np.where(s_half == 0.0, float(steps), np.sin(steps * half) / s_half)
-            gain = self.speed_dt_m * stage * np.exp(1j * (steps - 1) * half) * ratio
-            self._cache[steps] = (gain, np.exp(1j * steps * delta))
+                ratio = np.where(s_half == 0.0, float(steps), e_u.imag / s_half)
+            # e^{i (m-1) delta/2} = e^{i u} e^{-i delta/2};  e^{i m delta} = (e^{i u})^2
+            gain = self.speed_dt_m * stage * (e_u * e_half.conj()) * ratio
+            self._cache[steps] = (gain, e_u * e_u)
         return self._cache[steps]
 
 
+def _cis(angle_rad: np.ndarray) -> np.ndarray:
+    """e^{i angle}: one cosine and one sine (cheaper than numpy's complex exp)."""
+    out = np.empty(np.shape(angle_rad), dtype=complex)
+    out.real = np.cos(angle_rad)
+    out.imag = np.sin(angle_rad)
+    return out
+
+
+def periods(total_steps: int, every_pursuit: int, every_record: int
+            ) -> list[tuple[int, list[int], list[bool]]]:
+    """The integration's pieces (:func:`swarm.simulate.chunks`) grouped by pursuit period:
+    (first step, piece lengths, whether each piece ends on a recorded sample)."""
+    out: list[tuple[int, list[int], list[bool]]] = []
+    for s, m, record in chunks(total_steps, every_pursuit, every_record):
+        if s % every_pursuit == 0 or not out:
+            out.append((s, [], []))
+        out[-1][1].append(m)
+        out[-1][2].append(record)
+    return out
+
+
 def fly(scns: Sequence[Scenario]) -> Flown:
-    """Integrate runs that share :func:`batch_key`, all at once."""
+    """Integrate runs that share :func:`batch_key`, all at once.
+
+    Within a pursuit period every piece is a closed-form update of the period's start, so the
+    period's recorded samples come from one cumulative sum over its pieces.
+    """
     first = scns[0]
     key = batch_key(first)
     if any(batch_key(s) != key for s in scns[1:]):
@@ -98,38 +126,39 @@ def fly(scns: Sequence[Scenario]) -> Flown:
     speed = np.array([[s.agents.speed_mps] for s in scns])
     sees = np.array([s.agents.sees_target for s in scns])
     total, every_pursuit, every_record = step_counts(first, first.duration_s)
-    pieces = list(chunks(total, every_pursuit, every_record))
-    samples = 1 + sum(1 for p in pieces if p[2])
+    plan = periods(total, every_pursuit, every_record)
+    samples = 1 + sum(sum(flags) for _, _, flags in plan)
     t_rec = np.empty(samples)
-    e_rec = np.empty((runs, samples, n))
-    n_rec = np.empty((runs, samples, n))
-    t_rec[0], e_rec[:, 0], n_rec[:, 0] = 0.0, east, north
+    e_rec = np.empty((samples, runs, n))
+    n_rec = np.empty((samples, runs, n))
+    t_rec[0], e_rec[0], n_rec[0] = 0.0, east, north
     step = first.sim.step_s
-    two_pi = 2.0 * math.pi
     row = 1
-    for s, m, record in pieces:
-        if s % every_pursuit == 0:
-            omega = turn_rates(east, north, heading, first.target_en_m, rho, k, sees,
-                               first.sim.vision_range_m, a.range_schedule_near_m,
-                               a.omega_max_radps)
-            held = HeldTurn.of(speed, omega, step)
-            z = np.exp(1j * heading)
-        gain, turn = held.piece(m)
-        dz = gain * z
-        east += dz.real
-        north += dz.imag
-        z = z * turn
-        heading = np.mod(heading + m * held.delta_rad, two_pi)
-        if record:
-            t_rec[row] = (s + m) * step
-            e_rec[:, row], n_rec[:, row] = east, north
-            row += 1
+    for s, lengths, flags in plan:
+        omega = turn_rates(east, north, heading, first.target_en_m, rho, k, sees,
+                           first.sim.vision_range_m, a.range_schedule_near_m, a.omega_max_radps)
+        held = HeldTurn.of(speed, omega, step)
+        gains, turns = zip(*(held.piece(m) for m in lengths), strict=True)
+        z = _cis(heading)
+        if len(lengths) > 1:  # e^{i h} at each piece's start: the turns before it
+            z = z * np.cumprod(np.stack((np.ones_like(z),) + turns[:-1]), axis=0)
+        moved = np.cumsum(np.stack(gains) * z, axis=0)  # (pieces, R, n): from the start
+        ends = np.cumsum(lengths)
+        picked = [j for j, f in enumerate(flags) if f]
+        if picked:
+            t_rec[row:row + len(picked)] = (s + ends[picked]) * step
+            e_rec[row:row + len(picked)] = east + moved.real[picked]
+            n_rec[row:row + len(picked)] = north + moved.imag[picked]
+            row += len(picked)
+        east = east + moved.real[-1]
+        north = north + moved.imag[-1]
+        heading = np.mod(heading + ends[-1] * held.delta_rad, 2.0 * math.pi)
     return Flown(t_rec, e_rec, n_rec)
 
 
 def trajectory(flown: Flown, r: int, scn: Scenario) -> Trajectory:
     """Run `r` of a batch as an ordinary trajectory (course and speed are not recorded)."""
-    east, north = flown.east_m[r], flown.north_m[r]
+    east, north = flown.east_m[:, r], flown.north_m[:, r]
     shape = east.shape
     return Trajectory(flown.time_s, east, north, np.full(shape, scn.agents.altitude_m),
                       np.zeros(shape), np.full(shape, scn.agents.speed_mps))
@@ -138,8 +167,7 @@ def trajectory(flown: Flown, r: int, scn: Scenario) -> Trajectory:
 def rows(scns: Sequence[Scenario]) -> list[dict[str, object]]:
     """The formation columns of every run: what `swarm simulate` would report for each."""
     flown = fly(scns)
-    closest_m, closest_s = closest_approach(flown.time_s, flown.east_m.transpose(1, 0, 2),
-                                            flown.north_m.transpose(1, 0, 2))
+    closest_m, closest_s = closest_approach(flown.time_s, flown.east_m, flown.north_m)
     out = []
     for r, scn in enumerate(scns):
         traj = trajectory(flown, r, scn)

@@ -24,19 +24,22 @@ def closest_approach(time_s: np.ndarray, east_m: np.ndarray, north_m: np.ndarray
     """The smallest distance between any two UAVs over the samples (m), and when (s).
 
     `east_m`, `north_m` are (T, n) for one run or (T, runs, n) for many; the results are then
-    arrays of shape () or (runs,). Squared distances are compared, one square root at the end.
+    arrays of shape () or (runs,). The squared distance of every pair is folded into one
+    running minimum per sample, and the sample of the smallest found once at the end.
     """
     n = east_m.shape[-1]
-    best = np.full(east_m.shape[1:-1], np.inf)
-    when = np.zeros(east_m.shape[1:-1], dtype=int)
+    nearest = np.full(east_m.shape[:-1], np.inf)  # (T, ...) over every pair
     for i in range(n):
         for j in range(i + 1, n):
-            d2 = (east_m[..., i] - east_m[..., j]) ** 2 + (north_m[..., i] - north_m[..., j]) ** 2
-            t = np.argmin(d2, axis=0)
-            v = np.take_along_axis(d2, t[None, ...], axis=0)[0] if d2.ndim > 1 else d2[t]
-            closer = v < best
-            best = np.where(closer, v, best)
-            when = np.where(closer, t, when)
+            de = east_m[..., i] - east_m[..., j]
+            dn = north_m[..., i] - north_m[..., j]
+            de *= de
+            dn *= dn
+            de += dn
+            np.minimum(nearest, de, out=nearest)
+    by_run = np.moveaxis(nearest, 0, -1)  # (..., T)
+    when = np.argmin(by_run, axis=-1)
+    best = np.take_along_axis(by_run, np.expand_dims(when, -1), axis=-1)[..., 0]
     return np.sqrt(best), time_s[when] - time_s[0]
 
 
