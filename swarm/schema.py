@@ -31,6 +31,10 @@ class ConfigError(Exception):
     value: object
     allowed: str
 
+    def __reduce__(self) -> tuple[type[ConfigError], tuple[str, str, object, str]]:
+        # A worker process's error reaches the driver of a sweep pickled.
+        return (ConfigError, (self.source, self.path, self.value, self.allowed))
+
     def __str__(self) -> str:
         shown = "(missing)" if self.value is _MISSING else repr(self.value)
         return f"{self.source}: {self.path}: {shown} is not allowed; expected {self.allowed}"

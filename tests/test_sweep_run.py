@@ -217,3 +217,22 @@ def test_a_worker_killed_mid_sweep_loses_and_doubles_nothing(tmp_path, uninterru
             if p.poll() is None:
                 os.killpg(p.pid, signal.SIGKILL)
             p.wait(timeout=30)
+
+
+def test_a_run_that_keeps_failing_is_retried_once_and_recorded_with_its_error(tmp_path):
+    from swarm.sweep import engine
+
+    key = tmp_path / "key.txt"
+    key.write_text("a passphrase for the test\n")
+    base = yaml.safe_load((ROOT / "scenarios" / "paper-fig6-three.yaml").read_text())
+    base["signing"] = {"key_file": str(key)}
+    spec = spec_mod.from_mapping({"name": "failing", "base": base, "level": "unicycle",
+                                  "seed": 1, "runs": 3, "set": {"duration": 100}})
+    key.unlink()  # valid when checked; every worker that rebuilds a run now fails
+    got = engine.execute(spec, tmp_path / "sweep", workers=1)
+    assert sorted(got) == ["c00-00000", "c00-00001", "c00-00002"]
+    for row in got.values():
+        assert row["error"].startswith("failed 2 times; last: ConfigError"), row["error"]
+        assert "signing.key_file" in row["error"] and row["d"] is None
+    log = rows.RowLog(tmp_path / "sweep" / "runs.csv", rows.columns(spec.varied_paths))
+    assert log.read() == got  # recorded, durably

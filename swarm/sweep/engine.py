@@ -175,7 +175,7 @@ def execute(spec: SweepSpec, out: Path, *, workers: int | None = None,
                 if tries[task.name] < TRIES:
                     pending.add(submit(task))
                 else:
-                    record(_error_rows(spec, task, exc))
+                    record(_error_rows(spec, task, exc, tries[task.name]))
                 continue
             if spec.level == "rig":
                 _store_rig(out, result, keep)
@@ -196,15 +196,20 @@ def execute(spec: SweepSpec, out: Path, *, workers: int | None = None,
     return done
 
 
-def _error_rows(spec: SweepSpec, task: Task, exc: BaseException) -> list[dict[str, Any]]:
+def _error_rows(spec: SweepSpec, task: Task, exc: BaseException, tries: int
+                ) -> list[dict[str, Any]]:
     from swarm.sweep.tasks import key_row
 
-    text = f"{type(exc).__name__}: {exc}".replace("\n", " ")[:500]
+    text = f"failed {tries} times; last: {type(exc).__name__}: {exc}".replace("\n", " ")[:500]
     out = []
     for cid, idx in task.keys:
-        run = spec.find(spec_mod.run_id(cid, idx))
-        row = key_row(spec, run)
-        row.update(error=text, wall_s=None, worker=None)
+        row: dict[str, Any] = dict.fromkeys(rows_mod.columns(spec.varied_paths))
+        try:
+            row.update(key_row(spec, spec.find(spec_mod.run_id(cid, idx))))
+        except Exception:  # the run cannot even be rebuilt here: keep what is known of it
+            row.update(run_id=spec_mod.run_id(cid, idx), cell=cid, index=idx,
+                       seed=spec.seed_of(cid, idx))
+        row.update(error=text)
         out.append(row)
     return out
 

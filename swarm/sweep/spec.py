@@ -142,8 +142,16 @@ class SweepSpec:
     def total_runs(self) -> int:
         return len(self.cells()) * self.runs
 
+    def _sequence(self, cell: Cell, index: int) -> np.random.SeedSequence:
+        return np.random.SeedSequence([self.seed, cell.key, index])
+
+    def seed_of(self, cell_id: str, index: int) -> int:
+        """The scenario seed of run (cell, index)."""
+        cell = next(c for c in self.cells() if c.id == cell_id)
+        return int(self._sequence(cell, index).generate_state(1)[0])
+
     def run(self, cell: Cell, index: int) -> RunSpec:
-        seq = np.random.SeedSequence([self.seed, cell.key, index])
+        seq = self._sequence(cell, index)
         seed = int(seq.generate_state(1)[0])
         rng = np.random.default_rng(seq)
         mapping = copy.deepcopy(self.base)
