@@ -36,6 +36,9 @@ from typing import Any
 from pymavlink.dialects.v20 import common as mavlink
 
 SIM_SYSID = 250
+# UAV i is system i, so one MAVLink network holds UAVs 1..249: 250 is the sim, ids are one byte
+# and 255 is the ground stations' (MAVProxy's, QGroundControl's, ours).
+MAX_UAVS = SIM_SYSID - 1
 SIM_COMPID = mavlink.MAV_COMP_ID_SYSTEM_CONTROL
 OBC_COMPID = mavlink.MAV_COMP_ID_AUTOPILOT1
 
@@ -67,7 +70,8 @@ RADIO_RX_NAME = b"RADIO_RX"
 RADIO_TX_NAME = b"RADIO_TX"
 MSG_ID_NAMED_VALUE_INT = mavlink.MAVLINK_MSG_ID_NAMED_VALUE_INT
 
-# Default UDP ports (a scenario's `ports:` section or the command line changes them).
+# Default UDP ports (a scenario's `ports:` section or the command line changes them; from 20
+# UAVs on, swarm.ports moves the sim, feed and HIL ports past the ground-station ports).
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_SIM_PORT = 14560  # the sim's one socket, every OBC answers there
 DEFAULT_OBC_HIL_BASE = 14600  # UAV i listens for sim traffic on base + i

@@ -506,6 +506,7 @@ def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
     from swarm.wiring import with_designed_autopilot, with_port_offset
 
     scn.require_radio()
+    scn.require_system_ids()
     scn = with_designed_autopilot(scn)
     scn_run = with_port_offset(scn, opts.port_offset)
     check_ports_free(scn_run)

@@ -20,6 +20,7 @@ import numpy as np
 from link import hil
 from link.config import LinkConfig
 from swarm.link_section import parse_link_section
+from swarm.ports import PortError, Ports, layout
 from swarm.schema import MISSING, ConfigError, Section, check_float_list, load_yaml
 
 MODELS = ("unicycle", "sixdof")
@@ -72,24 +73,6 @@ class ControlSettings:
 
 
 @dataclass(frozen=True)
-class Ports:
-    host: str = hil.DEFAULT_HOST
-    sim: int = hil.DEFAULT_SIM_PORT
-    obc_hil_base: int = hil.DEFAULT_OBC_HIL_BASE
-    obc_gcs_base: int = hil.DEFAULT_OBC_GCS_BASE
-    link_feed: int = hil.DEFAULT_LINK_FEED_PORT
-    gcs_out: tuple[str, int] | None = None  # where OBCs also send telemetry (e.g. QGC 14550)
-
-    def all_udp(self, n: int) -> dict[str, int]:
-        """Every UDP port a run of `n` UAVs binds, by what binds it."""
-        ports = {"ports.sim": self.sim, "ports.link_feed": self.link_feed}
-        for i in range(1, n + 1):
-            ports[f"ports.obc_hil_base (UAV {i})"] = self.obc_hil_base + i
-            ports[f"ports.obc_gcs_base (UAV {i})"] = self.obc_gcs_base + i
-        return ports
-
-
-@dataclass(frozen=True)
 class Wind:
     steady_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the air mass's velocity
     turbulence: str | None = None  # Dryden level: low_light, low_moderate, medium_light, ...
@@ -136,6 +119,14 @@ class Scenario:
             raise ConfigError(self.source, "link", MISSING,
                               "the radio network of the rig (write `link: {}` for the XBee-PRO "
                               "802.15.4 defaults)")
+
+    def require_system_ids(self) -> None:
+        """The rig gives UAV i MAVLink system id i: one MAVLink network holds 249 UAVs."""
+        if self.n > hil.MAX_UAVS:
+            raise ConfigError(self.source, "agents.rho", f"{self.n} agents",
+                              f"at most {hil.MAX_UAVS} agents in the rig (UAV i is MAVLink "
+                              f"system id i; {hil.SIM_SYSID} is the flight-dynamics process and "
+                              "ids are one byte); `swarm simulate` takes any number")
 
     @property
     def n(self) -> int:
@@ -367,29 +358,26 @@ def _control(sec: Section, sim: SimSettings) -> ControlSettings:
     return ControlSettings(rate, bcast, nbr, tgt)
 
 
-def _port(sec: Section, key: str, default: int) -> int:
+def _port(sec: Section, key: str, default: int | None) -> int | None:
     return sec.take_int(key, default, lo=1, hi=65535)
 
 
 def _ports(sec: Section, n: int) -> Ports:
     host = sec.take_str("host", hil.DEFAULT_HOST)
-    sim = _port(sec, "sim", hil.DEFAULT_SIM_PORT)
-    hil_base = sec.take_int("obc_hil_base", hil.DEFAULT_OBC_HIL_BASE, lo=1, hi=65535 - n)
-    gcs_base = sec.take_int("obc_gcs_base", hil.DEFAULT_OBC_GCS_BASE, lo=1, hi=65535 - n)
-    feed = _port(sec, "link_feed", hil.DEFAULT_LINK_FEED_PORT)
+    sim = _port(sec, "sim", None)
+    hil_base = sec.take_int("obc_hil_base", None, lo=1, hi=65535 - n)
+    gcs_base = sec.take_int("obc_gcs_base", None, lo=1, hi=65535 - n)
+    feed = _port(sec, "link_feed", None)
     gcs_out_raw = sec.take_raw("gcs_out", None)
     gcs_out = None
     if gcs_out_raw is not None:
         gcs_out = _host_port(gcs_out_raw, sec.source, sec.where("gcs_out"))
     sec.finish()
-    ports = Ports(host, sim, hil_base, gcs_base, feed, gcs_out)
-    seen: dict[int, str] = {}
-    for what, port in ports.all_udp(n).items():
-        if port in seen:
-            raise ConfigError(sec.source, what.split(" ")[0], port,
-                              f"a port not already used by {seen[port]}")
-        seen[port] = what
-    return ports
+    try:
+        return layout(n, host, sim=sim, link_feed=feed, obc_hil_base=hil_base,
+                      obc_gcs_base=gcs_base, gcs_out=gcs_out)
+    except PortError as exc:
+        raise sec.error(exc.field, exc.value, exc.allowed) from None
 
 
 def _host_port(value: object, source: str, where: str) -> tuple[str, int]:

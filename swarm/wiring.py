@@ -17,6 +17,7 @@ from obc.autopilot import AUTOPILOT_PARAMS, autopilot_params
 from obc.config import ObcConfig
 from obc.process import ObcEndpoints
 from sim.config import SimConfig
+from swarm.errors import UsageError
 from swarm.scenario import Scenario
 
 
@@ -60,10 +61,10 @@ def with_port_offset(scn: Scenario, offset: int) -> Scenario:
     """The scenario with every UDP port moved by `offset` (to run two swarms side by side)."""
     if offset == 0:
         return scn
-    p = scn.ports
-    ports = dataclasses.replace(p, sim=p.sim + offset, obc_hil_base=p.obc_hil_base + offset,
-                                obc_gcs_base=p.obc_gcs_base + offset,
-                                link_feed=p.link_feed + offset)
+    try:
+        ports = scn.ports.shifted(offset, scn.n)
+    except ValueError as exc:
+        raise UsageError(f"--port-offset {offset}: {exc}") from None
     return dataclasses.replace(scn, ports=ports)
 
 

@@ -71,8 +71,14 @@ BAD = [
     ("ports.sim", "14560", "ports.sim", "an integer"),
     ("ports.obc_hil_base", 65534, "ports.obc_hil_base", "an integer in [1, 65532]"),
     ("ports.host", "", "ports.host", "a non-empty string"),
-    ("ports.link_feed", 14560, "ports.link_feed", "not already used by ports.sim"),
-    ("ports.obc_gcs_base", 14601, "ports.obc_hil_base", "not already used by ports.obc_gcs_base"),
+    # a port given explicitly that clashes with the ground-station ports 14541..14543
+    ("ports.link_feed", 14543, "ports.link_feed",
+     "a port clear of ports.obc_gcs_base + 1..3 = 14541..14543 with 3 UAVs; leave "
+     "ports.link_feed out (the default layout fits any number of UAVs) or move it"),
+    ("ports.obc_hil_base", 14538, "ports.obc_hil_base",
+     "a base whose ports.obc_hil_base + 1..3 = 14539..14541 are clear of ports.obc_gcs_base"),
+    ("ports.gcs_out", "localhost:14542", "ports.gcs_out",
+     "it is in ports.obc_gcs_base + 1..3 = 14541..14543 with 3 UAVs"),
     ("ports.gcs_out", "127.0.0.1:0", "ports.gcs_out", "'host:port' with a port in 1..65535"),
     ("ports.gcs_out", 14550, "ports.gcs_out", "'host:port'"),
     ("ports.qgc", 14550, "ports.qgc", "unknown key"),

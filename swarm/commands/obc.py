@@ -33,6 +33,7 @@ def run(args: argparse.Namespace) -> int:
     from swarm.wiring import RunLayout, obc_config, obc_endpoints, with_port_offset
 
     scn = with_port_offset(scenario.load(args.scenario), args.port_offset)
+    scn.require_system_ids()
     if not 1 <= args.uav <= scn.n:
         raise UsageError(f"--uav {args.uav}: the scenario has UAVs 1..{scn.n}")
     logging.basicConfig(stream=sys.stderr, level=logging.INFO,

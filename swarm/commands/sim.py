@@ -35,6 +35,7 @@ def run(args: argparse.Namespace) -> int:
     if args.speed <= 0:
         raise UsageError(f"--speed {args.speed}: must be positive")
     scn = with_port_offset(scenario.load(args.scenario), args.port_offset)
+    scn.require_system_ids()
     cfg = sim_config(scn, lockstep=not args.realtime, speed_factor=args.speed,
                      duration_s=args.duration, run_dir=args.out, radio=not args.no_radio,
                      obc_host=args.obc_host)
