@@ -20,7 +20,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
-from link import geo, hil
+from link import geo, hil, modes
 from link.hil import OBC_COMPID, mavlink
 from obc import formation
 
@@ -31,7 +31,9 @@ STATUS_CHARS = 50
 PHI_NAME = hil.TELEMETRY_PHI_NAME.decode()
 RHO_USED_NAME = hil.TELEMETRY_RHO_USED_NAME.decode()
 MAX_CHUNKS = 20
-MODE_NAMES = {0: "init", 1: "pursuit", 2: "blind", 3: "target", 4: "hold"}
+# Pursuit modes by HEARTBEAT custom_mode; "target-only" shortened to fit the table's column.
+MODE_NAMES = {number: "target" if name == "target-only" else name
+              for number, name in modes.MODE_BY_CUSTOM.items()}
 
 
 @dataclass

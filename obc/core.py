@@ -18,17 +18,21 @@ latest command into actuator outputs (HIL_ACTUATOR_CONTROLS, one answer per fram
 scheduled traffic goes out: the own-state broadcast on the radio (RAD_BCAST_HZ), heartbeats
 (1 Hz) and telemetry to the ground stations (TEL_UDP_HZ on UDP, TEL_RADIO_HZ on the radio).
 
-Ground stations (UDP and radio alike) get the parameter protocol (:mod:`obc.mavparams`) and a
-COMMAND_ACK for any command (none is implemented). With a signing key (MAVLink 2 signing,
-:mod:`obc.signing`) parameter writes and commands count only in packets signed with it and
-newer than the last one of their stream; unsigned, wrongly signed, replayed and stale ones are
-refused (PARAM_VALUE with the value in force, or COMMAND_ACK DENIED, and a STATUSTEXT saying
-why with the running count), counted in :attr:`ObcCore.dropped` as ``sign-<reason>`` and
-journaled as ``sign-refused`` events. Parameter reads stay open without a signature (a signed
-read must still verify): telemetry is no secret, it is broadcast in clear on the radio. What
-the OBC sends is not signed: its timestamps would have to come from sim time, which runs ahead
-of the ground station's clock faster than real time and would drag pymavlink-based clients'
-own timestamps along; and 13 more bytes per packet would cost the radio budget.
+Ground stations (UDP and radio alike) get the parameter protocol (:mod:`obc.mavparams`), a
+COMMAND_ACK for any command (none is implemented) and a NAK for any MAVLink FTP request
+(:mod:`obc.ftp`: there is no file service, and saying so lets a ground station fall back to the
+parameter protocol at once). HEARTBEAT.custom_mode is the pursuit mode as :mod:`link.modes`
+numbers it (ArduPlane's numbers, which ground stations show by name). With a signing key
+(MAVLink 2 signing, :mod:`obc.signing`) parameter writes and commands count only in packets
+signed with it and newer than the last one of their stream; unsigned, wrongly signed, replayed
+and stale ones are refused (PARAM_VALUE with the value in force, or COMMAND_ACK DENIED, and a
+STATUSTEXT saying why with the running count), counted in :attr:`ObcCore.dropped` as
+``sign-<reason>`` and journaled as ``sign-refused`` events. Parameter reads stay open without a
+signature (a signed read must still verify): telemetry is no secret, it is broadcast in clear
+on the radio. What the OBC sends is not signed: its timestamps would have to come from sim
+time, which runs ahead of the ground station's clock faster than real time and would drag
+pymavlink-based clients' own timestamps along; and 13 more bytes per packet would cost the
+radio budget.
 """
 
 from __future__ import annotations
@@ -37,10 +41,10 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from link import fastmav, geo, hil
+from link import fastmav, geo, hil, modes
 from link.hil import mavlink
 from link.node import MavlinkOverXBee, MavlinkPacket, TxStatus, XBeeStream
-from obc import guidance
+from obc import ftp, guidance
 from obc.config import ObcConfig
 from obc.estimator import GpsFix
 from obc.guidance import Command, GuidanceParams, Sighting
@@ -54,12 +58,11 @@ from obc.signing import AUTHENTICATED, UNSIGNED, SignatureCheck, is_signed
 
 Output = tuple[Channel, bytes]
 
-MODES = {"pursuit": 1, "blind": 2, "target-only": 3, "hold": 4, "init": 0}
 HEARTBEAT_PERIOD_US = 1_000_000
 _GLOBAL_POSITION_INT_ID = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 # What a ground station may ask of the OBC (anything else on the GCS channels is ignored).
 GCS_REQUESTS = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET",
-                          "COMMAND_LONG", "COMMAND_INT"}) | AUTHENTICATED
+                          "COMMAND_LONG", "COMMAND_INT", "FILE_TRANSFER_PROTOCOL"}) | AUTHENTICATED
 BASE_MODE = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_SAFETY_ARMED
              | mavlink.MAV_MODE_FLAG_HIL_ENABLED | mavlink.MAV_MODE_FLAG_AUTO_ENABLED
              | mavlink.MAV_MODE_FLAG_GUIDED_ENABLED)
@@ -255,7 +258,7 @@ class ObcCore:
     def _heartbeat(self) -> Any:
         return mavlink.MAVLink_heartbeat_message(
             mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_GENERIC, BASE_MODE,
-            MODES.get(self.mode, 0), mavlink.MAV_STATE_ACTIVE, 3)
+            modes.CUSTOM_MODE[self.mode], mavlink.MAV_STATE_ACTIVE, 3)
 
     def _telemetry(self, nav: Any) -> list[Any]:
         roll, pitch = self.flight.attitude()
@@ -373,6 +376,9 @@ class ObcCore:
             return [mavlink.MAVLink_command_ack_message(
                 msg.command, mavlink.MAV_RESULT_UNSUPPORTED, 0, 0, msg.get_srcSystem(),
                 msg.get_srcComponent())]
+        if kind == "FILE_TRANSFER_PROTOCOL":
+            nak = ftp.reply(msg)
+            return [] if nak is None else [nak]
         reply = self._param_service.handle(msg)
         if reply is None:
             return []

@@ -206,7 +206,7 @@ def test_mavproxy_fetches_the_parameters_and_sets_pur_rho(rig: Rig, tmp_path: Pa
         lines = _reader(proc)
         assert proc.stdin is not None
         _expect(lines, r"Detected vehicle 3:1", 20, seen)
-        # MAVProxy first tries MAVLink FTP (the OBC does not serve it), then the list
+        # MAVProxy first tries MAVLink FTP (the OBC's NAK sends it to the parameter protocol)
         _expect(lines, r"Received 10 parameters", 30, seen)
         proc.stdin.write("param set PUR_RHO 0.42\n")
         proc.stdin.flush()

@@ -9,7 +9,7 @@ import pytest
 
 from groundstation import view
 from groundstation.swarmstate import Geometry, LinkLoad, SwarmState
-from link import fastmav, geo
+from link import fastmav, geo, modes
 from link.channel import RF_BITRATE_BPS
 from link.hil import OBC_COMPID, mavlink, new_mavlink
 from obc import formation
@@ -29,7 +29,7 @@ class Uav:
         (out,) = self.parser.parse_buffer(fastmav.pack(msg, self.codec))
         return out
 
-    def heartbeat(self, mode: int = 1) -> object:
+    def heartbeat(self, mode: int = modes.CUSTOM_MODE["pursuit"]) -> object:
         return self.wire(mavlink.MAVLink_heartbeat_message(
             mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_GENERIC, 0, mode, 4, 3))
 
