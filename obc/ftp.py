@@ -1,11 +1,12 @@
 """MAVLink FTP (FILE_TRANSFER_PROTOCOL) from a server that offers no file service.
 
 Ground stations download the parameters over MAVLink FTP first and fall back to
-PARAM_REQUEST_LIST only when FTP fails: MAVProxy's `param fetch` and QGroundControl both do.
-An OBC that stayed silent cost them their time-outs (MAVProxy: eleven tries, then `FTP: request
-timed out`, seconds before the list came). The MAVLink FTP specification
-(https://mavlink.io/en/services/ftp.html) has the answer for a server that does not support an
-operation: a NAK with error UnknownCommand. Every request gets it, so the fallback comes at once.
+PARAM_REQUEST_LIST only when FTP fails: MAVProxy's `param fetch` and QGroundControl both do. An
+OBC that stayed silent cost them their time-outs (MAVProxy: eleven tries, then `FTP: request
+timed out`; its list came 11.6 s after it detected the vehicle, 1.6 s with the NAK). The MAVLink
+FTP specification (https://mavlink.io/en/services/ftp.html) has the answer for a server that
+does not support an operation: a NAK with error UnknownCommand. Every request gets it, so the
+fallback comes at once.
 
 Payload (the spec's "Payload Format"): seq_number uint16, session uint8, opcode uint8, size
 uint8, req_opcode uint8, burst_complete uint8, padding uint8, offset uint32, then data. A reply
