@@ -236,3 +236,23 @@ def test_a_run_that_keeps_failing_is_retried_once_and_recorded_with_its_error(tm
         assert "signing.key_file" in row["error"] and row["d"] is None
     log = rows.RowLog(tmp_path / "sweep" / "runs.csv", rows.columns(spec.varied_paths))
     assert log.read() == got  # recorded, durably
+
+
+@pytest.mark.slow
+def test_a_rig_sweep_keeps_rows_and_summaries_or_with_keep_all_the_run_directories(tmp_path):
+    data = {"name": "keep", "base": str(ROOT / "scenarios" / "paper-fig6-three.yaml"),
+            "level": "rig", "seed": 2, "runs": 1, "set": {"duration": 10}, "keep": "all",
+            "vary": {"agents.initial": {"random": {"half_width": 200}}}}
+    out = tmp_path / "sweep"
+    proc = swarm("sweep", str(write(tmp_path, data)), "--out", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    row = read_rows(out)["c00-00000"]
+    kept = out / "runs" / "c00-00000"
+    summary = json.loads((kept / "summary.json").read_text())
+    assert json.loads((out / "summaries" / "c00-00000.json").read_text()) == summary
+    assert summary["measured"]["d"] == row["d"] and summary["duration_s"] == 10
+    assert (kept / "logs" / "sim.log").exists()
+    for f in ("truth.csv", "journal/uav-1.journal", "tlog/uav-3.tlog", "link-stats.json"):
+        assert (kept / f).stat().st_size > 0, f
+    replay = swarm("replay", str(kept))
+    assert replay.returncode == 0, replay.stdout + replay.stderr
