@@ -22,16 +22,25 @@ compared otherwise; nor are the wrapper's lockstep sync packets (RADIO_TX), whic
 journaled as outputs. Outputs are compared input by input: the records that follow an INPUT
 record up to the next one are what the core returned for it.
 
-A journal that stops early (SIGKILL, truncation, a damaged record: the reader stops at the
-first incomplete or corrupt record and says why) is replayed as far as it is readable. For its
-last input only, replayed records beyond what was recorded are not a divergence (they were
-never written); they are counted as *unverified*.
+A journal with a torn tail (SIGKILL, truncation: the last record incomplete, nothing readable
+after it) is replayed as far as it is readable. For its last input only, replayed records
+beyond what was recorded are not a divergence (they were never written); they are counted as
+*unverified*.
 
-Outcomes per journal: ``identical`` (also when cut short), ``diverged`` (the first divergence:
-sim time, channel, message, field, recorded and replayed value, found by decoding both
-packets with pymavlink, and XBee API frames first for radio outputs), ``unusable`` (no
-journal, unreadable header, a configuration the current code rejects, no complete record
-at all, a signing key that cannot be loaded).
+A *damaged* journal (an unreadable stretch with readable records after it, see
+:class:`obc.journal.Gap`) is replayed up to the damage as usual, then on from where the reader
+resynchronised, with the same core: records after a gap that still match are verified. The
+core has not seen what the gap held, so the first difference after a gap is not the code's
+fault as far as anyone can tell: it ends the check there, and the records from it on are
+reported *not checked* (with that first difference, for whoever investigates). The outputs of
+the input just before a gap and the records after it before the next input (the two ends of
+the gap) are *skipped*. A damaged journal never passes: its outcome is ``damaged``.
+
+Outcomes per journal: ``identical`` (also when cut short), ``diverged`` (the first divergence
+before any damage: sim time, channel, message, field, recorded and replayed value, found by
+decoding both packets with pymavlink, and XBee API frames first for radio outputs),
+``damaged``, ``unusable`` (no journal, unreadable header, a configuration the current code
+rejects, no complete record at all, a signing key that cannot be loaded).
 """
 
 from __future__ import annotations
@@ -52,7 +61,9 @@ from obc.core import ObcCore
 from obc.journal import HEADER_FORMAT, Channel, Kind, Record
 
 _JOURNAL_NAME = re.compile(r"^uav-(\d+)(?:\.r(\d+))?\.journal$")
-IDENTICAL, DIVERGED, UNUSABLE = "identical", "diverged", "unusable"
+IDENTICAL, DIVERGED, DAMAGED, UNUSABLE = "identical", "diverged", "damaged", "unusable"
+# Exit status of `swarm replay` (and of `swarm report` for DAMAGED_EXIT)
+DIVERGED_EXIT, UNUSABLE_EXIT, DAMAGED_EXIT = 1, 2, 3
 _INPUT_NAMES = {Channel.SIM: "sim", Channel.RADIO: "radio", Channel.GCS: "gcs"}
 
 
@@ -93,7 +104,13 @@ class JournalReplay:
     frames: int = 0  # HIL_SENSOR frames the replayed core processed
     first_frame_s: float | None = None
     last_frame_s: float | None = None
-    stopped: str | None = None  # why the reader stopped before the end of the file
+    stopped: str | None = None  # torn tail: why the reader stopped before the end of the file
+    gaps: list[journal.Gap] = field(default_factory=list)  # damage the reader skipped
+    verified_after_damage: int = 0  # records after the first gap that matched
+    skipped: int = 0  # records at the ends of gaps, not compared
+    not_checked: int = 0  # records from the first difference after a gap on
+    not_checked_from_s: float | None = None
+    after_damage: Divergence | None = None  # that first difference
     complete: bool = False  # the journal ends with the wrapper's exit record
     unverified: int = 0  # replayed records of the cut-off last input, never recorded
     divergence: Divergence | None = None
@@ -107,7 +124,9 @@ class JournalReplay:
     def status(self) -> str:
         if self.unusable is not None:
             return UNUSABLE
-        return DIVERGED if self.divergence is not None else IDENTICAL
+        if self.divergence is not None:
+            return DIVERGED
+        return DAMAGED if self.gaps else IDENTICAL
 
     def line(self) -> str:
         if self.unusable is not None:
@@ -121,6 +140,18 @@ class JournalReplay:
         if self.divergence is not None:
             text = (f"{self.name}: DIVERGED {self.divergence.describe()}; journal of "
                     f"{counts}, {self.frames} frames replayed up to there")
+        elif self.gaps:
+            text = (f"{self.name}: DAMAGED: " + "; ".join(g.describe() for g in self.gaps)
+                    + f"; read {counts}, {self.frames} frames, {span}; identical up to the "
+                    f"damage, resynchronised after it: {self.verified_after_damage} records "
+                    "after it verified")
+            if self.not_checked:
+                text += (f", {self.not_checked} not checked (from sim time "
+                         f"{self.not_checked_from_s:.3f} s, where the replayed core, which "
+                         "missed what the damage held, first differs: "
+                         f"{self.after_damage.describe() if self.after_damage else '?'})")
+            if self.skipped:
+                text += f", {self.skipped} at the ends of the damage skipped"
         else:
             text = f"{self.name}: identical: {counts}, {self.frames} frames, {span}"
         if self.stopped is not None:
@@ -239,6 +270,7 @@ def replay_journal(path: Path, key_source: KeySource | None = None) -> JournalRe
         return result
     result.records = len(jr.records)
     result.stopped = jr.stopped
+    result.gaps = list(jr.gaps)
     result.complete = bool(jr.records) and _is_exit(jr.records[-1])
     try:
         core = _core_from_header(jr.header, key_source)
@@ -280,26 +312,59 @@ class _Replayer:
                 res.inputs[_INPUT_NAMES.get(r.channel, "gcs")] += 1
             res.outputs += r.kind == Kind.OUTPUT
             res.events += r.kind == Kind.EVENT
-        # What precedes the first input, then each input with the records that followed it.
-        starts = [k for k, r in enumerate(records) if r.kind == Kind.INPUT]
+        # Sections between gaps; in each, what precedes its first input, then each input
+        # with the records that followed it.
+        gap_ends = {min(g.at_record, len(records)) for g in self.jr.gaps}
+        edges = [0, *sorted(x for x in gap_ends if x < len(records)), len(records)]
         cut = not res.complete
-        first = starts[0] if starts else len(records)
-        if not self._compare(-1, None, records[:first], 0, self._take(), cut and not starts):
+        n = -1
+        last_input: Record | None = None
+        for section, (lo, hi) in enumerate(zip(edges, edges[1:], strict=False)):
+            starts = [k for k in range(lo, hi) if records[k].kind == Kind.INPUT]
+            first = starts[0] if starts else hi
+            gap_after = hi in gap_ends
+            if section == 0:
+                if not self._compare(-1, None, records[:first], 0, self._take(),
+                                     (cut and not starts) or (gap_after and not starts)):
+                    return
+            else:
+                res.skipped += first - lo  # outputs of an input on the other side of the gap
+            for k, start in enumerate(starts):
+                n += 1
+                end = starts[k + 1] if k + 1 < len(starts) else hi
+                rec = last_input = records[start]
+                try:
+                    produced = self._feed(rec)
+                except Exception as exc:  # a bug of the current code: report it, do not crash
+                    self._diverge(n, rec, start, rec.time_us, rec.channel.name, "input",
+                                  "(exception)", "the outputs as recorded",
+                                  f"raised {type(exc).__name__}: {exc}")
+                    self._after_gap(section, records, start)
+                    return
+                last_here = k + 1 == len(starts)
+                unverified = res.unverified
+                if not self._compare(n, rec, records[start + 1:end], start + 1, produced,
+                                     last_here and (gap_after or cut)):
+                    self._after_gap(section, records, start)
+                    return
+                if last_here and gap_after:  # its last outputs may be in the gap
+                    res.skipped += res.unverified - unverified
+                    res.unverified = unverified
+                if section > 0:
+                    res.verified_after_damage += end - start
+        self._compare_dropped(n, last_input)
+        if self.jr.gaps and res.divergence is not None:
+            res.divergence = None  # the core missed inputs: its counters cannot be checked
+            res.not_checked += 1
+
+    def _after_gap(self, section: int, records: list[Record], start: int) -> None:
+        """After a gap a difference is what the lost records did to the core: not checked."""
+        res = self.result
+        if section == 0 or res.divergence is None:
             return
-        for n, start in enumerate(starts):
-            end = starts[n + 1] if n + 1 < len(starts) else len(records)
-            rec = records[start]
-            try:
-                produced = self._feed(rec)
-            except Exception as exc:  # a bug of the current code: report it, do not crash
-                self._diverge(n, rec, start, rec.time_us, rec.channel.name, "input",
-                              "(exception)", "the outputs as recorded",
-                              f"raised {type(exc).__name__}: {exc}")
-                return
-            if not self._compare(n, rec, records[start + 1:end], start + 1, produced,
-                                 cut and n + 1 == len(starts)):
-                return
-        self._compare_dropped(len(starts) - 1, records[starts[-1]] if starts else None)
+        res.after_damage, res.divergence = res.divergence, None
+        res.not_checked = len(records) - start
+        res.not_checked_from_s = records[start].time_us * 1e-6
 
     def _feed(self, rec: Record) -> list[Produced]:
         core = self.core
@@ -607,8 +672,11 @@ def replay_run(run_dir: Path, uav: int | None = None,
 
 
 def exit_code(results: list[JournalReplay]) -> int:
-    """1 if any journal diverged, else 2 if any was unusable, else 0."""
+    """1 if any journal diverged, else 2 if any was unusable (or none was found), else 3 if
+    any was damaged, else 0."""
     statuses = {r.status for r in results}
     if DIVERGED in statuses:
-        return 1
-    return 2 if UNUSABLE in statuses or not results else 0
+        return DIVERGED_EXIT
+    if UNUSABLE in statuses or not results:
+        return UNUSABLE_EXIT
+    return DAMAGED_EXIT if DAMAGED in statuses else 0

@@ -8,17 +8,21 @@ new OBC core built by the current code from the journal's header; every output (
 sim time, bytes), every core event and the final drop counters must be what was recorded
 (the contract is in swarm/replay.py). One line per journal: `identical` with its records,
 frames and sim time span; or `DIVERGED` with the first difference: sim time, channel,
-message, field, recorded and replayed value; or `UNUSABLE` and why. A journal cut short
-(killed run, truncated or damaged file) is replayed as far as it is readable, and the line
-says where and why it stops.
+message, field, recorded and replayed value; or `DAMAGED`; or `UNUSABLE` and why. A journal
+with a torn tail (killed run, truncated file: the last record incomplete, nothing readable
+after it) is replayed as far as it is readable, and the line says where and why it stops. A
+damaged journal (an unreadable stretch with readable records after it) is replayed up to the
+damage and on after it from where the reader resynchronised; the line gives each unreadable
+stretch (bytes, records lost, sim time), the records verified after it and those that could
+not be checked.
 
 The signing key (journals of OBCs that required signed ground-station writes) is read from
 the file the run's scenario.yaml names, or from --key.
 
-Exit status: 0 every journal identical (also when cut short); 1 at least one diverged;
-2 none diverged but at least one was unusable (not a journal, unreadable header,
-configuration the current code rejects, no complete record at all, no signing key),
-or no journal at all.
+Exit status: 0 every journal identical (also when cut short); 1 at least one diverged
+(before any damage); 2 none diverged but at least one was unusable (not a journal,
+unreadable header, configuration the current code rejects, no complete record at all, no
+signing key), or no journal at all; 3 none of these, but at least one journal is damaged.
 """
 
 from __future__ import annotations
