@@ -39,7 +39,8 @@ class SimConfig:
     obc_hil_base: int = 14600
     link_feed: str | None = None  # "host:port" of the radio network's feed, None = no radio
     link_nodes: int = 0  # radios in the network (UAVs first, then the ground station)
-    run_dir: str | None = None  # tlogs and truth.csv go here
+    run_dir: str | None = None  # truth.csv (and live tlogs) go here
+    tlog: bool = False  # live tlogs of the sim <-> OBC traffic (swarm tlog writes them later)
     status_rate_hz: float = 2.0  # status lines on stdout, wall time
     sensors: dict[str, Any] = field(default_factory=dict)  # sensor model settings
     airframe: str | None = None

@@ -17,8 +17,8 @@ that make radio delivery reproducible.
 ``realtime``: frame k is sent at wall time k * period / speed_factor; answers that arrive
 before the next frame are applied, late ones on the frame after (as on a real rig).
 
-Status goes to stdout as JSON lines (the launcher reads them); logs (one .tlog per UAV of the
-sim <-> OBC traffic, truth.csv) go to the run directory.
+Status goes to stdout as JSON lines (the launcher reads them); truth.csv (and with ``tlog``
+one live .tlog per UAV of the sim <-> OBC traffic) goes to the run directory.
 """
 
 from __future__ import annotations
@@ -149,10 +149,11 @@ class SimProcess:
         self.tlogs: list[TlogWriter] = []
         self.truth_file = None
         self.epoch_us = int(time.time() * 1e6)
-        if run_dir is not None:
+        if run_dir is not None and cfg.tlog:
             (run_dir / "tlog").mkdir(parents=True, exist_ok=True)
             self.tlogs = [TlogWriter(run_dir / "tlog" / f"uav-{i + 1}.tlog") for i in
                           range(cfg.n)]
+        if run_dir is not None:
             self.truth_file = open(run_dir / "truth.csv", "w", encoding="ascii")  # noqa: SIM115
             self.truth_file.write(TRUTH_HEADER + "\n")
         self._last_truth_flush = time.monotonic()

@@ -1,9 +1,10 @@
 """MAVLink telemetry logs (.tlog): each packet preceded by its time, 8 bytes big-endian us.
 
 The format pymavlink's ``mavlogfile``, ``mavlogdump.py`` and MAVExplorer read. The writer
-buffers in memory and hands the buffer to the kernel when flushed (the sim flushes every 0.2 s
-of wall time), so a killed process loses at most that much and the file is always readable up to
-its last whole packet.
+buffers in memory and hands the buffer to the kernel when flushed (the sim, writing live tlogs
+with ``--tlog``, flushes every 0.2 s of wall time), so a killed process loses at most that much
+and the file is always readable up to its last whole packet. ``swarm tlog`` writes them from
+the journals (swarm/tlogs.py).
 """
 
 from __future__ import annotations
@@ -43,6 +44,15 @@ class TlogWriter:
 
     def close(self) -> None:
         if self._fd >= 0:
-            self.flush()
+            try:
+                self.flush()
+            finally:
+                os.close(self._fd)
+                self._fd = -1
+
+    def close_quietly(self) -> None:
+        """Close without writing what is buffered (after a failed write)."""
+        self._buf.clear()
+        if self._fd >= 0:
             os.close(self._fd)
             self._fd = -1

@@ -245,6 +245,7 @@ class RunOptions:
     duration_s: float | None = None
     quiet: bool = False
     port_offset: int = 0
+    tlog: bool = False  # the sim writes live tlogs too
 
 
 @dataclass
@@ -305,6 +306,8 @@ class Supervisor:
             argv += ["--speed", str(self.opts.speed_factor)]
         if self.opts.duration_s is not None:
             argv += ["--duration", str(self.opts.duration_s)]
+        if self.opts.tlog:
+            argv.append("--tlog")
         # In realtime the sim must wake on time at each frame's deadline; in lockstep it would
         # only preempt the OBCs for each answer (measured: a few % slower).
         sim = Child("sim", argv, lay.log("sim"), short_slice=not self.opts.lockstep)

@@ -319,6 +319,7 @@ class _Replayer:
         cut = not res.complete
         n = -1
         last_input: Record | None = None
+        leftover: list[Produced] = []  # what the input before a gap produced beyond its records
         for section, (lo, hi) in enumerate(zip(edges, edges[1:], strict=False)):
             starts = [k for k in range(lo, hi) if records[k].kind == Kind.INPUT]
             first = starts[0] if starts else hi
@@ -327,8 +328,16 @@ class _Replayer:
                 if not self._compare(-1, None, records[:first], 0, self._take(),
                                      (cut and not starts) or (gap_after and not starts)):
                     return
-            else:
-                res.skipped += first - lo  # outputs of an input on the other side of the gap
+            else:  # records of the input before the gap: the end of what it produced?
+                orphans = records[lo:first]
+                tail = leftover[len(leftover) - len(orphans):] if orphans else []
+                if len(tail) == len(orphans) and all(
+                        _same_record(r, [p]) for r, p in zip(orphans, tail, strict=True)):
+                    res.verified_after_damage += len(orphans)
+                    res.skipped += len(leftover) - len(orphans)
+                else:
+                    res.skipped += len(orphans) + len(leftover)
+                leftover = []
             for k, start in enumerate(starts):
                 n += 1
                 end = starts[k + 1] if k + 1 < len(starts) else hi
@@ -348,7 +357,7 @@ class _Replayer:
                     self._after_gap(section, records, start)
                     return
                 if last_here and gap_after:  # its last outputs may be in the gap
-                    res.skipped += res.unverified - unverified
+                    leftover = produced[end - start - 1:]
                     res.unverified = unverified
                 if section > 0:
                     res.verified_after_damage += end - start

@@ -52,7 +52,7 @@ class RunLayout:
         return self.root / "link.yaml"
 
     def make(self) -> None:
-        for d in ("journal", "params", "logs", "tlog", "radio"):
+        for d in ("journal", "params", "logs", "radio"):
             (self.root / d).mkdir(parents=True, exist_ok=True)
 
 
@@ -74,7 +74,8 @@ def gcs_node(scn: Scenario) -> int:
 
 def sim_config(scn: Scenario, *, lockstep: bool, speed_factor: float = 1.0,
                duration_s: float | None = None, run_dir: Path | None = None,
-               radio: bool = True, obc_host: str | None = None) -> SimConfig:
+               radio: bool = True, obc_host: str | None = None,
+               tlog: bool = False) -> SimConfig:
     a = scn.agents
     s = scn.sim
     init = scn.initial_states()
@@ -94,7 +95,7 @@ def sim_config(scn: Scenario, *, lockstep: bool, speed_factor: float = 1.0,
         obc_host=obc_host or scn.ports.host, obc_hil_base=scn.ports.obc_hil_base,
         link_feed=f"{scn.ports.host}:{scn.ports.link_feed}" if radio else None,
         link_nodes=scn.n + 1 if radio else 0,
-        run_dir=None if run_dir is None else str(run_dir),
+        run_dir=None if run_dir is None else str(run_dir), tlog=tlog,
         sensors=dict(scn.sensors), airframe=a.airframe,
         wind={"steady_ned_mps": list(scn.wind.steady_ned_mps),
               "turbulence": scn.wind.turbulence},

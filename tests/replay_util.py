@@ -19,6 +19,8 @@ from swarm import golden
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / golden.GOLDEN_NAME
 N_UAVS = 3
+# A block per ~1 s of sim time, as a lockstep OBC at 20x writes one every 50 ms of wall time
+FLUSH_EVERY_INPUTS = 55
 
 
 def record(path: Path, config: ObcConfig, params: dict[str, float], key: bytes | None,
@@ -27,7 +29,9 @@ def record(path: Path, config: ObcConfig, params: dict[str, float], key: bytes |
     path.parent.mkdir(parents=True, exist_ok=True)
     core = ObcCore(config, params, key)
     w = JournalWriter(path, {"config": config.to_dict(), "params": params, "format": 1})
-    for channel, payload in inputs:
+    for k, (channel, payload) in enumerate(inputs):
+        if k and k % FLUSH_EVERY_INPUTS == 0:
+            w.flush()
         w.add(Kind.INPUT, channel, core.time_us, payload)
         feed = {Channel.SIM: core.on_sim, Channel.RADIO: core.on_radio}.get(channel,
                                                                              core.on_gcs)

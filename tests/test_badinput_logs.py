@@ -1,8 +1,10 @@
 """Truncated and corrupted journals, tlogs and ground truth given to `swarm replay` and
 `swarm report`: a clear line and a documented exit code, never a traceback.
 
-`swarm replay` (swarm/commands/replay.py): a journal cut short or damaged is replayed up to its
-last complete record, exit 0 when that part is identical; exit 2 when nothing of it is usable.
+`swarm replay` (swarm/commands/replay.py): a journal cut short (a torn tail) is replayed up to
+its last complete block, exit 0 when that part is identical; a damaged one (readable data
+after the damage) is replayed around the damage and exits 3; exit 2 when nothing of it is
+usable.
 `swarm report` reads scenario.yaml, truth.csv (malformed lines and an incomplete last sample
 are skipped) and the JSON side files (ignored when unreadable); it does not read the tlogs or
 journals, so damaged ones do not change what it writes.
@@ -45,7 +47,18 @@ def head_size(data: bytes) -> int:
     return 8 + int.from_bytes(data[4:8], "little") + 4
 
 
+def block_offsets(data: bytes) -> list[tuple[int, int]]:
+    """(byte offset, records before it) of each block of an SWJ2 journal, by its layout."""
+    offsets, pos = [], head_size(data)
+    while pos < len(data):
+        assert data[pos:pos + 4] == b"SWJb"
+        offsets.append((pos, int.from_bytes(data[pos + 8:pos + 12], "little")))
+        pos += 21 + int.from_bytes(data[pos + 4:pos + 8], "little")
+    return offsets
+
+
 def record_offsets(data: bytes) -> list[int]:
+    """Byte offset of each record of an SWJ1 journal (the golden run's), by its layout."""
     offsets, pos = [], head_size(data)
     while pos < len(data):
         offsets.append(pos)
@@ -62,48 +75,114 @@ def one_journal(tmp: Path, data: bytes, name: str = "uav-1.journal") -> Path:
 
 # -- journals -----------------------------------------------------------------------------------
 
-def test_a_journal_cut_anywhere_replays_up_to_its_last_complete_record(tmp_path: Path,
-                                                                      current: Path) -> None:
-    data = (current / "journal" / "uav-1.journal").read_bytes()[:120_000]  # the first ~10 s
-    offsets = record_offsets(data)
+def test_a_journal_cut_anywhere_replays_up_to_its_last_complete_block(tmp_path: Path,
+                                                                     current: Path) -> None:
+    """A torn tail (what SIGKILL or a short write leaves): identical, cut short, exit 0."""
+    data = (current / "journal" / "uav-1.journal").read_bytes()
+    blocks = block_offsets(data)
+    assert len(blocks) > 20
     rng = random.Random(7)
-    cuts = [offsets[5] + 3, offsets[200] + 17, offsets[-3] + 1] + \
-        [rng.randrange(offsets[0] + 1, len(data)) for _ in range(8)]
+    cuts = [blocks[1][0] + 3, blocks[5][0] + 25, blocks[-3][0] + 1, len(data) - 1] + \
+        [rng.randrange(blocks[0][0] + 1, len(data)) for _ in range(8)]
     for cut in cuts:
         path = one_journal(tmp_path / str(cut), data[:cut])
         result = replay.replay_journal(path)
-        whole = sum(1 for o in offsets if o < cut) - (cut not in offsets)
+        at, whole = max(b for b in blocks if b[0] < cut)
         assert result.status == replay.IDENTICAL, (cut, result.line())
-        assert result.records == whole
-        assert result.stopped is not None and f"at byte {max(o for o in offsets if o < cut)}" \
-            in result.stopped
+        assert result.records == whole and result.gaps == []
+        assert result.stopped is not None and f"at byte {at}" in result.stopped
         assert "the journal stops early" in result.line() and "replayed up to there" in \
             result.line()
+        assert replay.exit_code([result]) == 0
 
 
-def test_a_journal_cut_between_records_is_a_killed_run(tmp_path: Path, current: Path) -> None:
+def test_a_journal_cut_between_blocks_is_a_killed_run(tmp_path: Path, current: Path) -> None:
     data = (current / "journal" / "uav-1.journal").read_bytes()
-    at = record_offsets(data)[1000]
+    at, whole = block_offsets(data)[10]
     result = replay.replay_journal(one_journal(tmp_path, data[:at]))
     assert result.status == replay.IDENTICAL and result.stopped is None
-    assert not result.complete and result.records == 1000
+    assert not result.complete and result.records == whole
     assert result.line().endswith("; no exit record (the OBC was killed?)") or \
         "replayed records of the last input never recorded" in result.line()
 
 
-def test_a_damaged_record_stops_the_replay_there(tmp_path: Path, current: Path) -> None:
-    data = bytearray((current / "journal" / "uav-1.journal").read_bytes())
-    offsets = record_offsets(bytes(data))
-    flipped = bytearray(data)
-    flipped[offsets[300] + 20] ^= 0x40  # a payload byte of record 300
-    result = replay.replay_journal(one_journal(tmp_path / "a", bytes(flipped)))
-    assert result.status == replay.IDENTICAL and result.records == 300
-    assert result.stopped == f"checksum mismatch in record 300 at byte {offsets[300]}"
+def flip(data: bytes, at: int, count: int = 4) -> bytes:
+    return data[:at] + bytes(b ^ 0xFF for b in data[at:at + count]) + data[at + count:]
+
+
+def test_mid_file_damage_is_skipped_the_rest_read_and_the_replay_exits_3(
+        tmp_path: Path, current: Path, capsys) -> None:
+    """Four bytes flipped in the middle (the issue's case): DAMAGED, exit 3, not identical;
+    the reader resynchronises at the next segment and reads the rest."""
+    data = (current / "journal" / "uav-1.journal").read_bytes()
+    whole = journal.read(current / "journal" / "uav-1.journal")
+    blocks = block_offsets(data)
+    at, before = blocks[len(blocks) // 2]
+    damaged = journal.read(one_journal(tmp_path / "r", flip(data, at + 30)))
+    assert damaged.stopped is None and len(damaged.gaps) == 1
+    gap = damaged.gaps[0]
+    assert gap.start_byte == at and gap.at_record == before and "checksum mismatch" in gap.reason
+    # what comes after the gap is exactly the intact journal's records from a segment start
+    assert gap.lost_records == len(whole.records) - len(damaged.records) > 0
+    assert damaged.records[:before] == whole.records[:before]
+    assert damaged.records[before:] == whole.records[before + gap.lost_records:]
+    assert gap.end_byte in [b[0] for b in blocks] and gap.end_byte > at
+    assert data[gap.end_byte + 16] & 1  # it starts a segment (NEW_SEGMENT)
+    assert cli.main(["replay", str(tmp_path / "r" / "run")]) == replay.DAMAGED_EXIT == 3
+    out = capsys.readouterr().out
+    assert out.startswith("uav-1: DAMAGED: ") and f"bytes {at}-{gap.end_byte} unreadable" in out
+    assert f"{gap.lost_records} records lost" in out and "identical:" not in out
+    result = replay.replay_journal(tmp_path / "r" / "run" / "journal" / "uav-1.journal")
+    assert result.status == replay.DAMAGED and result.divergence is None
+    # the core missed the inputs of the lost records: the rest is read but not checkable,
+    # and the line says from where and what differs first
+    assert result.not_checked > 0 and result.after_damage is not None
+    assert result.verified_after_damage + result.not_checked + result.skipped == \
+        len(damaged.records) - before - 1  # less the exit record
+    assert f"{result.not_checked} not checked" in result.line()
+
+
+def test_a_damaged_output_record_of_an_old_journal_is_skipped_and_the_rest_verified(
+        tmp_path: Path, capsys) -> None:
+    """SWJ1 (the golden run's format): one record's payload damaged. The reader resumes at
+    the next record; an OUTPUT lost leaves the core's inputs whole, so the replay verifies
+    every record after it, and still exits 3. The same file cut there (a torn tail) is
+    identical, exit 0."""
+    data = SOURCE.read_bytes()
+    offsets = record_offsets(data)
+    records = journal.read(SOURCE).records
+    k = next(i for i in range(len(records) // 2, len(records))
+             if records[i].kind == Kind.OUTPUT and records[i].channel == Channel.SIM)
+    path = one_journal(tmp_path / "a", flip(data, offsets[k] + 30))
+    result = replay.replay_journal(path)
+    assert result.status == replay.DAMAGED and len(result.gaps) == 1
+    gap = result.gaps[0]
+    assert (gap.start_byte, gap.end_byte, gap.lost_records) == (offsets[k], offsets[k + 1], 1)
+    assert gap.reason == f"checksum mismatch in record {k} at byte {offsets[k]}"
+    # every record after it verified (less the exit record); skipped: what the core replayed
+    # in place of the lost record
+    assert result.not_checked == 0 and result.skipped == 1
+    assert result.verified_after_damage == len(records) - k - 2
+    assert f"{result.verified_after_damage} records after it verified" in result.line()
+    assert cli.main(["replay", str(path.parent.parent)]) == 3
+    assert capsys.readouterr().out.startswith("uav-1: DAMAGED: ")
+    torn = one_journal(tmp_path / "b", data[:offsets[k] + 30])
+    assert cli.main(["replay", str(torn.parent.parent)]) == 0
+    assert "uav-1: identical: " in capsys.readouterr().out
     huge = bytearray(data)
     huge[offsets[10]:offsets[10] + 4] = struct.pack("<I", 1 << 30)  # a length field
-    result = replay.replay_journal(one_journal(tmp_path / "b", bytes(huge)))
-    assert result.records == 10 and result.stopped == f"corrupt record header at byte " \
-                                                      f"{offsets[10]}"
+    result = replay.replay_journal(one_journal(tmp_path / "c", bytes(huge)))
+    assert result.status == replay.DAMAGED and result.gaps[0].reason == \
+        f"corrupt record header at byte {offsets[10]}"
+    assert result.gaps[0].end_byte == offsets[11]  # found by scanning, not by its length
+
+
+def test_a_bad_last_block_is_damage_not_a_tear(tmp_path: Path, current: Path) -> None:
+    """A complete last block whose checksum fails is not what a kill leaves: damaged."""
+    data = (current / "journal" / "uav-1.journal").read_bytes()
+    result = replay.replay_journal(one_journal(tmp_path, flip(data, len(data) - 5, 1)))
+    assert result.status == replay.DAMAGED and replay.exit_code([result]) == 3
+    assert result.gaps[0].start_byte == block_offsets(data)[-1][0]
 
 
 def header_journal(header: object) -> bytes:
@@ -170,9 +249,8 @@ def test_run_directory_problems_are_usage_errors(tmp_path: Path, capsys) -> None
 def test_fuzzed_journals_never_crash_the_replay(tmp_path: Path, current: Path) -> None:
     """Random byte edits anywhere (header included): each ends as a line and an exit code.
 
-    Mostly 0 (the damage stops the reader at a record whose checksum fails) or 2; sometimes 1:
-    the record checksum covers the payload only, so an edit of a record's kind, channel or
-    sim-time field reads as a valid record that the replay then finds different."""
+    0 (a cut), 3 (damage the reader skipped) or 2 (the header); 1 is possible only if a
+    damaged block's CRC-32 still matched."""
     data = (current / "journal" / "uav-1.journal").read_bytes()[:40_000]
     rng = random.Random(3)
     for k in range(40):
@@ -187,7 +265,7 @@ def test_fuzzed_journals_never_crash_the_replay(tmp_path: Path, current: Path) -
             else:
                 del b[at:]
         results = replay.replay_run(one_journal(tmp_path / str(k), bytes(b)).parent.parent)
-        assert replay.exit_code(results) in (0, 1, 2)
+        assert replay.exit_code(results) in (0, 1, 2, 3)
         assert all(r.line().startswith("uav-1: ") for r in results)
 
 
@@ -204,7 +282,7 @@ def test_the_command_on_damaged_journals_prints_no_traceback(tmp_path: Path, cur
     assert "uav-1: identical" in lines[0] and "the journal stops early" in lines[0]
     assert lines[1].startswith("uav-2: identical") and "stops" not in lines[1]
     assert lines[2] == f"uav-3: UNUSABLE: {run / 'journal' / 'uav-3.journal'}: not an OBC " \
-                       "journal (no b'SWJ1' magic)"
+                       "journal (no b'SWJ2' or b'SWJ1' magic)"
 
 
 # -- tlogs ----------------------------------------------------------------------------------------

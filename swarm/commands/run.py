@@ -2,8 +2,9 @@
 
 Starts every process, wires their ports from the scenario, shows a progress line (sim time,
 real-time factor, settled or not), stops everything in order at the end or on Ctrl-C, and
-writes the run directory: summary.json and plots (as `swarm simulate`), endpoints.json, tlogs,
-journals, tuned parameters, radio statistics, ground truth and each process's log.
+writes the run directory: summary.json and plots (as `swarm simulate`), endpoints.json,
+journals, tuned parameters, radio statistics, ground truth and each process's log. The tlogs
+are written from the journals by `swarm tlog RUN_DIR` (or live by the sim with --tlog).
 """
 
 from __future__ import annotations
@@ -28,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port-offset", type=int, default=0,
                    help="move every UDP port of the scenario by N (two swarms side by side)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--tlog", action="store_true",
+                   help="the sim also writes tlog/uav-N.tlog live (twice the volume; "
+                   "`swarm tlog RUN_DIR` writes them from the journals afterwards)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or rundir.default_dir(scn, "run")
     opts = launcher.RunOptions(lockstep=not args.realtime, speed_factor=speed,
                                duration_s=args.duration, quiet=args.quiet,
-                               port_offset=args.port_offset)
+                               port_offset=args.port_offset, tlog=args.tlog)
     summary = launcher.run(scn, out, opts)
     print(comparison_table(summary))
     sim = summary.get("sim", {})
