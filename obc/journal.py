@@ -12,9 +12,9 @@ the sync word and of its body. Blocks share one deflate stream (its 32 KiB windo
 compression comes from) for a *segment* of about :data:`SEGMENT_RAW_BYTES` of records; a block
 with flag :data:`NEW_SEGMENT` starts a fresh stream, so damage costs at most the rest of its
 segment. ``first_record`` numbers records from the start of the journal: a reader knows how
-many it lost. Inside a body each record is ``u8 kind << 2 | channel``, zigzag varint of its
-sim time minus the previous record's (the first of a segment: minus 0), varint payload length,
-payload.
+many it lost. Inside a body each record is a tag (``kind << 2 | channel``), its sim time
+(since the previous record's, or absolute for the first of a segment), its payload length and
+its payload (see ``_SHORT`` and ``_LONG``).
 
 The first format, b"SWJ1", stored every record uncompressed with its own header and CRC
 (``u32 payload_len, u8 kind, u8 channel, u64 sim_time_us, u32 crc32(payload), payload``); the
@@ -52,6 +52,14 @@ _U32 = struct.Struct("<I")
 _RECORD_V1 = struct.Struct("<IBBQI")
 _BLOCK = struct.Struct("<4sIIIBI")  # sync, body_len, first_record, records, flags, crc
 _BLOCK_FIELDS = slice(4, 17)  # what the CRC covers besides the body
+# Records inside a block: a tag (kind << 2 | channel), then either the sim time since the
+# previous record (u32) and the payload length (u16), or, with _LONG_FORM in the tag (the first
+# record of a segment, a time step back or beyond 71 minutes, a payload of 64 KiB or more),
+# the sim time (i64) and the length (u32). Fixed widths cost zlib nothing (they repeat) and
+# pack in one call.
+_SHORT = struct.Struct("<BIH")
+_LONG = struct.Struct("<BqI")
+_LONG_FORM = 0x10
 MAX_PAYLOAD = 1 << 20
 MAX_BLOCK = 64 << 20
 
@@ -81,17 +89,6 @@ class JournalError(ValueError):
     """A journal that cannot be read at all (missing, not a journal, bad header)."""
 
 
-def _uvarint(n: int) -> bytes:
-    if n < 0x80:
-        return bytes((n,))
-    out = bytearray()
-    while n >= 0x80:
-        out.append((n & 0x7F) | 0x80)
-        n >>= 7
-    out.append(n)
-    return bytes(out)
-
-
 class JournalWriter:
     """Appends records; :meth:`flush` compresses the pending ones into one block and writes it
     with one system call. A failed write (a full disk) raises OSError; what was written before
@@ -105,8 +102,8 @@ class JournalWriter:
         self._write(MAGIC + _U32.pack(len(head)) + head + _U32.pack(zlib.crc32(head)))
         self._raw = bytearray()
         self._pending = 0
-        self._last_us = 0
         self._deflate: Any = None
+        self._last_us: int | None = None
         self._segment_raw = 0
         self._fresh = True
         self.records = 0  # added so far
@@ -114,17 +111,19 @@ class JournalWriter:
         self.written_bytes = self.path.stat().st_size
 
     def add(self, kind: Kind, channel: Channel, time_us: int, payload: bytes) -> None:
-        if self._fresh:  # the first record of a new segment: its time from 0
-            self._last_us = 0
+        if self._fresh:  # the first record of a new segment: its time absolute
+            self._last_us = None
             self._fresh = False
-        delta = time_us - self._last_us
+        last = self._last_us
         self._last_us = time_us
-        self._raw += bytes((kind << 2 | channel,))
-        self._raw += _uvarint(delta << 1 if delta >= 0 else (-delta << 1) - 1)
-        self._raw += _uvarint(len(payload))
+        size = len(payload)
+        if last is not None and 0 <= time_us - last <= 0xFFFFFFFF and size <= 0xFFFF:
+            self._raw += _SHORT.pack(kind << 2 | channel, time_us - last, size)
+        else:
+            self._raw += _LONG.pack(kind << 2 | channel | _LONG_FORM, time_us, size)
         self._raw += payload
         self._pending += 1
-        self.raw_bytes += _RECORD_V1.size + len(payload)
+        self.raw_bytes += _RECORD_V1.size + size
 
     @property
     def pending(self) -> bool:
@@ -384,13 +383,17 @@ class _V2Reader:
         end = len(raw)
         for _ in range(count):
             tag = raw[pos]
-            pos += 1
-            delta, pos = _read_uvarint(raw, pos)
-            length, pos = _read_uvarint(raw, pos)
-            if pos + length > end or tag >> 2 > Kind.EVENT:
+            if tag & _LONG_FORM:
+                _, last_us, length = _LONG.unpack_from(raw, pos)
+                pos += _LONG.size
+            else:
+                _, delta, length = _SHORT.unpack_from(raw, pos)
+                last_us += delta
+                pos += _SHORT.size
+            kind = (tag & 0x0F) >> 2
+            if pos + length > end or kind > Kind.EVENT or tag & 0xE0:
                 raise ValueError("a record runs past its block")
-            last_us += (delta >> 1) if not delta & 1 else -((delta + 1) >> 1)
-            records.append(Record(Kind(tag >> 2), Channel(tag & 3), last_us,
+            records.append(Record(Kind(kind), Channel(tag & 3), last_us,
                                   raw[pos:pos + length]))
             pos += length
         if pos != end:
@@ -400,20 +403,6 @@ class _V2Reader:
     def _gap(self, start: int, end: int, lost: int | None, reason: str) -> None:
         before = self.records[-1].time_us if self.records else None
         self.gaps.append(Gap(len(self.records), start, end, lost, reason, before, None))
-
-
-def _read_uvarint(raw: bytes, pos: int) -> tuple[int, int]:
-    shift = 0
-    value = 0
-    while True:
-        b = raw[pos]
-        pos += 1
-        value |= (b & 0x7F) << shift
-        if b < 0x80:
-            return value, pos
-        shift += 7
-        if shift > 63:
-            raise ValueError("varint too long")
 
 
 class _V1Reader:
