@@ -176,6 +176,14 @@ class JournalWriter:
                 os.close(self._fd)
                 self._fd = -1
 
+    def close_quietly(self) -> None:
+        """Close without writing the pending records (after a failed write)."""
+        self._raw.clear()
+        self._pending = 0
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
 
 @dataclass(frozen=True)
 class Gap:
@@ -207,6 +215,11 @@ class Journal:
     stopped: str | None  # torn tail: why reading stopped before the end of the file, or None
     gaps: list[Gap] = dataclasses.field(default_factory=list)  # damage: unreadable stretches
     version: int = 2
+    count: int = -1  # records read (the same as len(records) unless read without them)
+
+    def __post_init__(self) -> None:
+        if self.count < 0:
+            self.count = len(self.records)
 
     @property
     def damaged(self) -> bool:
@@ -224,15 +237,20 @@ class Journal:
             return (f"damaged: {len(self.gaps)} unreadable stretch"
                     f"{'es' if len(self.gaps) > 1 else ''} ("
                     + "; ".join(g.describe() for g in self.gaps) + "); "
-                    f"{len(self.records)} records read")
+                    f"{self.count} records read")
         if self.stopped is not None:
-            return f"cut short ({self.stopped}); {len(self.records)} records read"
-        return f"intact; {len(self.records)} records"
+            return f"cut short ({self.stopped}); {self.count} records read"
+        return f"intact; {self.count} records"
+
+    @property
+    def status(self) -> str:
+        return "damaged" if self.gaps else "cut short" if self.stopped else "intact"
 
 
-def read(path: Path) -> Journal:
+def read(path: Path, records: bool = True) -> Journal:
     """Every readable record of a journal (SWJ2 or SWJ1); a torn tail ends the list with a
-    reason, damage in between is skipped and listed as gaps."""
+    reason, damage in between is skipped and listed as gaps. With ``records=False`` only the
+    integrity is checked (CRCs, no decompression) and ``Journal.records`` stays empty."""
     try:
         data = Path(path).read_bytes()
     except OSError as exc:
@@ -252,14 +270,14 @@ def read(path: Path) -> Journal:
         raise JournalError(f"{path}: header is not JSON") from None
     if data[:4] == MAGIC_V1:
         return _V1Reader(data, end + 4, header).read()
-    return _V2Reader(data, end + 4, header).read()
+    return _V2Reader(data, end + 4, header, records).read()
 
 
 def _journal(header: dict[str, Any], records: list[Record], stopped: str | None,
-             gaps: list[Gap], version: int) -> Journal:
+             gaps: list[Gap], version: int, count: int) -> Journal:
     gaps = [dataclasses.replace(g, resumed_us=records[g.at_record].time_us)
             if g.at_record < len(records) else g for g in gaps]
-    return Journal(header, records, stopped, gaps, version)
+    return Journal(header, records, stopped, gaps, version, count)
 
 
 def _torn(rest: bytes | memoryview, sync: bytes, complete: bool) -> bool:
@@ -274,10 +292,12 @@ def _torn(rest: bytes | memoryview, sync: bytes, complete: bool) -> bool:
 
 
 class _V2Reader:
-    def __init__(self, data: bytes, pos: int, header: dict[str, Any]) -> None:
+    def __init__(self, data: bytes, pos: int, header: dict[str, Any], decode: bool) -> None:
         self.data = data
         self.pos = pos
         self.header = header
+        self.decode = decode
+        self.count = 0
         self.records: list[Record] = []
         self.gaps: list[Gap] = []
         self.stopped: str | None = None
@@ -357,8 +377,10 @@ class _V2Reader:
                 self._gap(pos, pos, first - expected, f"records {expected}-{first - 1} missing")
                 expected = first
             try:
-                raw = inflate.decompress(data[body_at:body_at + length])
-                last_us = self._records(raw, count, last_us)
+                if self.decode:
+                    raw = inflate.decompress(data[body_at:body_at + length])
+                    last_us = self._records(raw, count, last_us)
+                self.count += count
             except (zlib.error, ValueError) as exc:
                 nxt = self._next_segment(pos + 1)
                 self._gap(pos, nxt, None, f"block at byte {pos} does not decode ({exc})")
@@ -367,7 +389,7 @@ class _V2Reader:
                 continue
             expected = first + count
             pos = body_at + length
-        return _journal(self.header, self.records, self.stopped, self.gaps, 2)
+        return _journal(self.header, self.records, self.stopped, self.gaps, 2, self.count)
 
     def _next_segment(self, start: int) -> int:
         at = start
@@ -402,7 +424,7 @@ class _V2Reader:
 
     def _gap(self, start: int, end: int, lost: int | None, reason: str) -> None:
         before = self.records[-1].time_us if self.records else None
-        self.gaps.append(Gap(len(self.records), start, end, lost, reason, before, None))
+        self.gaps.append(Gap(self.count, start, end, lost, reason, before, None))
 
 
 class _V1Reader:
@@ -476,4 +498,4 @@ class _V1Reader:
             records.append(Record(Kind(kind), Channel(channel), time_us,
                                   data[body_at:body_at + length]))
             pos = body_at + length
-        return _journal(self.header, records, stopped, gaps, 1)
+        return _journal(self.header, records, stopped, gaps, 1, len(records))

@@ -39,6 +39,8 @@ GCS_PEER_TTL_S = 60.0
 RADIO_SYNC_TIMEOUT_S = 0.5
 RADIO_RETRY_S = 0.5  # wall time between attempts to reopen a radio that went away
 JOURNAL_FLUSH_S = 0.05  # wall time between journal writes: at most this much is lost to SIGKILL
+WRITE_FAILED_EXIT = 74  # sysexits' EX_IOERR: the journal or the parameters could not be written
+WRITE_FAILED = "WRITE-FAILED"  # the line on stdout that tells the launcher which file and why
 
 
 @dataclass
@@ -93,6 +95,7 @@ class ObcProcess:
         if ends.radio:
             self._open_radio()
         self._stop = False
+        self.write_failed: str | None = None  # the first file that could not be written
         self.stats = {"sim_datagrams": 0, "gcs_datagrams": 0, "radio_bytes_in": 0,
                       "radio_sync_timeouts": 0, "radio_write_errors": 0, "radio_sync_bad": 0,
                       "radio_reopens": 0}
@@ -121,12 +124,33 @@ class ObcProcess:
             if self.journal is not None:
                 self.journal.event(self.core.time_us, ev)
             if ev["event"] == "param" and self.params_path is not None:
-                write_values(self.params_path, self.core.params.values())
-                if self.journal is not None:
-                    self.journal.flush()  # a tuned gain is journaled before it is confirmed
+                try:
+                    write_values(self.params_path, self.core.params.values())
+                except OSError as exc:
+                    self._write_failed(self.params_path, exc)
+                self._flush_journal()  # a tuned gain is journaled before it is confirmed
             log.info("event %s", ev)
         for payload in sim_out:  # after the radio writes, so RADIO_TX counts them
             self._sim_send(payload)
+
+    def _flush_journal(self) -> None:
+        if self.journal is not None:
+            try:
+                self.journal.flush()
+            except OSError as exc:
+                self._write_failed(self.journal.path, exc)
+
+    def _write_failed(self, path: Path, exc: OSError) -> None:
+        """A file that cannot be written (a full disk) stops this OBC: a journal that misses
+        records cannot be replayed. What was written before stays readable (whole blocks; a
+        block cut short by the failure is a torn tail)."""
+        if self.write_failed is None:
+            self.write_failed = f"cannot write {path}: {exc.strerror or exc}"
+            log.error("%s; stopping", self.write_failed)
+        self._stop = True
+        if self.journal is not None:
+            self.journal.close_quietly()
+            self.journal = None
 
     def _sim_send(self, payload: bytes) -> None:
         if self.config.lockstep and self.radio is not None \
@@ -333,7 +357,7 @@ class ObcProcess:
                 if self.radio is None:
                     self._retry_radio()
                 if self.journal is not None and time.monotonic() >= next_flush:
-                    self.journal.flush()
+                    self._flush_journal()
                     next_flush = time.monotonic() + JOURNAL_FLUSH_S
         finally:
             poller.close()
@@ -346,8 +370,10 @@ class ObcProcess:
         if self.journal is not None:
             self.journal.event(self.core.time_us, {"event": "exit", "stats": self.stats,
                                                    "dropped": self.core.dropped})
-            self.journal.close()
-            self.journal = None
+            self._flush_journal()
+            if self.journal is not None:
+                self.journal.close()
+                self.journal = None
         self.hil.close()
         self.gcs.close()
         if self.radio is not None:
@@ -361,4 +387,7 @@ def main(config: ObcConfig, ends: ObcEndpoints, journal_path: Path | None,
     signal.signal(signal.SIGINT, proc.stop)
     print("READY", flush=True)
     proc.run()
+    if proc.write_failed is not None:
+        print(f"{WRITE_FAILED} {proc.write_failed}", flush=True)
+        return WRITE_FAILED_EXIT
     return 0

@@ -161,6 +161,7 @@ class SimProcess:
         self._end_us = int(round(cfg.duration_s * 1e6))
         self._truth_every = cfg.frames_per(cfg.truth_rate_hz)
         self._stop = False
+        self.write_failed: str | None = None  # the first log that could not be written
 
     # -- outgoing ----------------------------------------------------------------------------
     def _feed_link(self, truth: Truth) -> None:
@@ -369,18 +370,41 @@ class SimProcess:
         course = np.degrees(truth.course_rad)
         speed = truth.ground_speed_mps
         alt = -truth.down_m
-        self.truth_file.write("".join(
-            f"{t:.3f},{i + 1},{truth.east_m[i]:.4f},{truth.north_m[i]:.4f},{alt[i]:.3f},"
-            f"{course[i]:.4f},{speed[i]:.4f}\n" for i in range(self.cfg.n)))
+        try:
+            self.truth_file.write("".join(
+                f"{t:.3f},{i + 1},{truth.east_m[i]:.4f},{truth.north_m[i]:.4f},{alt[i]:.3f},"
+                f"{course[i]:.4f},{speed[i]:.4f}\n" for i in range(self.cfg.n)))
+        except OSError as exc:
+            self._write_failed(self.truth_file.name, exc)
 
     def _flush_logs(self, force: bool = False) -> None:
         now = time.monotonic()
         if force or now - self._last_truth_flush >= 0.2:
             self._last_truth_flush = now
             if self.truth_file is not None:
-                self.truth_file.flush()
+                try:
+                    self.truth_file.flush()
+                except OSError as exc:
+                    self._write_failed(self.truth_file.name, exc)
             for t in self.tlogs:
-                t.flush()
+                try:
+                    t.flush()
+                except OSError as exc:
+                    self._write_failed(str(t.path), exc)
+
+    def _write_failed(self, path: str, exc: OSError) -> None:
+        """A log that cannot be written (a full disk) stops the run: what was written stays
+        readable (whole lines and packets up to the last flush), nothing is written after."""
+        if self.write_failed is None:
+            self.write_failed = f"cannot write {path}: {exc.strerror or exc}"
+        self._stop = True
+        if self.truth_file is not None:
+            with contextlib.suppress(OSError):
+                self.truth_file.close()  # its buffer goes: the next flush would fail too
+            self.truth_file = None
+        for t in self.tlogs:
+            t.close_quietly()
+        self.tlogs = []
 
     def _status(self, **extra: Any) -> None:
         line = {"t": self.time_us * 1e-6, "frame": self.frame,
@@ -402,6 +426,8 @@ class SimProcess:
         result = {"done": not self._stop, "t": self.time_us * 1e-6, "wall_s": wall,
                   "rtf": (self.time_us * 1e-6) / wall if wall > 0 else 0.0,
                   "counters": self.counters, "absent_events": self.absent_events}
+        if self.write_failed is not None:
+            result["write_failed"] = self.write_failed
         if self.lateness_ms:
             arr = np.asarray(self.lateness_ms)
             result["lateness_ms"] = {"p50": float(np.percentile(arr, 50)),
@@ -497,7 +523,10 @@ class SimProcess:
     def close(self) -> None:
         self._flush_logs(force=True)
         if self.truth_file is not None:
-            self.truth_file.close()
+            try:
+                self.truth_file.close()
+            except OSError as exc:
+                self._write_failed(self.truth_file.name, exc)
             self.truth_file = None
         for t in self.tlogs:
             t.close()

@@ -21,6 +21,7 @@ _TS = struct.Struct(">Q")
 
 class TlogWriter:
     def __init__(self, path: Path) -> None:
+        self.path = Path(path)
         self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         self._buf = bytearray()
 

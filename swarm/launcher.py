@@ -36,8 +36,9 @@ import numpy as np
 import yaml
 
 from obc import formation
+from obc.process import WRITE_FAILED
 from swarm import rundir
-from swarm.errors import Interrupted, UsageError
+from swarm.errors import Interrupted, UsageError, UserError
 from swarm.progress import ProgressLine
 from swarm.scenario import Scenario, link_to_dict
 from swarm.wiring import RunLayout, gcs_node, link_config
@@ -99,10 +100,16 @@ def _die_with_parent_short_slice() -> None:
 
 
 def _write_atomically(path: Path, text: str) -> None:
-    """A file readers never see half-written (they see the old one or the new one)."""
+    """A file readers never see half-written (they see the old one or the new one); OSError
+    when it cannot be written (the old one stays)."""
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
 
 
 def check_ports_free(scn: Scenario) -> None:
@@ -263,6 +270,18 @@ class Supervisor:
     radios: dict[int, str] = field(default_factory=dict)
     history: list[tuple[float, list[list[float]]]] = field(default_factory=list)
     interrupted: bool = False
+    write_failed: str | None = None  # the first file of the run that could not be written
+
+    def _write(self, path: Path, text: str) -> None:
+        """Write one of the launcher's files; a failure (a full disk) stops the run."""
+        try:
+            _write_atomically(path, text)
+        except OSError as exc:
+            self._failed(f"cannot write {path}: {exc.strerror or exc}")
+
+    def _failed(self, what: str) -> None:
+        if self.write_failed is None:
+            self.write_failed = what
 
     # -- argv of each process ------------------------------------------------------------------
     def _swarm(self, *args: str) -> list[str]:
@@ -284,14 +303,17 @@ class Supervisor:
         ev = {"wall_s": round(time.time(), 3), "sim_t": self.last_status.get("t"),
               "event": what, **fields}
         self.events.append(ev)
-        _write_atomically(self.layout.root / "events.json", json.dumps(self.events, indent=1))
+        self._write(self.layout.root / "events.json", json.dumps(self.events, indent=1))
 
     # -- start ---------------------------------------------------------------------------------
     def start(self) -> None:
         scn = self.scn
         lay = self.layout
-        lay.link_config.write_text(yaml.safe_dump(link_to_dict(link_config(scn)),
-                                                  sort_keys=False))
+        try:
+            lay.link_config.write_text(yaml.safe_dump(link_to_dict(link_config(scn)),
+                                                      sort_keys=False))
+        except OSError as exc:
+            raise UserError(f"cannot write {lay.link_config}: {exc.strerror}") from None
         self._start_link()
         for uav in range(1, scn.n + 1):
             child = self._obc_child(uav)
@@ -370,7 +392,7 @@ class Supervisor:
             "link_feed_udp": f"{p.host}:{p.link_feed}",
             "pids": {name: c.pid for name, c in self.children.items()},
         }
-        _write_atomically(self.layout.root / "endpoints.json", json.dumps(doc, indent=2))
+        self._write(self.layout.root / "endpoints.json", json.dumps(doc, indent=2))
 
     # -- supervise -----------------------------------------------------------------------------
     def _restart_obc(self, uav: int, why: str) -> None:
@@ -404,6 +426,8 @@ class Supervisor:
             return
         if "result" in msg:
             self.sim_result = msg["result"]
+            if isinstance(self.sim_result, dict) and self.sim_result.get("write_failed"):
+                self._failed(str(self.sim_result["write_failed"]))
             return
         self.last_status = msg
         if "pos" in msg:
@@ -461,10 +485,18 @@ class Supervisor:
                 if not child.alive() and uav not in self._given_up():
                     self._event("exited", process=child.name, code=child.proc.returncode
                                 if child.proc else None)
-                    self._restart_obc(uav, "exited")
+                    failed = [line.split(None, 1)[1].strip() for line in child.drain_lines()
+                              if line.startswith(WRITE_FAILED + " ")]
+                    if failed:  # a full disk: a restarted OBC could not journal either
+                        self._failed(failed[0])
+                    else:
+                        self._restart_obc(uav, "exited")
                 elif uav in self.absent_since and time.monotonic() - self.absent_since[uav] \
                         > self.scn.supervision.hang_timeout_s and uav not in self._given_up():
                     self._restart_obc(uav, "hung")
+            if self.write_failed is not None:
+                self._event("write-failed", reason=self.write_failed)
+                return
             link = self.children["link"]
             if not link.alive() and "link" not in self._given_up_names():
                 self._event("exited", process="link", code=link.proc.returncode
@@ -512,9 +544,12 @@ def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
     scn = with_designed_autopilot(scn)
     scn_run = with_port_offset(scn, opts.port_offset)
     check_ports_free(scn_run)
-    out = rundir.prepare(out, scn)
-    layout = RunLayout(out)
-    layout.make()
+    try:
+        out = rundir.prepare(out, scn)
+        layout = RunLayout(out)
+        layout.make()
+    except OSError as exc:
+        raise UserError(f"cannot write {exc.filename or out}: {exc.strerror}") from None
     sup = Supervisor(scn_run, layout, opts, out / rundir.SCENARIO_FILE)
     progress = ProgressLine(enabled=False if opts.quiet else None)
     previous = signal.getsignal(signal.SIGINT)
@@ -551,13 +586,30 @@ def finish(sup: Supervisor, wall_s: float) -> dict[str, Any]:
         "restarts": dict(sup.restarts),
         "interrupted": sup.interrupted,
     }
-    (out / rundir.RUN_FILE).write_text(json.dumps(run_info, indent=2) + "\n")
+    if sup.write_failed is not None:
+        run_info["write_failed"] = sup.write_failed
+    sup._write(out / rundir.RUN_FILE, json.dumps(run_info, indent=2))
     if sup.sim_result is not None:
-        (out / rundir.SIM_RESULT_FILE).write_text(json.dumps(sup.sim_result, indent=2) + "\n")
+        sup._write(out / rundir.SIM_RESULT_FILE, json.dumps(sup.sim_result, indent=2))
     try:
-        return rundir.summarize(out, sup.scn)
+        summary = rundir.summarize(out, sup.scn)
     except rundir.RunDirError as exc:
+        if sup.write_failed is not None:
+            raise _stopped(sup) from None
         if sup.interrupted:
             raise Interrupted(f"interrupted before the first ground-truth samples; every "
                               f"process stopped; logs in {out}") from None
         raise UsageError(f"{out}: {exc}") from None
+    except rundir.RunDirWriteError as exc:
+        sup._failed(str(exc))
+    if sup.write_failed is not None:
+        raise _stopped(sup)
+    return summary
+
+
+def _stopped(sup: Supervisor) -> UserError:
+    """The one line of a run stopped by a file it could not write."""
+    t = sup.last_status.get("t")
+    when = f" at sim time {t:.1f} s" if isinstance(t, int | float) else ""
+    return UserError(f"{sup.write_failed}; the run stopped{when}; every file written before "
+                     f"is readable (swarm report {sup.layout.root} works on what is there)")

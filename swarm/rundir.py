@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,20 +40,52 @@ def prepare(out: Path, scn: Scenario) -> Path:
     return out
 
 
+class RunDirError(ValueError):
+    """A run directory that cannot be reported on; the message says what is missing."""
+
+
+class RunDirWriteError(OSError):
+    """A file of the run directory that cannot be written (a full disk); the message names it
+    and says why. Files are replaced atomically, so the old one (if any) is still whole."""
+
+    def __init__(self, path: Path, exc: OSError, summary: dict[str, Any]) -> None:
+        super().__init__(f"cannot write {path}: {exc.strerror or exc}")
+        self.summary = summary  # what could not be written
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def _atomically(path: Path, write: Callable[[str], None]) -> None:
+    """`write(tmp)` then rename over `path`: readers see the old file or the new one."""
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")  # matplotlib goes by the suffix
+    try:
+        write(str(tmp))
+        os.replace(tmp, path)
+    except OSError:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
 def write_summary(out: Path, scn: Scenario, traj: Trajectory,
                   extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """summary.json and the plots from a trajectory; returns the summary."""
+    """summary.json and the plots from a trajectory; returns the summary. RunDirWriteError
+    (with the summary) when one of them cannot be written."""
     a = scn.agents
     s = report.summary(scn.name, scn.model, traj, scn.target_en_m, list(a.rho), a.k,
                        a.speed_mps, float(traj.time_s[-1]), extra)
-    (out / SUMMARY_FILE).write_text(json.dumps(s, indent=2) + "\n", encoding="utf-8")
-    report.plot_trajectories(traj, scn.target_en_m, s, str(out / TRAJECTORY_PLOT))
-    report.plot_radius(traj, scn.target_en_m, s, str(out / RADIUS_PLOT))
+    text = json.dumps(s, indent=2) + "\n"
+    target = out / SUMMARY_FILE
+    try:
+        _atomically(target, lambda p: Path(p).write_text(text, encoding="utf-8"))
+        target = out / TRAJECTORY_PLOT
+        _atomically(target, lambda p: report.plot_trajectories(traj, scn.target_en_m, s, p))
+        target = out / RADIUS_PLOT
+        _atomically(target, lambda p: report.plot_radius(traj, scn.target_en_m, s, p))
+    except OSError as exc:
+        raise RunDirWriteError(target, exc, s) from None
     return s
-
-
-class RunDirError(ValueError):
-    """A run directory that cannot be reported on; the message says what is missing."""
 
 
 def _json_or_none(path: Path) -> Any:
@@ -91,7 +126,29 @@ def summarize(out: Path, scn: Scenario) -> dict[str, Any]:
     scn, tuned = tuned_gains(out, scn)
     if tuned:
         extra["tuned"] = tuned
+    journals = journal_integrity(out)
+    if journals:
+        extra["journals"] = journals
     return write_summary(out, scn, traj, extra)
+
+
+def journal_integrity(out: Path) -> dict[str, dict[str, Any]]:
+    """Per journal of the run (``uav-2``, ``uav-2.r1``): ``status`` (intact, cut short,
+    damaged, unreadable), ``records`` read and ``detail`` (one line). Checked by its CRCs, not
+    replayed (swarm replay does that)."""
+    from obc import journal
+
+    found: dict[str, dict[str, Any]] = {}
+    folder = out / "journal"
+    for path in sorted(folder.glob("uav-*.journal")) if folder.is_dir() else ():
+        name = path.name.removesuffix(".journal")
+        try:
+            jr = journal.read(path, records=False)
+        except journal.JournalError as exc:
+            found[name] = {"status": "unreadable", "records": 0, "detail": str(exc)}
+            continue
+        found[name] = {"status": jr.status, "records": jr.count, "detail": jr.integrity()}
+    return found
 
 
 def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, Any]]:
