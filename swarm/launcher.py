@@ -483,13 +483,13 @@ class Supervisor:
             for uav in range(1, self.scn.n + 1):
                 child = self.children[f"obc-{uav}"]
                 if not child.alive() and uav not in self._given_up():
-                    self._event("exited", process=child.name, code=child.proc.returncode
-                                if child.proc else None)
                     failed = [line.split(None, 1)[1].strip() for line in child.drain_lines()
                               if line.startswith(WRITE_FAILED + " ")]
                     if failed:  # a full disk: a restarted OBC could not journal either
                         self._failed(failed[0])
-                    else:
+                    self._event("exited", process=child.name, code=child.proc.returncode
+                                if child.proc else None)
+                    if not failed:
                         self._restart_obc(uav, "exited")
                 elif uav in self.absent_since and time.monotonic() - self.absent_since[uav] \
                         > self.scn.supervision.hang_timeout_s and uav not in self._given_up():

@@ -2,11 +2,12 @@
 log readable up to its last complete record, and `swarm report` and `swarm replay` work on it
 (about 10 s).
 
-What a SIGKILL loses (none of it is a partial record; each writer hands whole records to the
-kernel with one write): the journals, what the OBC gathered since its last flush (every
-JOURNAL_FLUSH_S of wall time, obc/process.py); the tlogs and truth.csv, what the sim gathered
-since its last flush (every 0.2 s of wall time, sim/process.py); in sim time that is those
-wall times times the run's speed (at 40x real time, 2 s and 8 s); the files written only at a
+What a SIGKILL loses (none of it is a partial record; each writer hands whole blocks or lines
+to the kernel with one write): the journals, what the OBC gathered since its last flush (every
+JOURNAL_FLUSH_S of wall time, obc/process.py); truth.csv, what the sim gathered since its last
+flush (every 0.2 s of wall time, sim/process.py); in sim time that is those wall times times
+the run's speed (at 40x real time, 2 s and 8 s). The tlogs are written from the journals
+afterwards (`swarm tlog`), so they hold what the journals hold. The files written only at a
 clean exit:
 link-stats.json (the radio network's counters: it writes them on exit or SIGUSR1),
 sim-result.json and run.json (the launcher's, at the end of the run), and each OBC's exit
@@ -102,6 +103,9 @@ def test_sigkill_of_the_whole_run_leaves_readable_logs(tmp_path: Path) -> None:
         assert last_frame >= t_truth - 1.25 * speed * JOURNAL_FLUSH_S - 0.1, \
             (uav, last_frame, t_truth, speed)
 
+    written = swarm("tlog", str(run), timeout=120)
+    assert written.returncode == 0, written.stderr
+    for uav in (1, 2, 3):
         tlog = run / "tlog" / f"uav-{uav}.tlog"
         records, tail = tlog_records(tlog)
         assert tail == 0, f"UAV {uav}: the tlog ends inside a record ({tail} bytes)"
@@ -114,7 +118,8 @@ def test_sigkill_of_the_whole_run_leaves_readable_logs(tmp_path: Path) -> None:
             last = msg
         conn.close()
         assert read == records > 2 * 50 * KILL_AT_S
-        assert last is not None and getattr(last, "time_usec", 0) * 1e-6 >= t_truth - 1.0
+        assert last is not None and getattr(last, "time_usec", 0) * 1e-6 >= \
+            t_truth - 1.25 * speed * JOURNAL_FLUSH_S - 0.1  # what the journal holds
 
     for log in (run / "logs").glob("*.log"):
         log.read_text(encoding="utf-8")

@@ -30,6 +30,8 @@ def run_once(tmp: Path, scenario: Path, name: str) -> Path:
                  str(out), "--quiet", timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert_no_process_left(out)
+    proc = swarm("tlog", str(out), timeout=120)  # the tlogs, from the journals
+    assert proc.returncode == 0, proc.stdout + proc.stderr
     return out
 
 
@@ -58,6 +60,8 @@ VOLATILE = [
     r"wall_time_s", r"sim\.wall_s", r"sim\.rtf",  # wall-clock durations and speed
     r"processes\.[\w-]+\.pid", r"supervision\.events\[\d+\]\.(pid|wall_s)",  # pids, wall stamps
     r"link\.wall_time_s",
+    # how many reads an OBC's radio bytes took (the same bytes, compared below)
+    r"journals\.uav-\d\.(records|detail)",
 ]
 
 
@@ -92,11 +96,12 @@ def test_two_lockstep_runs_of_one_scenario_are_the_same(twin_runs: tuple[Path, P
     at the same sim time), and the drop counters of the exit records; every datagram the sim
     sent each OBC (sequence numbers, CRCs and RADIO_RX sync counts included) and the byte
     stream each OBC read from its radio (RSSI included: each transmission went on air at the
-    same link time), in order; each tlog but for a constant offset of its time stamps
-    (wall-clock epoch at the sim's start + sim time); summary.json and the other JSON files
-    except for wall-clock durations and speeds (run wall_time_s, sim wall_s and rtf, the radio
-    network's wall_time_s), process ids, the wall-clock stamps of supervision events, and the
-    OBCs' exit statistics (wall-clock-dependent counts such as radio sync timeouts).
+    same link time), in order; each tlog (written from the journals) but for a constant offset
+    of its time stamps (wall-clock epoch at the run's start + sim time); summary.json and the
+    other JSON files except for wall-clock durations and speeds (run wall_time_s, sim wall_s
+    and rtf, the radio network's wall_time_s), process ids, the wall-clock stamps of
+    supervision events, how many reads the radio bytes took, and the OBCs' exit statistics
+    (wall-clock-dependent counts such as radio sync timeouts).
 
     What makes radio delivery reproducible: in lockstep each OBC reads exactly the RADIO_RX
     count of its frame from its radio, and the radio network reads each OBC's port only when

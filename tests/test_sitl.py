@@ -41,6 +41,8 @@ def _run(tmp_path: Path, name: str, *args: str, timeout: float = 900, **changes:
     proc = swarm("run", str(scn), "--out", str(out), "--quiet", *args, timeout=timeout)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert_no_process_left(out)
+    tlogs = swarm("tlog", str(out), timeout=300)  # from the journals
+    assert tlogs.returncode == 0, tlogs.stderr[-2000:]
     return out, json.loads((out / "summary.json").read_text())
 
 
