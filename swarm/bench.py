@@ -6,7 +6,8 @@ Sections (each can be run alone):
   (:func:`sim.bench.fdm_us_per_uav_step`, the median of a few timings);
 * ``jsbsim``: JSBSim's c172x on the same 2 ms step, in the same run (the reference engine);
 * ``lockstep``: whole-rig lockstep runs (``swarm run --lockstep``, 6-DOF, default rates, radios
-  on), N = 3, 7, 30, 100: real-time factor, and where the CPU goes (see :mod:`swarm.bench_rig`);
+  on), N = 3, 7, 30, 100: real-time factor, where the CPU goes (see :mod:`swarm.bench_rig`) and
+  what the run directory holds per UAV-second (``volume``, :mod:`swarm.volume`);
 * ``realtime``: whole-rig ``--realtime`` runs, N = 7, 30, 50, 100: lateness of the sensor
   frames (p50, p99, max), missed frames, CPU; N = 50 holds for 5 minutes (the target's hold);
 * ``link``: the radio network with 100 radios at channel saturation (:func:`link.bench.bench_link`);
@@ -34,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from swarm.bench_rig import LAUNCHER, RigError, RigResult, RigSpec, run_rig
+from swarm.volume import run_volume
 
 SECTIONS = ("fdm", "jsbsim", "lockstep", "realtime", "link", "obc_rss")
 FDM_N = (1, 7, 30, 100)
@@ -183,6 +185,8 @@ def rig_entry(res: RigResult, nproc: int) -> dict[str, Any]:
         "tree_cpu_s": res.tree_cpu_s,
         "rss_mb": {"sim": res.rss_mb.get("sim", 0.0), "link": res.rss_mb.get("link", 0.0),
                    "obc_max": max(obc_rss, default=0.0)},
+        # what the run left on disk (swarm/volume.py), per UAV-second of flight
+        "volume": run_volume(res.run_dir, res.spec.n, res.spec.sim_s),
     }
     if res.spec.mode == "realtime":
         late = sim.get("lateness_ms")
@@ -235,6 +239,10 @@ def targets(doc: dict[str, Any]) -> list[dict[str, Any]]:
     if "obc_rss_mb" in doc:
         add("an OBC process under 60 MB resident", doc["obc_rss_mb"], 60.0,
             doc["obc_rss_mb"] < 60.0, "MB")
+    grow = doc.get("lockstep", {}).get("7", {}).get("volume", {}).get("growing_kb_per_uav_s")
+    if grow is not None:  # issue 14: journals and ground truth, what grows with the run
+        add("run directory at N=7: at most 6 KB per UAV-second (journals + truth)", grow, 6.0,
+            grow <= 6.0, "KB")
     return out
 
 
@@ -343,6 +351,8 @@ class Suite:
             out[str(n)] = entry
             if mode == "lockstep":
                 self.doc.setdefault("lockstep_rtf", {})[str(n)] = entry["rtf"]
+                self.doc.setdefault("volume_kb_per_uav_s", {})[str(n)] = \
+                    entry["volume"]["total_kb_per_uav_s"]
             self.report(section, str(n), entry)
 
     def _lockstep(self, workdir: Path) -> None:

@@ -21,6 +21,14 @@ def _cpu(e: dict[str, Any], nproc: int) -> str:
             + (f"; OTHER LOAD {e['other_cores']:.2f} cores" if e["other_cores"] >= 0.1 else ""))
 
 
+def _volume(e: dict[str, Any]) -> str:
+    v = e.get("volume")
+    if not v:
+        return ""
+    return (f"; disk {v['total_kb_per_uav_s']:.2f} KB per UAV-second (journals "
+            f"{v['journal_kb_per_uav_s']:.2f}, growing {v['growing_kb_per_uav_s']:.2f})")
+
+
 def _pct(part: float, whole: float) -> str:
     return f"{100 * part / whole:.0f} %" if whole > 0 else "-"
 
@@ -43,7 +51,7 @@ def row(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> str:
         text = (f"RTF {e['rtf']:.2f}x ({e['sim_s']:g} s in {e['sim_wall_s']:.1f} s, "
                 f"{e['wall_ms_per_frame']:.2f} ms/frame, timeouts {e['timeouts']}); "
                 + _cpu(e, nproc) + f"; CPU ms per frame: sim {f['sim']:.2f}, link "
-                f"{f['link']:.2f}, each OBC {f['obc_mean']:.3f}")
+                f"{f['link']:.2f}, each OBC {f['obc_mean']:.3f}" + _volume(e))
     elif section == "realtime":
         e = entry
         text = (f"lateness p50 {e['p50_ms']:.2f} ms, p99 {e['p99_ms']:.2f} ms, max "
@@ -117,6 +125,14 @@ def markdown(doc: dict[str, Any]) -> str:
             out.append(f"| {n} | {f['sim']:.2f} | {f['link']:.2f} | {f['obc_mean']:.3f} | "
                        f"{_pct(sc['sim'], c['sim'])} | {_pct(sc['obc_mean'], c['obc_mean'])} | "
                        f"{sw['sim']:.1f} | {sw['obc_mean']:.1f} |")
+        out.append("")
+    if lock and all("volume" in e for e in lock.values()):
+        out += ["| lockstep N | run directory, KB per UAV-second | journals | journals + truth "
+                "| the rest (plots, JSON, logs), KB |", "|---:" * 5 + "|"]
+        for n, e in _by_n(lock):
+            v = e["volume"]
+            out.append(f"| {n} | {v['total_kb_per_uav_s']:.2f} | {v['journal_kb_per_uav_s']:.2f}"
+                       f" | {v['growing_kb_per_uav_s']:.2f} | {v['other_bytes'] / 1e3:.0f} |")
         out.append("")
     real = doc.get("realtime")
     if real:

@@ -28,7 +28,7 @@ from swarm.scenario import from_mapping
 
 ROOT = Path(__file__).resolve().parents[1]
 REQUIRED = ("fdm_us_per_uav_step", "jsbsim_us_per_step", "lockstep_rtf", "realtime",
-            "link_deliveries_per_s", "obc_rss_mb")
+            "link_deliveries_per_s", "obc_rss_mb", "volume_kb_per_uav_s")
 
 
 def _numbers(value: object, path: str = "") -> list[tuple[str, float]]:
@@ -77,6 +77,15 @@ def test_quick_json_has_every_key_with_positive_finite_numbers(tmp_path: Path) -
     for n, rtf in doc["lockstep_rtf"].items():
         _positive(rtf, f"lockstep_rtf N={n}")
         assert doc["lockstep"][n]["frames"] == round(doc["lockstep"][n]["sim_s"] * 50)
+    assert list(doc["volume_kb_per_uav_s"]) == list(doc["lockstep_rtf"])
+    for n, kb in doc["volume_kb_per_uav_s"].items():
+        v = doc["lockstep"][n]["volume"]
+        # the parts add up, journals are there, nothing stored twice (no tlogs by default)
+        assert v["total_bytes"] == v["journal_bytes"] + v["truth_bytes"] + v["tlog_bytes"] + \
+            v["other_bytes"] and v["journal_bytes"] > 0 and v["tlog_bytes"] == 0
+        assert kb == pytest.approx(v["total_bytes"] / (int(n) * doc["lockstep"][n]["sim_s"])
+                                   / 1e3)
+        _positive(kb, f"volume N={n}")
     for n, e in doc["realtime"].items():
         for k in ("p50_ms", "p99_ms", "cpu_share", "cpu_cores"):
             _positive(e[k], f"realtime N={n} {k}")
@@ -97,6 +106,7 @@ def test_quick_json_has_every_key_with_positive_finite_numbers(tmp_path: Path) -
     assert shown.returncode == 0, shown.stderr[-2000:]
     assert f"{doc['lockstep_rtf']['3']:.2f}x" in shown.stdout
     assert "| 6-DOF RK4" in shown.stdout
+    assert "| lockstep N | run directory, KB per UAV-second |" in shown.stdout
     assert (tmp_path / "bench-scaling.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
