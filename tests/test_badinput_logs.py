@@ -409,3 +409,26 @@ def test_report_on_a_damaged_scenario(tmp_path: Path, capsys) -> None:
     (run / "scenario.yaml").unlink()
     code, err, _ = report(run, capsys)
     assert code == 1 and "not a run directory" in err
+
+
+def test_report_says_which_journal_is_damaged_and_exits_3(tmp_path: Path, current: Path,
+                                                         capsys) -> None:
+    """`swarm report` checks each journal's CRCs: a damaged one is a line and exit 3 (as
+    `swarm replay` would exit), with the summary written; a torn one is only noted."""
+    run = tmp_path / "run"
+    shutil.copytree(current, run)
+    data = (run / "journal" / "uav-2.journal").read_bytes()
+    at, _ = block_offsets(data)[len(block_offsets(data)) // 2]
+    (run / "journal" / "uav-2.journal").write_bytes(flip(data, at + 30))
+    cut = (run / "journal" / "uav-3.journal").read_bytes()
+    (run / "journal" / "uav-3.journal").write_bytes(cut[:len(cut) // 2])
+    code, err, summary = report(run, capsys)
+    assert code == 3
+    assert err.count("\n") == 1 and err.startswith("swarm report: journal uav-2: damaged: ")
+    assert f"bytes {at}-" in err
+    assert summary is not None and summary["measured"]  # written all the same
+    journals = summary["journals"]
+    assert [journals[f"uav-{u}"]["status"] for u in (1, 2, 3)] == ["intact", "damaged",
+                                                                   "cut short"]
+    assert journals["uav-1"]["records"] == journal.read(run / "journal" / "uav-1.journal").count
+    assert cli.main(["replay", str(run)]) == 3
