@@ -76,6 +76,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"swarm {args.command}: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # a file a command could not write (a full disk) or read
+        what = f"{exc.filename}: {exc.strerror}" if exc.filename and exc.strerror else str(exc)
+        print(f"swarm {args.command}: {what}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

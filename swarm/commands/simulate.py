@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from swarm import rundir, scenario
-from swarm.errors import UsageError
+from swarm.errors import UsageError, UserError
 from swarm.progress import ProgressLine
 from swarm.simulate import simulate
 from swarm.trajectory import write_truth
@@ -40,7 +40,10 @@ def run(args: argparse.Namespace) -> int:
                                                  f"{duration:g} s"))
     wall = time.perf_counter() - started
     line.done()
-    write_truth(out / rundir.TRUTH_FILE, traj)
+    try:
+        write_truth(out / rundir.TRUTH_FILE, traj)
+    except OSError as exc:
+        raise UserError(f"cannot write {out / rundir.TRUTH_FILE}: {exc.strerror}") from None
     s = rundir.write_summary(out, scn, traj, {"wall_time_s": wall})
     from swarm.report import comparison_table
 
