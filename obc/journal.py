@@ -107,8 +107,6 @@ class JournalWriter:
         self._segment_raw = 0
         self._fresh = True
         self.records = 0  # added so far
-        self.raw_bytes = 0  # what the records would take uncompressed (format SWJ1)
-        self.written_bytes = self.path.stat().st_size
 
     def add(self, kind: Kind, channel: Channel, time_us: int, payload: bytes) -> None:
         if self._fresh:  # the first record of a new segment: its time absolute
@@ -123,7 +121,6 @@ class JournalWriter:
             self._raw += _LONG.pack(kind << 2 | channel | _LONG_FORM, time_us, size)
         self._raw += payload
         self._pending += 1
-        self.raw_bytes += _RECORD_V1.size + size
 
     @property
     def pending(self) -> bool:
@@ -160,7 +157,6 @@ class JournalWriter:
             self._deflate = None
             self._fresh = True
             raise
-        self.written_bytes += len(block)
 
     def _write(self, data: bytes) -> None:
         with memoryview(data) as view:
