@@ -154,6 +154,7 @@ class SimProcess:
             self.tlogs = [TlogWriter(run_dir / "tlog" / f"uav-{i + 1}.tlog") for i in
                           range(cfg.n)]
         if run_dir is not None:
+            run_dir.mkdir(parents=True, exist_ok=True)
             self.truth_file = open(run_dir / "truth.csv", "w", encoding="ascii")  # noqa: SIM115
             self.truth_file.write(TRUTH_HEADER + "\n")
         self._last_truth_flush = time.monotonic()
