@@ -138,9 +138,8 @@ class JournalWriter:
             self._deflate = zlib.compressobj(COMPRESS_LEVEL, zlib.DEFLATED, -15)
             flags = NEW_SEGMENT
             self._segment_raw = 0
-        raw = bytes(self._raw)
-        body = self._deflate.compress(raw) + self._deflate.flush(zlib.Z_SYNC_FLUSH)
-        self._segment_raw += len(raw)
+        body = self._deflate.compress(self._raw) + self._deflate.flush(zlib.Z_SYNC_FLUSH)
+        self._segment_raw += len(self._raw)
         first, count = self.records, self._pending
         self.records += count
         self._raw.clear()
