@@ -376,7 +376,7 @@ class _V2Reader:
                     raw = inflate.decompress(data[body_at:body_at + length])
                     last_us = self._records(raw, count, last_us)
                 self.count += count
-            except (zlib.error, ValueError) as exc:
+            except (zlib.error, ValueError, IndexError, struct.error) as exc:
                 nxt = self._next_segment(pos + 1)
                 self._gap(pos, nxt, None, f"block at byte {pos} does not decode ({exc})")
                 pos = nxt
