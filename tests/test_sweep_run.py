@@ -252,7 +252,7 @@ def test_a_rig_sweep_keeps_rows_and_summaries_or_with_keep_all_the_run_directori
     assert json.loads((out / "summaries" / "c00-00000.json").read_text()) == summary
     assert summary["measured"]["d"] == row["d"] and summary["duration_s"] == 10
     assert (kept / "logs" / "sim.log").exists()
-    for f in ("truth.csv", "journal/uav-1.journal", "tlog/uav-3.tlog", "link-stats.json"):
+    for f in ("truth.csv", "journal/uav-1.journal", "journal/uav-3.journal", "link-stats.json"):
         assert (kept / f).stat().st_size > 0, f
     replay = swarm("replay", str(kept))
     assert replay.returncode == 0, replay.stdout + replay.stderr
