@@ -2,6 +2,8 @@
 
     swarm gcs RUN_DIR                       interactive (UDP to every OBC; --via radio: the
     swarm gcs --radio PORT | --udp H:P ...  ground station's own XBee radio of the run)
+    swarm gcs RUN_DIR --web [--port 8080] [--bind 127.0.0.1]
+                                            the same in a browser (a finished run: played back)
 
     swarm gcs set RUN_DIR --uav 3 PUR_RHO 0.4         one-shot, for scripts: exit 0 only once
     swarm gcs get RUN_DIR [--uav N|all] PUR_RHO       every UAV concerned confirmed (set) or
@@ -29,6 +31,8 @@ from swarm.errors import UsageError, UserError
 
 DEFAULT_TIMEOUT_S = 15.0
 DISCOVERY_ALL_S = 2.5  # 'all' without a run directory: listen this long for heartbeats
+DEFAULT_WEB_PORT = 8080
+DEFAULT_WEB_BIND = "127.0.0.1"
 
 
 class _AnyName:
@@ -94,11 +98,23 @@ def _connection(p: argparse.ArgumentParser, default: Any) -> None:
                         f"{DEFAULT_TIMEOUT_S:g})")
 
 
+def _web_options(p: argparse.ArgumentParser, suppress: Any) -> None:
+    g = p.add_argument_group("web page")
+    g.add_argument("--web", action="store_true", default=suppress or False,
+                   help="serve the ground station as a web page instead of the terminal view")
+    g.add_argument("--port", type=int, default=suppress or DEFAULT_WEB_PORT,
+                   help=f"--web: TCP port (default {DEFAULT_WEB_PORT}; 0: any free port)")
+    g.add_argument("--bind", default=suppress or DEFAULT_WEB_BIND,
+                   help=f"--web: address to listen on (default {DEFAULT_WEB_BIND}: this "
+                        "machine only)")
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     _connection(p, None)
     p.add_argument("--refresh", type=float, default=0.5,
                    help="interactive: screen period in s (default 0.5, at most 1)")
+    _web_options(p, None)
     sub = p.add_subparsers(dest="action", metavar="[ACTION]", action=_ActionOrRunDir,
                            parser_class=_Intermixed)
 
@@ -111,6 +127,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     ui = add("ui", "interactive ground station (the default: `swarm gcs RUN_DIR`)", "RUN_DIR")
     ui.add_argument("--refresh", type=float, default=argparse.SUPPRESS,
                     help="screen period in s (default 0.5, at most 1)")
+    _web_options(ui, argparse.SUPPRESS)
     s = add("set", "set a parameter; exit 0 once every UAV concerned confirmed it",
             "[RUN_DIR] NAME VALUE")
     s.add_argument("--uav", required=True, help="system id, or 'all'")
@@ -319,10 +336,99 @@ def _one_shot(args: argparse.Namespace, station: Any, words: list[str]) -> int:
     return _finish(action)
 
 
+# -- the web page ---------------------------------------------------------------------------------
+
+def _is_loopback(host: str) -> bool:
+    import ipaddress
+
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _recorded_face(run_dir: Path) -> Any | None:
+    """The recording of a finished run, or None when the run is still flying."""
+    from groundstation.web.recording import Recording
+    from swarm import recorded, rundir
+    from swarm.scenario import load
+    from swarm.trajectory import TruthFileError
+
+    ends_path = run_dir / "endpoints.json"
+    if ends_path.exists():
+        ends, scn = _read_run_dir(run_dir)
+        if not recorded.is_finished(run_dir, ends):
+            return None
+    elif (run_dir / rundir.TRUTH_FILE).exists():
+        scn = load(run_dir / rundir.SCENARIO_FILE)  # a run kept without its endpoints
+    else:
+        _read_run_dir(run_dir)  # says what is missing
+        return None
+    try:
+        return Recording(recorded.load(run_dir, scn))
+    except (TruthFileError, ValueError) as exc:
+        raise UsageError(f"{run_dir}: cannot play it back: {exc}") from None
+
+
+def _serve_web(args: argparse.Namespace, run_dir: Path | None) -> int:
+    import signal
+    import threading
+
+    from groundstation.web.server import WebServer
+
+    if not 0 <= args.port <= 65535:
+        raise UsageError(f"--port {args.port}: must be 0..65535")
+    face = _recorded_face(run_dir) if run_dir is not None else None
+    station = None
+    if face is None:
+        from groundstation.web.live import LiveFace
+
+        station = build_station(args, run_dir)
+        title = f"swarm gcs {run_dir or ''}".rstrip()
+        face = LiveFace(station, title=title, signed=station.command_link.codec.signed,
+                        supervision_file=None if run_dir is None else run_dir / "events.json")
+    server = WebServer(face)
+    try:
+        try:
+            host, port = server.start(args.bind, args.port)
+        except OSError as exc:
+            raise UsageError(f"--bind {args.bind} --port {args.port}: cannot listen "
+                             f"({exc.strerror or exc})") from None
+        if not _is_loopback(args.bind):
+            print(f"swarm gcs: warning: listening on {args.bind}, not only on this machine: "
+                  "anyone who reaches this port can change the swarm's gains", file=sys.stderr,
+                  flush=True)
+        kind = "live swarm" if station is not None else "recording"
+        print(f"swarm gcs: {kind} at http://{host}:{port}/ (Ctrl-C to stop)", flush=True)
+        # SIGTERM stops the page as Ctrl-C does: the server and the links close in order.
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
+        stop = threading.Event()
+        try:
+            if station is not None:
+                face.server = server
+                face.run(stop)
+            else:
+                while not stop.wait(3600):
+                    pass
+        except KeyboardInterrupt:
+            print("swarm gcs: stopped", file=sys.stderr)
+        return 0
+    finally:
+        server.stop()
+        if station is not None:
+            station.close()
+
+
 def run(args: argparse.Namespace) -> int:
     run_dir, words = _split(args)
     if args.timeout is not None and args.timeout <= 0:
         raise UsageError(f"--timeout {args.timeout}: must be positive")
+    if (args.action or "ui") == "ui" and args.web:
+        return _serve_web(args, run_dir)
+    if (args.action or "ui") != "ui" and getattr(args, "web", False):
+        raise UsageError(f"gcs {args.action}: --web is for the interactive ground station")
     station = build_station(args, run_dir)
     try:
         if (args.action or "ui") == "ui":
