@@ -61,7 +61,8 @@ class Recording:
             raise ValueError("a recording needs at least one ground-truth sample")
         self.run = run
         dt = float(np.median(np.diff(run.time_s))) if len(run.time_s) > 1 else 1.0
-        self._track_stride = max(1, round(snapshot.TRACK_PERIOD_S / dt))
+        steps = np.hypot(np.diff(run.east_m, axis=0), np.diff(run.north_m, axis=0))
+        self._path_m = np.vstack([np.zeros((1, run.n)), np.cumsum(steps, axis=0)])  # (T, n)
         self._series_stride = max(1, round(snapshot.SERIES_PERIOD_S / dt))
         self._event_times = [float(e["t"]) for e in run.events]
         m = formation.measure(run.east_m, run.north_m, run.geometry.target_en_m or (0.0, 0.0))
@@ -109,10 +110,7 @@ class Recording:
         i = self.index_at(t_s)
         t = float(r.time_s[i])
         state = self.state_at(i)
-        lo = int(np.searchsorted(r.time_s, t - snapshot.TRACK_S, side="left"))
-        rows = range(i, lo - 1, -self._track_stride)[::-1]
-        tracks = {str(k + 1): [[round(float(r.east_m[j, k]), 2), round(float(r.north_m[j, k]), 2)]
-                               for j in rows] for k in range(r.n)}
+        tracks = {str(k + 1): self._track(i, k) for k in range(r.n)}
         lo = int(np.searchsorted(r.time_s, t - snapshot.SERIES_S, side="left"))
         rows = list(range(i, lo - 1, -self._series_stride))[::-1]
         radius = [{k + 1: float(self._radii_m[j, k]) for k in range(r.n)} for j in rows]
@@ -127,6 +125,16 @@ class Recording:
             writes=[], events=r.events[max(0, shown - EVENTS_SHOWN):shown], signed=False)
         doc["requested_t"] = t_s
         return doc
+
+    def _track(self, i: int, k: int) -> list[list[float]]:
+        """UAV k's last TRACK_LENGTH_M of path up to sample i, a point per TRACK_STEP_M."""
+        path = self._path_m[: i + 1, k]
+        lo = int(np.searchsorted(path, path[i] - snapshot.TRACK_LENGTH_M, side="left"))
+        marks = np.arange(path[lo], path[i] + 1e-9, snapshot.TRACK_STEP_M)
+        rows = np.unique(np.searchsorted(path, marks, side="left").clip(lo, i))
+        r = self.run
+        return [[round(float(r.east_m[j, k]), 2), round(float(r.north_m[j, k]), 2)]
+                for j in rows]
 
     def _radio_rate(self, t_s: float) -> float | None:
         b = self.run.radio_bytes

@@ -151,6 +151,13 @@ class WebServer:
     def page_count(self) -> int:
         return len(self._pages)
 
+    @property
+    def pending_bytes(self) -> int:
+        """What waits to be sent to all pages (at most one document each, and a few
+        replies): what a slow page can cost."""
+        return sum(len(p.document or "") + sum(map(len, p.replies))
+                   for p in list(self._pages.values()))
+
     # -- in the server's loop --------------------------------------------------------------
     def _set_latest(self, text: str) -> None:
         self._latest = text

@@ -22,8 +22,11 @@ from obc import formation
 
 SILENT_S = 3.0  # a UAV unheard this long is drawn as silent (3 telemetry periods at 1 Hz)
 FALLBACK_MODES = {2: "blind", 3: "target-only", 4: "hold"}
-TRACK_S = 40.0  # fading track length
-TRACK_PERIOD_S = 0.5
+# A fading track is the last TRACK_LENGTH_M of path (about one orbit of the paper's
+# circles), one point per TRACK_STEP_M: by distance, not time, so that it looks the same
+# whatever the speed-up of a realtime run or the telemetry rate.
+TRACK_LENGTH_M = 500.0
+TRACK_STEP_M = 2.0
 SERIES_S = 300.0  # time plots' window
 SERIES_PERIOD_S = 1.0
 
@@ -106,10 +109,12 @@ def picture_doc(state: SwarmState) -> dict[str, Any]:
 class History:
     """The fading tracks and the time plots' samples, kept by the live ground station.
 
-    Time is an argument (the ground station's clock); samples are thinned to one per period
-    and windowed, so the document stays the same size however long the swarm flies."""
+    Time is an argument (the ground station's clock); tracks are thinned by distance and
+    plot samples to one per period, both windowed, so the document stays the same size
+    however long the swarm flies."""
 
     tracks: dict[int, deque[tuple[float, float, float]]] = field(default_factory=dict)
+    # per UAV: (path length from its first point, east, north)
     series: deque[tuple[float, dict[int, float | None], dict[int, float | None], float | None]] \
         = field(default_factory=deque)
     _next_series_s: float = -math.inf
@@ -119,9 +124,13 @@ class History:
             if u.east_m is None or u.north_m is None:
                 continue
             track = self.tracks.setdefault(u.sysid, deque())
-            if not track or u.position_s - track[-1][0] >= TRACK_PERIOD_S:
-                track.append((u.position_s, u.east_m, u.north_m))
-            while track and track[0][0] < now_s - TRACK_S:
+            if not track:
+                track.append((0.0, u.east_m, u.north_m))
+                continue
+            step = math.hypot(u.east_m - track[-1][1], u.north_m - track[-1][2])
+            if step >= TRACK_STEP_M:
+                track.append((track[-1][0] + step, u.east_m, u.north_m))
+            while track and track[-1][0] - track[0][0] > TRACK_LENGTH_M:
                 track.popleft()
         if now_s >= self._next_series_s:
             self._next_series_s = now_s + SERIES_PERIOD_S

@@ -347,7 +347,7 @@ function plot(svg, times, lines, n) {
   const label = (xx, yy, text, anchor) => {
     const e = sv("text", { x: xx, y: yy, "text-anchor": anchor }); e.textContent = text; svg.append(e);
   };
-  label(L - 3, T + 9, hi.toPrecision(4), "end"); label(L - 3, H - B, lo.toPrecision(4), "end");
+  label(L - 3, T + 9, short(hi), "end"); label(L - 3, H - B, short(lo), "end");
   label(L, H - 3, `${t0.toFixed(0)} s`, "start"); label(W - R, H - 3, `${t1.toFixed(0)} s`, "end");
   for (const [id, vals] of Object.entries(lines)) {
     let pts = [];
@@ -358,6 +358,11 @@ function plot(svg, times, lines, n) {
     vals.forEach((v, i) => { if (v === null) flush(); else pts.push(`${x(times[i]).toFixed(1)},${y(v).toFixed(1)}`); });
     flush();
   }
+}
+
+function short(v) {
+  const a = Math.abs(v);
+  return a >= 1e4 ? `${(v / 1e3).toFixed(0)}k` : (a >= 1e3 ? `${(v / 1e3).toFixed(1)}k` : v.toPrecision(3));
 }
 
 function drawPlots(s) {
