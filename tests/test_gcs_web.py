@@ -168,7 +168,7 @@ def test_a_recording_has_the_journals_gains_modes_and_radio(golden_recording: Re
     assert written > 0
 
 
-# -- the server -------------------------------------------------------------------------------------
+# -- the server ------------------------------------------------------------------------------------
 
 @pytest.fixture()
 def served(golden_recording: Recording):  # type: ignore[no-untyped-def]
