@@ -53,7 +53,8 @@ def browser(profile: Path, width: int = 1400, height: int = 1000) -> Iterator[An
     try:
         yield driver
     finally:
-        driver.quit()
+        with contextlib.suppress(Exception):  # a browser a test killed cannot answer
+            driver.quit()
 
 
 def console_errors(driver: Any) -> list[str]:
