@@ -272,3 +272,71 @@ def test_a_page_that_never_reads_costs_the_publisher_nothing(served) -> None:  #
         assert server.pending_bytes <= 2 * len(json.dumps(big))  # ... holding one document
     finally:
         stuck.close()
+
+
+# -- signed writes ---------------------------------------------------------------------------------
+
+def _serve_obc(core: object, sock: object, deadline_s: float) -> None:
+    """Play one OBC's ground-station port: each datagram to the core, its answers back."""
+    sock.settimeout(0.02)  # type: ignore[attr-defined]
+    while time.monotonic() < deadline_s:
+        try:
+            data, addr = sock.recvfrom(65536)  # type: ignore[attr-defined]
+        except TimeoutError:
+            return
+        for _, out in core.on_gcs(data):  # type: ignore[attr-defined]
+            sock.sendto(out, addr)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("signed", [True, False])
+def test_the_server_signs_writes_and_the_key_never_reaches_a_page(signed: bool) -> None:
+    import hashlib
+    import socket
+
+    from groundstation.links import UdpLink
+    from groundstation.signing import GcsCodec
+    from groundstation.station import GroundStation
+    from groundstation.web.live import LiveFace
+    from link import fastmav
+    from link.hil import OBC_COMPID, mavlink, new_mavlink
+    from obc.config import ObcConfig
+    from obc.core import ObcCore
+    from obc.signing import now_timestamp
+
+    key = hashlib.sha256(b"web gcs test key").digest()
+    core = ObcCore(ObcConfig(sysid=1, n_uavs=2, signing=True,
+                             signing_epoch_us=now_timestamp() * 10), None, key)
+    obc = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    obc.bind(("127.0.0.1", 0))
+    link = UdpLink(GcsCodec(key if signed else None, 1), [], {1: obc.getsockname()})
+    station = GroundStation([link], SwarmState(Geometry(HOME, TARGET, 15.0), expected=2))
+    face = LiveFace(station, title="test", signed=signed)
+    docs: list[str] = []
+    try:
+        hb = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_FIXED_WING,
+                                               mavlink.MAV_AUTOPILOT_GENERIC, 0, 1, 4, 3)
+        obc.sendto(fastmav.pack(hb, new_mavlink(1, OBC_COMPID)), ("127.0.0.1", link._sock
+                                                                   .getsockname()[1]))
+        face.request(1, protocol.SetRequest(1, "PUR_RHO", 0.25))
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and not (face.writes and face.writes[0]["state"]
+                                                   != "pending"):
+            face.step()
+            _serve_obc(core, obc, deadline)
+            docs.append(json.dumps(face.document(station.now())))
+        docs.append(json.dumps(face.hello()))
+    finally:
+        station.close()
+        obc.close()
+    write = face.writes[0]
+    changes = [e for e in core.events if e["event"] == "param"]
+    if signed:
+        assert write["state"] == "confirmed", write
+        assert [(e["name"], e["new"]) for e in changes] == [("PUR_RHO", 0.25)]
+    else:  # the OBC refuses an unsigned write, and the page is told its reason
+        refusal = [e for e in core.events if e["event"] == "sign-refused"]
+        assert write["state"] == "refused" and changes == [] and refusal
+        assert "unsigned" in write["reason"]
+    assert json.loads(docs[-1])["signed"] is signed
+    for text in docs:  # neither the key nor anything derived from its bytes
+        assert key.hex() not in text and key.hex().upper() not in text

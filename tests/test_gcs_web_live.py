@@ -237,3 +237,29 @@ def test_a_page_killed_costs_the_other_page_and_the_run_nothing(
     events = json.loads((rig.out / "events.json").read_text()) \
         if (rig.out / "events.json").exists() else []
     assert [e for e in events if e["event"] in ("restarted", "exited", "absent")] == []
+
+
+def test_the_page_over_the_radio(swarm: tuple[Rig, WebGcs], tmp_path: Path) -> None:
+    """--via radio: the ground station is the radio network's last node, as in the paper."""
+    rig, _ = swarm
+    radio = WebGcs(str(rig.out), "--via", "radio")
+    try:
+        with browser(tmp_path / "profile") as page:
+            page.get(radio.url)
+            wait(lambda: len(markers(page)) == 4, 15, "4 markers heard on the radio")
+            links = page.execute_script(
+                "return [...document.querySelectorAll('#table tr[data-uav]')].map(r => "
+                "r.lastElementChild.textContent);")
+            assert links == ["radio"] * 4
+            def rssi_cells() -> list[str] | None:
+                cells = page.execute_script(
+                    "return [...document.querySelectorAll('#table tr[data-uav]')].map(r => "
+                    "r.children[14].textContent);")
+                return cells if all(c != "-" for c in cells) else None
+
+            rssi = wait(rssi_cells, 10, "the RSSI of every UAV")
+            assert all(-100 <= float(c) <= 0 for c in rssi)  # dBm, above the sensitivity
+            assert page.find_element("id", "load-caption").text == "radio channel busy (%)"
+            assert console_errors(page) == []
+    finally:
+        assert radio.stop() == 0, radio.output
