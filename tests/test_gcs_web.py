@@ -340,3 +340,35 @@ def test_the_server_signs_writes_and_the_key_never_reaches_a_page(signed: bool) 
     assert json.loads(docs[-1])["signed"] is signed
     for text in docs:  # neither the key nor anything derived from its bytes
         assert key.hex() not in text and key.hex().upper() not in text
+
+
+# -- the command line ------------------------------------------------------------------------------
+
+def test_a_port_in_use_is_a_one_line_error() -> None:
+    import socket
+
+    from gcs_rig import gcs
+
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
+    try:
+        port = busy.getsockname()[1]
+        r = gcs(str(GOLDEN), "--web", "--port", str(port), timeout=60)
+    finally:
+        busy.close()
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and f"--port {port}: cannot listen" in r.stderr, r.stderr
+    r = gcs(str(GOLDEN), "--web", "--port", "70000", timeout=60)
+    assert (r.returncode, r.stderr.strip()) == (2, "swarm gcs: --port 70000: must be 0..65535")
+
+
+def test_listening_beyond_this_machine_warns() -> None:
+    from web_browser import web_gcs
+
+    with web_gcs(str(GOLDEN), "--bind", "0.0.0.0") as g:
+        assert g.url.startswith("http://0.0.0.0:")
+    assert "warning: listening on 0.0.0.0, not only on this machine" in g.output
+    with web_gcs(str(GOLDEN)) as g:
+        assert g.url.startswith("http://127.0.0.1:")  # the default: this machine only
+    assert "warning" not in g.output and g.proc.returncode == 0

@@ -396,16 +396,16 @@ def _serve_web(args: argparse.Namespace, run_dir: Path | None) -> int:
         except OSError as exc:
             raise UsageError(f"--bind {args.bind} --port {args.port}: cannot listen "
                              f"({exc.strerror or exc})") from None
-        if not _is_loopback(args.bind):
-            print(f"swarm gcs: warning: listening on {args.bind}, not only on this machine: "
-                  "anyone who reaches this port can change the swarm's gains", file=sys.stderr,
-                  flush=True)
-        kind = "live swarm" if station is not None else "recording"
-        print(f"swarm gcs: {kind} at http://{host}:{port}/ (Ctrl-C to stop)", flush=True)
         # SIGTERM stops the page as Ctrl-C does: the server and the links close in order.
         signal.signal(signal.SIGTERM, signal.default_int_handler)
         stop = threading.Event()
         try:
+            if not _is_loopback(args.bind):
+                print(f"swarm gcs: warning: listening on {args.bind}, not only on this "
+                      "machine: anyone who reaches this port can change the swarm's gains",
+                      file=sys.stderr, flush=True)
+            kind = "live swarm" if station is not None else "recording"
+            print(f"swarm gcs: {kind} at http://{host}:{port}/ (Ctrl-C to stop)", flush=True)
             if station is not None:
                 face.server = server
                 face.run(stop)
