@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import pytest
 from gcs_rig import SPEED_MPS, K, Rig, circle_scenario, param_events
+from selenium.webdriver.common.actions.action_builder import ActionBuilder
 from selenium.webdriver.support.ui import Select
 from web_browser import WebGcs, browser, console_errors, markers, need_browser, screenshot, wait
 
@@ -158,6 +159,21 @@ def test_reshaping_from_the_page_reaches_the_separations_keeping_the_radius(
     with browser(tmp_path / "profile") as page:
         page.get(gcs.url)
         wait(lambda: len(_predicted_seps(page)) == 4, 10, "the predicted formation")
+        # dragging UAV 2's predicted place along the circle previews the separations it makes
+        x, y = page.execute_script(
+            "const r = document.querySelector(\"#layer-places circle.pred-place[data-uav='2']\")"
+            ".getBoundingClientRect(); return [r.x + r.width / 2, r.y + r.height / 2];")
+        drag = ActionBuilder(page)
+        drag.pointer_action.move_to_location(int(x), int(y)).pointer_down() \
+            .move_to_location(int(x) + 25, int(y) + 25).pointer_up()
+        drag.perform()
+        dragged = [float(f) for f in page.find_element("id", "seps").get_attribute("value")
+                   .split(",")]
+        assert len(dragged) == 4 and sum(dragged) == pytest.approx(360.0, abs=0.3), dragged
+        assert dragged[2:] == pytest.approx(_predicted_seps(page)[2:], abs=0.3)  # 3, 4 stay
+        note = wait(lambda: page.find_element("id", "plan").text, 5, "the dragged preview")
+        assert note.startswith(("preview: keeps R", "cannot: ")), note
+        page.find_element("id", "seps").clear()
         page.find_element("id", "seps").send_keys("60,110,80,110,20")
         page.find_element("id", "preview-btn").click()
         error = wait(lambda: page.find_element("id", "plan").text, 5, "the preview's answer")

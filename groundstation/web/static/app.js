@@ -12,6 +12,7 @@ const S = {
   ws: null, hello: null, snap: null, page: null, snapshots: 0,
   view: { auto: true, cx: 0, cy: 0, span: 400 },
   preview: null, // the last formation plan previewed
+  placeDrag: null, // a predicted place being dragged: {angles, radius, i}
   paramUav: "all", paramInputs: new Map(),
   rec: { playing: false, t: 0, inFlight: false, want: null, lastTick: 0 },
 };
@@ -193,13 +194,72 @@ function drawPicture(s) {
 
 function drawPreview() {
   const layer = $("layer-preview"); layer.replaceChildren();
-  const p = S.preview; const s = S.snap;
-  if (!p || !s) return;
+  const s = S.snap;
+  if (!s) return;
   const t = s.target || [0, 0], px = S.view.mPerPx;
-  layer.append(sv("circle", { class: "preview-circle", cx: t[0], cy: -t[1], r: p.predicted.radius_m }));
-  (p.predicted.places || []).forEach((q, i) => {
+  let radius = null, places = [];
+  if (S.placeDrag) { // the places being dragged, before any preview comes back
+    radius = S.placeDrag.radius;
+    places = S.placeDrag.angles.map((a) => [t[0] + radius * Math.cos(a), t[1] + radius * Math.sin(a)]);
+  } else if (S.preview) {
+    radius = S.preview.predicted.radius_m; places = S.preview.predicted.places || [];
+  }
+  if (radius === null) return;
+  layer.append(sv("circle", { class: "preview-circle", cx: t[0], cy: -t[1], r: radius }));
+  places.forEach((q, i) => {
     layer.append(sv("circle", { class: "preview-place", cx: q[0], cy: -q[1], r: 8 * px, "data-uav": i + 1 }));
   });
+}
+
+// Dragging a predicted (or previewed) place around the target sets new separations: the
+// other places stay, the separations are read off the angles (counter-clockwise, UAV i to
+// i+1, as the paper's f_i), and releasing it asks for a preview of that formation.
+function placesNow() {
+  const s = S.snap;
+  const src = S.preview ? S.preview.predicted : (s && s.predicted);
+  if (!s || !src || !src.places) return null;
+  const t = s.target || [0, 0];
+  return { radius: src.radius_m, angles: src.places.map((q) => Math.atan2(q[1] - t[1], q[0] - t[0])) };
+}
+
+function separationsOf(angles) {
+  const two = 2 * Math.PI;
+  return angles.map((a, i) => {
+    const f = ((angles[(i + 1) % angles.length] - a) % two + two) % two;
+    return Math.round(f * 1800 / Math.PI) / 10;
+  });
+}
+
+function pointerMetres(e) {
+  const r = $("picture").getBoundingClientRect(), px = S.view.mPerPx || 1;
+  return [S.view.cx + (e.clientX - r.left - r.width / 2) * px,
+    S.view.cy - (e.clientY - r.top - r.height / 2) * px];
+}
+
+// The places turn with the swarm (12 px per document at x1 on a 500 px picture): a press
+// within GRAB_PX of one takes the nearest, so a moving place can be caught.
+const GRAB_PX = 30;
+
+function placeNear(e) {
+  const now = placesNow();
+  if (!now) return null;
+  const t = (S.snap && S.snap.target) || [0, 0];
+  const [x, y] = pointerMetres(e), px = S.view.mPerPx || 1;
+  let best = null, bestD = GRAB_PX;
+  now.angles.forEach((a, i) => {
+    const d = Math.hypot(t[0] + now.radius * Math.cos(a) - x, t[1] + now.radius * Math.sin(a) - y) / px;
+    if (d <= bestD) { best = i; bestD = d; }
+  });
+  return best;
+}
+
+function dragPlaceTo(e) {
+  const t = (S.snap && S.snap.target) || [0, 0];
+  const [x, y] = pointerMetres(e);
+  S.placeDrag.angles[S.placeDrag.i] = Math.atan2(y - t[1], x - t[0]);
+  const seps = separationsOf(S.placeDrag.angles);
+  $("seps").value = seps.join(",");
+  drawPreview();
 }
 
 function setupPanZoom() {
@@ -217,17 +277,27 @@ function setupPanZoom() {
   }, { passive: false });
   let drag = null;
   pic.addEventListener("pointerdown", (e) => {
+    const i = S.hello && S.hello.mode === "live" ? placeNear(e) : null;
+    if (i !== null) {
+      S.placeDrag = { ...placesNow(), i };
+      pic.setPointerCapture(e.pointerId);
+      return;
+    }
     drag = { x: e.clientX, y: e.clientY, cx: S.view.cx, cy: S.view.cy };
     pic.setPointerCapture(e.pointerId); pic.classList.add("dragging");
   });
   pic.addEventListener("pointermove", (e) => {
+    if (S.placeDrag) { dragPlaceTo(e); return; }
     if (!drag) return;
     const px = S.view.mPerPx || 1;
     S.view.cx = drag.cx - (e.clientX - drag.x) * px;
     S.view.cy = drag.cy + (e.clientY - drag.y) * px;
     S.view.auto = false; applyView();
   });
-  const end = () => { drag = null; pic.classList.remove("dragging"); if (S.snap) drawPicture(S.snap); };
+  const end = () => {
+    if (S.placeDrag) { S.placeDrag = null; formationRequest(false); }
+    drag = null; pic.classList.remove("dragging"); if (S.snap) drawPicture(S.snap);
+  };
   pic.addEventListener("pointerup", end); pic.addEventListener("pointercancel", end);
   $("fit").addEventListener("click", () => { S.view.auto = true; if (S.snap) drawPicture(S.snap); });
   window.addEventListener("resize", () => { if (S.snap) drawPicture(S.snap); });
