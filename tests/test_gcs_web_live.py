@@ -15,7 +15,6 @@ import math
 import os
 import re
 import signal
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -28,6 +27,7 @@ from selenium.webdriver.support.ui import Select
 from web_browser import WebGcs, browser, console_errors, markers, need_browser, screenshot, wait
 
 from obc import formation
+from obc.paramdefs import PURSUIT_PARAMS
 from swarm.trajectory import read_truth
 
 pytestmark = pytest.mark.slow
@@ -83,6 +83,9 @@ def _write(page: Any, uav: int, name: str) -> dict[str, str] | None:
 
 
 def _type_param(page: Any, uav: str, name: str, value: str) -> None:
+    # every parameter fetched (the table grows, and is rebuilt, as values arrive)
+    wait(lambda: page.execute_script("return document.querySelectorAll('#params tr[data-param]')"
+                                     ".length;") == len(PURSUIT_PARAMS), 20, "every parameter")
     Select(page.find_element("id", "param-uav")).select_by_value(uav)
     field = wait(lambda: page.find_elements("css selector", f"input[data-param='{name}']"),
                  10, f"the {name} editor")[0]
@@ -94,10 +97,12 @@ def _type_param(page: Any, uav: str, name: str, value: str) -> None:
 def test_the_page_shows_every_uav_moving(swarm: tuple[Rig, WebGcs], tmp_path: Path) -> None:
     rig, gcs = swarm
     with browser(tmp_path / "profile") as page:
-        page.get(gcs.url)  # returns when the page has loaded
-        loaded = time.monotonic()
-        first = wait(lambda: (m := markers(page)) and len(m) == 4 and m, 5, "4 markers")
-        assert time.monotonic() - loaded < 1.0, "markers not shown within a second"
+        page.get(gcs.url)
+        first = wait(lambda: (m := markers(page)) and len(m) == 4 and m, 10, "4 markers")
+        # measured by the page itself, from when it began loading to its first picture drawn
+        # (WebDriver's own round trips take seconds on a loaded machine)
+        first_ms = float(page.execute_script("return document.body.dataset.firstFrameMs;"))
+        assert first_ms < 1000.0, f"markers shown {first_ms:.0f} ms after the page began"
         wait(lambda: all(math.dist(markers(page)[i], first[i]) > 10.0 for i in first), 5,
              "every marker moving")
         assert page.find_element("id", "mode").text == "live"
@@ -160,13 +165,7 @@ def test_reshaping_from_the_page_reaches_the_separations_keeping_the_radius(
         page.get(gcs.url)
         wait(lambda: len(_predicted_seps(page)) == 4, 10, "the predicted formation")
         # dragging UAV 2's predicted place along the circle previews the separations it makes
-        x, y = page.execute_script(
-            "const r = document.querySelector(\"#layer-places circle.pred-place[data-uav='2']\")"
-            ".getBoundingClientRect(); return [r.x + r.width / 2, r.y + r.height / 2];")
-        drag = ActionBuilder(page)
-        drag.pointer_action.move_to_location(int(x), int(y)).pointer_down() \
-            .move_to_location(int(x) + 25, int(y) + 25).pointer_up()
-        drag.perform()
+        wait(lambda: _drag_place(page, 2), 30, "a drag of place 2")
         dragged = [float(f) for f in page.find_element("id", "seps").get_attribute("value")
                    .split(",")]
         assert len(dragged) == 4 and sum(dragged) == pytest.approx(360.0, abs=0.3), dragged
@@ -216,6 +215,20 @@ def _rho_in_force(rig: Rig, uav: int) -> float:
     changes = [e for e in param_events(rig.out / "journal" / f"uav-{uav}.journal")
                if e["event"] == "param" and e["name"] == "PUR_RHO"]
     return float(changes[-1]["new"]) if changes else RHO[uav - 1]
+
+
+def _drag_place(page: Any, uav: int) -> bool:
+    """Press on a predicted place, drag it 25 px, release: True once the separations field
+    shows the result. The places turn with the swarm; on a loaded machine the place may have
+    moved on before the press arrives, so the caller tries again."""
+    x, y = page.execute_script(
+        "const r = document.querySelector(`#layer-places circle.pred-place[data-uav='${arguments"
+        "[0]}']`).getBoundingClientRect(); return [r.x + r.width / 2, r.y + r.height / 2];", uav)
+    drag = ActionBuilder(page)
+    drag.pointer_action.move_to_location(int(x), int(y)).pointer_down() \
+        .move_to_location(int(x) + 25, int(y) + 25).pointer_up()
+    drag.perform()
+    return bool(page.find_element("id", "seps").get_attribute("value"))
 
 
 def _descendants(pid: int) -> list[int]:

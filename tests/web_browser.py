@@ -8,7 +8,6 @@ of Chromium's own network traffic (no updates, sync or first-run pages).
 from __future__ import annotations
 
 import contextlib
-import json
 import re
 import signal
 import subprocess
@@ -123,23 +122,3 @@ def web_gcs(*args: str) -> Iterator[WebGcs]:
     finally:
         g.stop()
 
-
-def ws_messages(url: str, send: list[str], count: int, timeout_s: float = 10.0) -> list[dict]:
-    """A bare WebSocket client (aiohttp): send `send`, then collect `count` messages."""
-    import asyncio
-
-    import aiohttp
-
-    async def go() -> list[dict]:
-        out: list[dict] = []
-        async with aiohttp.ClientSession() as s, s.ws_connect(url + "ws") as ws:
-            for text in send:
-                await ws.send_str(text)
-            while len(out) < count:
-                msg = await asyncio.wait_for(ws.receive(), timeout_s)
-                if msg.type != aiohttp.WSMsgType.TEXT:
-                    break
-                out.append(json.loads(msg.data))
-        return out
-
-    return asyncio.run(go())

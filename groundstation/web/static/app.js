@@ -101,8 +101,11 @@ function onSnapshot(s) {
     $("slider-t").textContent = `${fmt(s.t, 1)} s`;
     requestFrame();
   }
-  if (S.hello && S.hello.n === null && s.n) fillParamUavs(s.n);
+  if (S.hello && s.n !== S.paramUavCount) fillParamUavs(s.n); // swarm size learnt from heartbeats
   drawPicture(s);
+  if (!document.body.dataset.firstFrameMs) { // since the page began loading (its own clock)
+    document.body.dataset.firstFrameMs = performance.now().toFixed(0);
+  }
   drawFormation(s);
   drawTable(s);
   drawPlots(s);
@@ -446,6 +449,7 @@ function drawPlots(s) {
 
 // -- parameters -------------------------------------------------------------------------------
 function fillParamUavs(n) {
+  S.paramUavCount = n;
   const sel = $("param-uav");
   const keep = sel.value || "all";
   sel.replaceChildren(el("option", { value: "all", text: "all" }));
