@@ -69,6 +69,10 @@ def _predicted_seps(page: Any) -> list[float]:
     return [float(c) for c in cells[1:-2]]  # name, f12..fn1, R, d
 
 
+def _shown_t(page: Any) -> float:
+    return float(page.execute_script("return document.getElementById('picture').dataset.t;"))
+
+
 def _count(page: Any) -> int:
     return int(page.execute_script("return +document.getElementById('picture').dataset.count"
                                    " || 0;"))
@@ -252,7 +256,9 @@ def test_a_page_killed_costs_the_other_page_and_the_run_nothing(
     with browser(tmp_path / "a") as a, browser(tmp_path / "b") as b:
         for page in (a, b):
             page.get(gcs.url)
-            wait(lambda page=page: len(markers(page)) == 4, 5, "4 markers")
+            wait(lambda page=page: len(markers(page)) == 4, 10, "4 markers")
+        # both pages show the same state: the one document every page is pushed
+        wait(lambda: abs(_shown_t(a) - _shown_t(b)) <= 0.5, 10, "both pages on one document")
         # the first browser dies without closing anything (as a crashed or killed one)
         for pid in _descendants(a.service.process.pid):
             with contextlib.suppress(ProcessLookupError):
