@@ -200,6 +200,7 @@ def test_reshaping_from_the_page_reaches_the_separations_keeping_the_radius(
         wait(lambda: all((w := _write(page, i, "PUR_RHO")) and w["state"] == "confirmed"
                          for i in (1, 2, 3, 4)), 20, "every UAV confirming its new PUR_RHO")
         t_sent = rig.sim_time()
+        screenshot(page, tmp_path / "reshape.png")
         assert console_errors(page) == []
     rig.wait_sim_time(t_sent + RESHAPE_SETTLE_S, timeout_s=3 * RESHAPE_SETTLE_S / SPEED_UP)
     final = [_rho_in_force(rig, i) for i in range(1, 5)]
