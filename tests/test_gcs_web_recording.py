@@ -3,10 +3,12 @@ run (3 Zagis, 30 s) plays it back; the slider at T shows truth.csv's positions a
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from selenium.webdriver.support.ui import Select
 from web_browser import browser, console_errors, markers, screenshot, wait, web_gcs
 
 from swarm.trajectory import read_truth
@@ -43,16 +45,20 @@ def test_the_slider_shows_truth_csv_at_that_time(tmp_path: Path) -> None:
                 assert drawn[k + 1] == pytest.approx(
                     (traj.east_m[i, k], traj.north_m[i, k]), abs=0.006)
         shot = screenshot(page, tmp_path / "recording.png")
-        # play at 10x from 5 s: the frames shown advance and so do the markers
+        # play at 2x from 5 s (the end, 30 s, is 12.5 s away): the frames shown advance and
+        # so do the markers; paused, they stay
         _slide(page, 5.0)
         wait(lambda: _shown_t(page) == pytest.approx(5.0), 5, "the frame at 5 s")
         before = markers(page)
-        page.execute_script("document.getElementById('speed').value = '10';")
+        Select(page.find_element("id", "speed")).select_by_value("2")
         page.find_element("id", "play").click()
-        wait(lambda: (_shown_t(page) or 0) > 8.0, 10, "playing past 8 s")
+        wait(lambda: (_shown_t(page) or 0) > 7.0, 10, "playing past 7 s")
         assert markers(page) != before
         page.find_element("id", "play").click()  # pause
         assert page.find_element("id", "play").text == "play"
+        paused = wait(lambda: (t := _shown_t(page)) == _shown_t(page) and t, 5, "paused")
+        time.sleep(0.5)
+        assert _shown_t(page) == paused < 30.0
         # the blind UAV is marked so, and the gains' time line is drawn
         assert page.execute_script(
             "return document.querySelector('#layer-uavs g.uav[data-uav=\"3\"]')"
