@@ -53,7 +53,7 @@ def swarm(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Rig, WebGc
               "--realtime", "--speed", str(SPEED_UP))
     gcs = None
     try:
-        rig.wait_started()
+        rig.wait_started(timeout_s=180.0)  # start-up took over 60 s at load average 30
         rig.wait_sim_time(3.0)
         gcs = WebGcs(str(rig.out))
         yield rig, gcs
