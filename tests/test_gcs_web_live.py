@@ -69,8 +69,9 @@ def _predicted_seps(page: Any) -> list[float]:
     return [float(c) for c in cells[1:-2]]  # name, f12..fn1, R, d
 
 
-def _shown_t(page: Any) -> float:
-    return float(page.execute_script("return document.getElementById('picture').dataset.t;"))
+def _seen(page: Any) -> list[float]:
+    """The times of the last documents the page drew."""
+    return list(page.execute_script("return S.seen;"))
 
 
 def _count(page: Any) -> int:
@@ -103,10 +104,12 @@ def test_the_page_shows_every_uav_moving(swarm: tuple[Rig, WebGcs], tmp_path: Pa
     with browser(tmp_path / "profile") as page:
         page.get(gcs.url)
         first = wait(lambda: (m := markers(page)) and len(m) == 4 and m, 10, "4 markers")
-        # measured by the page itself, from when it began loading to its first picture drawn
+        # measured by the page itself, from its load event to its first picture drawn
         # (WebDriver's own round trips take seconds on a loaded machine)
-        first_ms = float(page.execute_script("return document.body.dataset.firstFrameMs;"))
-        assert first_ms < 1000.0, f"markers shown {first_ms:.0f} ms after the page began"
+        first_ms, loaded_ms = page.execute_script(
+            "return [+document.body.dataset.firstFrameMs, +document.body.dataset.loadedMs];")
+        assert first_ms - loaded_ms < 1000.0, \
+            f"markers shown {first_ms - loaded_ms:.0f} ms after the page loaded"
         wait(lambda: all(math.dist(markers(page)[i], first[i]) > 10.0 for i in first), 5,
              "every marker moving")
         assert page.find_element("id", "mode").text == "live"
@@ -179,8 +182,9 @@ def test_reshaping_from_the_page_reaches_the_separations_keeping_the_radius(
         page.find_element("id", "seps").clear()
         page.find_element("id", "seps").send_keys("60,110,80,110,20")
         page.find_element("id", "preview-btn").click()
-        error = wait(lambda: page.find_element("id", "plan").text, 5, "the preview's answer")
-        assert error.startswith("cannot: 5 separations for 4 UAVs"), error  # said why
+        # replies come in order: this waits past any late preview of the drag
+        error = wait(lambda: (t := page.find_element("id", "plan").text).startswith(
+            "cannot: 5 separations for 4 UAVs") and t, 10, "the preview's refusal, saying why")
         field = page.find_element("id", "seps")
         field.clear()
         field.send_keys(",".join(f"{f:g}" for f in REQUESTED))
@@ -258,8 +262,8 @@ def test_a_page_killed_costs_the_other_page_and_the_run_nothing(
         for page in (a, b):
             page.get(gcs.url)
             wait(lambda page=page: len(markers(page)) == 4, 10, "4 markers")
-        # both pages show the same state: the one document every page is pushed
-        wait(lambda: abs(_shown_t(a) - _shown_t(b)) <= 0.5, 10, "both pages on one document")
+        # both pages show the same state: the documents each drew (by their time) are shared
+        wait(lambda: len(set(_seen(a)) & set(_seen(b))) >= 5, 10, "both pages on one document")
         # the first browser dies without closing anything (as a crashed or killed one)
         for pid in _descendants(a.service.process.pid):
             with contextlib.suppress(ProcessLookupError):

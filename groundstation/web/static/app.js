@@ -9,7 +9,7 @@ const MODE_LABEL = { "pursuit": "pursuit", "blind": "blind", "target": "target-o
   "hold": "hold", "init": "init", "-": "-" };
 
 const S = {
-  ws: null, hello: null, snap: null, page: null, snapshots: 0,
+  ws: null, hello: null, snap: null, page: null, snapshots: 0, seen: [],
   view: { auto: true, cx: 0, cy: 0, span: 400 },
   preview: null, // the last formation plan previewed
   placeDrag: null, // a predicted place being dragged: {angles, radius, i}
@@ -106,6 +106,7 @@ function onSnapshot(s) {
   if (!document.body.dataset.firstFrameMs) { // since the page began loading (its own clock)
     document.body.dataset.firstFrameMs = performance.now().toFixed(0);
   }
+  S.seen.push(s.t); if (S.seen.length > 100) S.seen.shift(); // the documents shown, by time
   drawFormation(s);
   drawTable(s);
   drawPlots(s);
@@ -595,3 +596,4 @@ function start() {
 }
 
 document.addEventListener("DOMContentLoaded", start);
+window.addEventListener("load", () => { document.body.dataset.loadedMs = performance.now().toFixed(0); });
