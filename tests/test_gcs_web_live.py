@@ -171,12 +171,15 @@ def test_reshaping_from_the_page_reaches_the_separations_keeping_the_radius(
     with browser(tmp_path / "profile") as page:
         page.get(gcs.url)
         wait(lambda: len(_predicted_seps(page)) == 4, 10, "the predicted formation")
-        # dragging UAV 2's predicted place along the circle previews the separations it makes
+        # dragging a predicted place along the circle previews the separations it makes: the
+        # two beside it change, the others stay
         wait(lambda: _drag_place(page, 2), 30, "a drag of place 2")
         dragged = [float(f) for f in page.find_element("id", "seps").get_attribute("value")
                    .split(",")]
         assert len(dragged) == 4 and sum(dragged) == pytest.approx(360.0, abs=0.3), dragged
-        assert dragged[2:] == pytest.approx(_predicted_seps(page)[2:], abs=0.3)  # 3, 4 stay
+        same = [abs(f - g) < 0.15 for f, g in zip(dragged, _predicted_seps(page), strict=True)]
+        assert sum(same) == 2 and any(same[i] and same[(i + 1) % 4] for i in range(4)), \
+            (dragged, _predicted_seps(page))
         note = wait(lambda: page.find_element("id", "plan").text, 5, "the dragged preview")
         assert note.startswith(("preview: keeps R", "cannot: ")), note
         page.find_element("id", "seps").clear()
@@ -227,15 +230,19 @@ def _rho_in_force(rig: Rig, uav: int) -> float:
 
 
 def _drag_place(page: Any, uav: int) -> bool:
-    """Press on a predicted place, drag it 25 px, release: True once the separations field
-    shows the result. The places turn with the swarm; on a loaded machine the place may have
-    moved on before the press arrives, so the caller tries again."""
-    x, y = page.execute_script(
-        "const r = document.querySelector(`#layer-places circle.pred-place[data-uav='${arguments"
-        "[0]}']`).getBoundingClientRect(); return [r.x + r.width / 2, r.y + r.height / 2];", uav)
+    """Press on a predicted place, drag it 30 px along the circle, release: True once the separations field
+    shows the result (a press on the circle takes the place nearest by angle; the caller
+    tries again if a loaded machine delivered it late, after a document redrew the view)."""
+    x, y, tx, ty = page.execute_script(
+        "const c = (e) => { const r = e.getBoundingClientRect();"
+        " return [r.x + r.width / 2, r.y + r.height / 2]; };"
+        "return [...c(document.querySelector(`#layer-places circle.pred-place[data-uav="
+        "'${arguments[0]}']`)), ...c(document.querySelector('#layer-target g'))];", uav)
+    d = math.hypot(x - tx, y - ty)
+    dx, dy = -(y - ty) / d * 30, (x - tx) / d * 30  # 30 px along the circle
     drag = ActionBuilder(page)
     drag.pointer_action.move_to_location(int(x), int(y)).pointer_down() \
-        .move_to_location(int(x) + 25, int(y) + 25).pointer_up()
+        .move_to_location(int(x + dx), int(y + dy)).pointer_up()
     drag.perform()
     return bool(page.find_element("id", "seps").get_attribute("value"))
 

@@ -240,19 +240,22 @@ function pointerMetres(e) {
     S.view.cy - (e.clientY - r.top - r.height / 2) * px];
 }
 
-// The places turn with the swarm (12 px per document at x1 on a 500 px picture): a press
-// within GRAB_PX of one takes the nearest, so a moving place can be caught.
-const GRAB_PX = 30;
+// The places turn with the swarm (at V / R: 50 px a second at x1 on a 500 px picture), too
+// fast to press on: a press within GRAB_PX of the predicted circle takes the place nearest
+// to it by angle.
+const GRAB_PX = 20;
 
 function placeNear(e) {
   const now = placesNow();
   if (!now) return null;
   const t = (S.snap && S.snap.target) || [0, 0];
   const [x, y] = pointerMetres(e), px = S.view.mPerPx || 1;
-  let best = null, bestD = GRAB_PX;
+  if (Math.abs(Math.hypot(x - t[0], y - t[1]) - now.radius) / px > GRAB_PX) return null;
+  const at = Math.atan2(y - t[1], x - t[0]);
+  let best = null, bestD = Infinity;
   now.angles.forEach((a, i) => {
-    const d = Math.hypot(t[0] + now.radius * Math.cos(a) - x, t[1] + now.radius * Math.sin(a) - y) / px;
-    if (d <= bestD) { best = i; bestD = d; }
+    const d = Math.abs(Math.atan2(Math.sin(a - at), Math.cos(a - at)));
+    if (d < bestD) { best = i; bestD = d; }
   });
   return best;
 }
