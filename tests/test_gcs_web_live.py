@@ -230,9 +230,9 @@ def _rho_in_force(rig: Rig, uav: int) -> float:
 
 
 def _drag_place(page: Any, uav: int) -> bool:
-    """Press on a predicted place, drag it 30 px along the circle, release: True once the separations field
-    shows the result (a press on the circle takes the place nearest by angle; the caller
-    tries again if a loaded machine delivered it late, after a document redrew the view)."""
+    """Press on a predicted place, drag it 30 px along the circle, release: True once the
+    separations field shows the result (a press on the circle takes the place nearest by
+    angle; the caller tries again if a loaded machine delivered it late)."""
     x, y, tx, ty = page.execute_script(
         "const c = (e) => { const r = e.getBoundingClientRect();"
         " return [r.x + r.width / 2, r.y + r.height / 2]; };"
