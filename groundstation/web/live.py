@@ -192,7 +192,8 @@ class LiveFace:
             else:
                 entry["state"] = "refused" if "refused" in (op.error or "") else "failed"
                 entry["reason"] = op.error
-                self._event(now, op.sysid, op.error or "write failed")
+                if entry["state"] == "failed":  # a refusal is in the events as the OBC said it
+                    self._event(now, op.sysid, op.error or "write failed")
         self._pending = still
 
     def _ask_parameters(self) -> None:

@@ -520,11 +520,11 @@ function setParam(name, input) {
 function drawWrites(s) {
   const ul = $("writes"); ul.replaceChildren();
   for (const w of [...s.writes].reverse().slice(0, 30)) {
-    const what = w.state === "confirmed" ? `confirmed (echo ${w.echo})` :
+    const what = w.state === "confirmed" ? `confirmed (echo ${+w.echo.toPrecision(7)})` :
       (w.state === "pending" ? "pending" : `${w.state}: ${w.reason}`);
     ul.append(el("li", { class: `w-${w.state}`, "data-write": w.id, "data-state": w.state,
       "data-uav": w.uav, "data-name": w.name }, el("span", { class: "t", text: `${fmt(w.t, 1)} s` }),
-    `UAV ${w.uav} ${w.name} = ${w.value} ${w.group === "formation" ? "(formation) " : ""}${what}`));
+    `UAV ${w.uav} ${w.name} = ${+w.value.toPrecision(7)} ${w.group === "formation" ? "(formation) " : ""}${what}`));
   }
   if (!s.writes.length) ul.append(el("li", { class: "note", text: S.hello && S.hello.mode === "live" ? "no write yet" : "a recording: gain changes are in the events" }));
 }
