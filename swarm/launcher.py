@@ -53,7 +53,8 @@ _SYS_SCHED_SETATTR = 314  # x86_64
 _SCHED_ATTR_SIZE = 56
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
+    """In a child before exec: a session of its own, and SIGTERM when its parent dies."""
     os.setsid()
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
@@ -76,7 +77,7 @@ def _die_with_parent_batch(group_nice: bool) -> None:
     0.18-0.23 -> 0.11-0.13 ms and 10 % less CPU; in lockstep 1-8 % slower (N = 7, 5 A/B
     pairs: the sim preempts the OBCs for each answer), so not there.
     """
-    _die_with_parent()
+    die_with_parent()
     with contextlib.suppress(OSError, AttributeError):
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
     with contextlib.suppress(OSError):
@@ -91,7 +92,7 @@ def _die_with_parent_short_slice() -> None:
     older kernel ignores it), so that a wake-up preempts what runs instead of waiting for the
     end of its slice (1.4 ms by default here). Measured on realtime N = 50, one A/B pair of
     runs: p99 lateness 4.1 -> 2.2 ms."""
-    _die_with_parent()
+    die_with_parent()
     attr = struct.pack("<IIQiIQQQII", _SCHED_ATTR_SIZE, os.SCHED_OTHER, 0, 0, 0,
                        SIM_SLICE_NS, 0, 0, 0, 0)
     with contextlib.suppress(OSError, AttributeError):
@@ -153,7 +154,7 @@ class Child:
     def _preexec(self) -> Callable[[], None]:
         if self.batch:
             return functools.partial(_die_with_parent_batch, self.group_nice)
-        return _die_with_parent_short_slice if self.short_slice else _die_with_parent
+        return _die_with_parent_short_slice if self.short_slice else die_with_parent
 
     @property
     def pid(self) -> int | None:

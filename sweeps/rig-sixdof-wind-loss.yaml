@@ -7,6 +7,8 @@ base: ../scenarios/paper-fig7-sixdof.yaml
 level: rig
 seed: 1
 runs: 20
+set:
+  duration: 800          # s: the 6-DOF three-vehicle case settles within it (tests/test_sixdof_sitl.py)
 vary:
   agents.initial: {random: {half_width: 300}}
   link.loss_probability: [0.0, 0.1, 0.3, 0.5]

@@ -256,3 +256,40 @@ def test_a_rig_sweep_keeps_rows_and_summaries_or_with_keep_all_the_run_directori
         assert (kept / f).stat().st_size > 0, f
     replay = swarm("replay", str(kept))
     assert replay.returncode == 0, replay.stdout + replay.stderr
+
+
+def _sweep_processes() -> list[str]:
+    out = subprocess.run(["pgrep", "-af", "/tmp/sweep-"], capture_output=True, text=True)
+    return [line for line in out.stdout.splitlines() if "pgrep" not in line]
+
+
+@pytest.mark.slow
+def test_a_killed_rig_sweep_leaves_no_process_and_resumes(tmp_path):
+    data = {"name": "crash", "base": str(ROOT / "scenarios" / "paper-fig6-three.yaml"),
+            "level": "rig", "seed": 3, "runs": 1,
+            "vary": {"agents.initial": {"random": {"half_width": 200}},
+                     "duration": [20, 600]}}  # c00 done quickly, c01 in flight when killed
+    sweep_file = write(tmp_path, data)
+    out = tmp_path / "sweep"
+    driver = subprocess.Popen([sys.executable, "-m", "swarm.cli", "sweep", str(sweep_file),
+                               "--out", str(out), "--quiet", "--workers", "1"], cwd=ROOT,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_rows(out / "runs.csv", 1, driver)  # the first run done, the second in flight
+        deadline = time.monotonic() + 120
+        while not _sweep_processes():
+            assert time.monotonic() < deadline and driver.poll() is None
+            time.sleep(0.1)
+    finally:
+        driver.kill()  # SIGKILL: the driver cannot clean up; its workers and runs must go too
+        driver.communicate(timeout=60)
+    deadline = time.monotonic() + 5
+    while _sweep_processes() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _sweep_processes() == []  # the 600 s run did not fly on, orphaned
+    assert list(read_rows(out)) == ["c00-00000"]
+    resumed = swarm("sweep", str(sweep_file), "--out", str(out), "--quiet", "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    final = read_rows(out)
+    assert sorted(final) == ["c00-00000", "c01-00000"]
+    assert all(r["error"] is None and r["d"] is not None for r in final.values())

@@ -24,6 +24,7 @@ from typing import Any
 import yaml
 
 from swarm.freeports import free_udp_block
+from swarm.launcher import die_with_parent
 from swarm.sweep.metrics import closest_approach, fallback_share_of, metrics
 from swarm.sweep.spec import RunSpec, SweepSpec, get_path
 
@@ -99,7 +100,8 @@ def fly_rig_into(run: RunSpec, out: Path) -> None:
             proc = subprocess.run(
                 [sys.executable, "-m", "swarm.cli", "run", str(scn_file), "--out", str(out),
                  "--quiet"], capture_output=True, text=True, timeout=RIG_TIMEOUT_S,
-                env=dict(os.environ, MPLBACKEND="Agg"), check=False)
+                env=dict(os.environ, MPLBACKEND="Agg"), check=False,
+                preexec_fn=die_with_parent)  # a worker killed takes its run with it
         lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
         last = lines[-1] if lines else f"exit status {proc.returncode}"
         if proc.returncode == 0:
