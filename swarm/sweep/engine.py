@@ -101,6 +101,7 @@ def prepare_dir(spec: SweepSpec, out: Path, resume: bool) -> rows_mod.RowLog:
 
 def _connect(scheduler: str | None, workers: int) -> tuple[Any, Any]:
     """(client, cluster or None)."""
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -109,8 +110,12 @@ def _connect(scheduler: str | None, workers: int) -> tuple[Any, Any]:
         except OSError as exc:
             raise UserError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
                             f"({exc})") from None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    # Dask's statistical profiler samples each worker's stack every 10 ms; on the fast path's
+    # many small numpy calls that cost 40-60 % more CPU per task (measured), for a profile
+    # nobody looks at without the dashboard.
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
