@@ -22,8 +22,8 @@ from groundstation.swarmstate import Geometry
 from groundstation.web.live import supervision_text
 from groundstation.web.recording import ParamChange, RecordedRun
 from link import geo
+from link.modes import CUSTOM_MODE
 from obc import journal
-from obc.core import MODES
 from swarm import rundir
 from swarm.scenario import Scenario
 
@@ -107,7 +107,7 @@ def load(run_dir: Path, scn: Scenario) -> RecordedRun:
             what = ev.get("event")
             t = float(ev.get("t", t))
             if what == "mode":
-                modes[k].append((t, MODES.get(str(ev.get("mode")), 0)))
+                modes[k].append((t, CUSTOM_MODE.get(str(ev.get("mode")), 0)))
                 events.append({"t": t, "uav": uav, "kind": "mode",
                                "text": _mode_text(ev.get("mode"), ev.get("previous"))})
             elif what == "param":

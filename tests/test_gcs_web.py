@@ -18,6 +18,7 @@ from groundstation.swarmstate import Geometry, SwarmState
 from groundstation.web import protocol, snapshot
 from groundstation.web.recording import Recording
 from groundstation.web.server import STATIC_DIR, WebServer
+from link.modes import CUSTOM_MODE
 from obc import formation
 from swarm import recorded
 from swarm.scenario import load as load_scenario
@@ -86,10 +87,10 @@ def test_predicted_places_are_the_equilibrium_polygon_turned_onto_the_swarm() ->
 def test_document_shows_prediction_fallback_and_silence() -> None:
     rho, k, speed = [0.9, 0.8, 0.7], 0.2, 15.0
     state, eq = circle_state(rho, k, speed)
-    state.update(Uav(2).heartbeat(mode=2), "udp", 10.5)  # UAV 2 blind
+    state.update(Uav(2).heartbeat(mode=CUSTOM_MODE["blind"]), "udp", 10.5)  # UAV 2 blind
     for i in (1, 2):  # UAV 3 not heard since t = 10
         state.update(Uav(i).heartbeat(), "udp", 14.0)
-    state.update(Uav(2).heartbeat(mode=2), "udp", 14.0)
+    state.update(Uav(2).heartbeat(mode=CUSTOM_MODE["blind"]), "udp", 14.0)
     doc = snapshot.snapshot(state, 14.0, mode="live", tracks={}, series={}, load=None,
                             writes=[], events=[], signed=False)
     json.dumps(doc, allow_nan=False)  # plain JSON: no NaN or inf reaches the page
