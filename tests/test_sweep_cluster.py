@@ -50,7 +50,7 @@ def swarm_cmd(*args: str) -> list[str]:
 def test_rig_sweep_on_a_three_host_cluster_equals_the_local_sweep(tmp_path):
     sweep_file = tmp_path / "rig.yaml"
     sweep_file.write_text(yaml.safe_dump(RIG, sort_keys=False))
-    env = dict(os.environ, MPLBACKEND="Agg")
+    env = dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
     dask = str(Path(sys.executable).parent / "dask")
     try:
         hosts = Hosts(["sched", "hostA", "hostB"]).__enter__()
