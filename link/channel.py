@@ -24,13 +24,20 @@ Model, per IEEE 802.15.4-2003 (the MAC and PHY under both XBee personalities):
   retries; 802.15.4 RR adds rounds of MAC attempts (200 ms application ACK wait plus a random
   delay up to 48 ms, S2C 802.15.4 guide "RR (XBee Retries)"). Receivers drop duplicates.
 * Broadcast: never acknowledged; sent ``copies`` times (DigiMesh MT+1, 802.15.4 RR+2 when RR>0),
-  each after its own CSMA; a receiver keeps the first copy it hears.
+  each after its own CSMA; a receiver keeps the first copy it hears. DigiMesh puts each copy in
+  one of ``slots`` (NN) random network delay slots of ``BROADCAST_SLOT_S``, and every radio that
+  hears a broadcast with hops left relays it (its own MT+1 copies, one hop fewer): a radio that
+  missed the source can hear a relay; the others drop it as a duplicate.
+* DigiMesh firmware: ``processing_s`` of the radio's own work before each packet it sends, and
+  unicasts that end only when the destination's network ACK (a frame of its own, queued behind
+  the destination's traffic, MAC-acknowledged) is back; without it the packet is sent again, up
+  to MR times (``net_retries``), then fails with "network ACK failure".
 * Serial receive buffer: a request that does not fit in the radio's queue of requests waiting
   for the air waits for room when the host honours CTS (``held_limit_bytes`` > 0, at most that
   many bytes), and is dropped otherwise.
 
-Not modelled: multi-hop mesh relaying (every radio hears a source directly or not at all),
-capture effect, fading beyond the independent loss draw.
+Not modelled: mesh routing of unicasts (every radio hears a destination directly or not at
+all), capture effect, fading beyond the independent loss draw.
 """
 
 from __future__ import annotations
@@ -56,6 +63,11 @@ MAX_BE = 5  # macMaxBE
 MAX_CSMA_BACKOFFS = 4  # macMaxCSMABackoffs
 APP_RETRY_WAIT_S = 0.200
 APP_RETRY_JITTER_S = 0.048
+# DigiMesh broadcasts: "BroadcastTxTime = NN * NH * (MT + 1) * 18 ms" (XBee/XBee-PRO DigiMesh
+# 2.4 user guide 90000991, "Transmission timeouts"). Each of the MT + 1 copies goes out in one
+# of NN random delay slots of 18 ms, so one hop of a broadcast takes at most NN (MT + 1) 18 ms.
+BROADCAST_SLOT_S = 18e-3
+NETWORK_ACK_PAYLOAD_BYTES = 4  # what a DigiMesh network ACK carries besides the mesh header
 # Position changes are applied at most this often (link time): a UAV moves ~1 m meanwhile,
 # a fraction of a dB at any range that matters, and a fast feed costs no geometry per step.
 GEOMETRY_PERIOD_S = 0.020
@@ -101,11 +113,13 @@ class RfRequest:
 
     __slots__ = ("src", "dest", "ack", "copies", "rounds", "payload_len", "frame_bytes",
                  "pan_broadcast", "handle", "attempts", "tries", "round", "round_start", "nb",
-                 "be", "sent", "got", "acked", "done")
+                 "be", "sent", "got", "acked", "done", "slots", "hops", "net_retries",
+                 "net_tries", "answers", "origin", "copy_base")
 
     def __init__(self, src: int, dest: int | None, *, ack: bool, payload_len: int,
                  frame_bytes: int, copies: int = 1, rounds: int = 1, pan_broadcast: bool = False,
-                 handle: object = None) -> None:
+                 handle: object = None, slots: int = 0, hops: int = 1,
+                 net_retries: int | None = None) -> None:
         self.src = src
         self.dest = dest  # receiver index, None = broadcast, NOBODY = unknown address
         self.ack = ack and dest is not None
@@ -125,6 +139,15 @@ class RfRequest:
         self.got: set[int] = set()
         self.acked = False
         self.done = False
+        self.slots = slots if dest is None else 0  # DigiMesh NN random delay slots per copy
+        self.hops = hops  # broadcast: hops it may still travel, this one included
+        # DigiMesh unicast: network retries (MR) when no network ACK comes back; None = no
+        # network ACK (802.15.4, MR = 0)
+        self.net_retries = net_retries if ack and dest is not None else None
+        self.net_tries = 0
+        self.answers: RfRequest | None = None  # a network ACK: the request it acknowledges
+        self.origin: RfRequest | None = None  # a relayed broadcast: the source's request
+        self.copy_base = 0.0
 
 
 class _Row:
@@ -188,8 +211,10 @@ class Channel:
         tx_power_dbm: float,
         cca_threshold_dbm: float,
         csma_min_be: int,
+        processing_s: float = 0.0,
     ) -> None:
         self.n = n
+        self.processing_s = processing_s
         self.sched = sched
         self.rng = rng
         self.stats = stats
@@ -307,8 +332,40 @@ class Channel:
             q.append(h)
             self._queued_bytes[s] += h.frame_bytes
         self._current[s] = req
+        if self.processing_s:
+            self.sched.at(self.sched.now + self.processing_s, self._begin, req)
+        else:
+            self._begin(req)
+
+    def _begin(self, req: RfRequest) -> None:
         req.round_start = self.sched.now
-        self._start_attempt(req)
+        if req.slots:
+            req.copy_base = self.sched.now
+            self._slot_copy(req)
+        else:
+            self._start_attempt(req)
+
+    def _slot_copy(self, req: RfRequest) -> None:
+        """Copy number req.sent of a DigiMesh broadcast, in a random one of its NN slots."""
+        frame = req.slots * BROADCAST_SLOT_S
+        t = req.copy_base + req.sent * frame + self.rng.randrange(req.slots) * BROADCAST_SLOT_S
+        self.sched.at(t, self._start_attempt, req)
+
+    def relay(self, heard: RfRequest, r: int, copies: int, slots: int) -> None:
+        """Radio r relays a broadcast it heard first from `heard` (one hop fewer left)."""
+        origin = heard.origin or heard
+        req = RfRequest(r, None, ack=False, payload_len=heard.payload_len, frame_bytes=0,
+                        copies=copies, handle=heard.handle, slots=slots, hops=heard.hops - 1)
+        req.origin = origin
+        req.got = origin.got  # one packet: whoever has it drops the relay as a duplicate
+        origin.got.add(origin.src)
+        self._enqueue(req)
+
+    def _enqueue(self, req: RfRequest) -> None:
+        """A packet the firmware makes itself (network ACK, relay): no serial buffer."""
+        self._queue[req.src].append(req)
+        if self._current[req.src] is None:
+            self._next(req.src)
 
     def _start_attempt(self, req: RfRequest) -> None:
         req.nb = 0
@@ -417,7 +474,8 @@ class Channel:
                         self.stats[d].duplicates += 1
                     else:
                         req.got.add(d)
-                        self.on_receive(req, [d], [row.rssi[d]])
+                        if req.answers is None:  # a network ACK stays in the firmware
+                            self.on_receive(req, [d], [row.rssi[d]])
                     if req.ack:
                         self.sched.at(self.sched.now + TURNAROUND_S, self._ack_start,
                                       (req, tx.attempt))
@@ -433,7 +491,10 @@ class Channel:
     def _after_broadcast_copy(self, req: RfRequest) -> None:
         req.sent += 1
         if req.sent < req.copies:
-            self._start_attempt(req)
+            if req.slots:
+                self._slot_copy(req)
+            else:
+                self._start_attempt(req)
         else:
             # OK once any copy went out, even if nobody heard it (broadcasts are not
             # acknowledged); CCA failure only when no copy got on air
@@ -455,7 +516,35 @@ class Channel:
             return
         if self._row(tx.src).reach[req.src] and self._lost_cause(tx, req.src) == 0:
             req.acked = True
+            if req.net_retries is not None:
+                self._network_ack(req)
+            else:
+                self._finish(req, OK)
+
+    def _network_ack(self, req: RfRequest) -> None:
+        """The destination answers a delivered DigiMesh unicast with a network ACK."""
+        d = req.dest
+        assert d is not None and d >= 0
+        ack = RfRequest(d, req.src, ack=True, payload_len=NETWORK_ACK_PAYLOAD_BYTES,
+                        frame_bytes=0)
+        ack.answers = req
+        self._enqueue(ack)
+
+    def _network_ack_done(self, req: RfRequest, ok: bool) -> None:
+        if req.done:
+            return
+        if ok:
             self._finish(req, OK)
+            return
+        assert req.net_retries is not None
+        if req.net_tries < req.net_retries:
+            req.net_tries += 1
+            req.tries = 0
+            req.acked = False
+            self._begin(req)
+            return
+        self.stats[req.src].no_ack += 1
+        self._finish(req, NO_ACK)
 
     def _ack_timeout(self, arg: tuple[RfRequest, int]) -> None:
         req, attempt = arg
@@ -479,6 +568,12 @@ class Channel:
         s = req.src
         d = req.dest
         self._refresh()
+        if req.answers is not None or req.origin is not None:
+            # the firmware's own packet: nothing to tell the host
+            self._next(s)
+            if req.answers is not None:
+                self._network_ack_done(req.answers, outcome == OK)
+            return
         reachable = d is not None and d != NOBODY and self._row(s).reach[d]
         self.on_complete(req, outcome, max(req.attempts - 1, 0), reachable)
         self._next(s)

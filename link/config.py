@@ -26,6 +26,19 @@ Defaults describe a network of XBee-PRO 802.15.4 ("S1") radios, in the open, lin
 * ``baud`` 115200: BD=7. The factory default is 9600 (BD=3), too slow for MAVLink telemetry, so
   XBee telemetry links are normally set faster.
 
+What keeps real radios from colliding period after period (issue 16: without it, UAVs whose
+broadcasts fell in the same 20 ms frame collided every time in lockstep):
+
+* ``host_jitter_s`` (default: one sim frame): the bytes a host writes during a frame reach its
+  radio at a seeded random instant of that frame, as an OBC's write lands wherever its own
+  loop and computation put it, not on the sim's frame boundary. Seeded per radio, so lockstep
+  runs stay bit-identical.
+* ``clock_drift_ppm`` 20: the tolerance of the hosts' clocks (a common crystal specification).
+  Each OBC's radio schedule runs at a rate off by a seeded draw in +-this, so that two UAVs
+  whose slots share a frame drift apart (the link process itself does not use it).
+* The random back-off: the CSMA-CA of :mod:`link.channel` (RN), and on DigiMesh the random
+  network delay slots (NN) before every broadcast copy.
+
 Latency, jitter, latency spikes and random loss default to zero: the model's serial time, air
 time, CSMA and retries already give the radio's own delays. A latency spike is an episode of
 ``spike_duration_s`` during which a radio's received packets are held and delivered, in order,
@@ -61,6 +74,8 @@ LIMITS: dict[str, tuple[float | None, float | None, str]] = {
     "serial_buffer_bytes": (128, 1 << 20, "bytes"),
     "seed": (0, 2**63 - 1, ""),
     "sync_timeout_s": (0.001, 600.0, "s"),
+    "host_jitter_s": (0.0, 1.0, "s"),
+    "clock_drift_ppm": (0.0, 1000.0, "ppm"),
     "feed_port": (0, 65535, ""),
     "tcp_base_port": (1, 65535, ""),
 }
@@ -95,6 +110,8 @@ class LinkConfig:
     flow_control: bool = True
     seed: int = 0
     sync_timeout_s: float = 1.0
+    host_jitter_s: float | None = None  # None: the frame period of the sim feed
+    clock_drift_ppm: float = 20.0
     feed_host: str = "127.0.0.1"
     feed_port: int | None = None  # UDP port of the sim->link feed; None = no feed
     tcp_host: str = "127.0.0.1"
@@ -110,7 +127,7 @@ class LinkConfig:
             if f.name not in LIMITS:
                 continue
             value = getattr(self, f.name)
-            if value is None and f.name in ("feed_port", "tcp_base_port"):
+            if value is None and f.name in ("feed_port", "tcp_base_port", "host_jitter_s"):
                 continue
             lo, hi, unit = LIMITS[f.name]
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(

@@ -106,6 +106,7 @@ class Emulator:
         self._feed_link_t = 0.0
         self._feed_wall = 0.0
         self._rate = 1.0
+        self._frame_s = 0.0  # sim time between the last two feeds: the frame period
         self._cap_s: float | None = None
         self._have_feed = False
         self._started = False
@@ -269,7 +270,9 @@ class Emulator:
                 if mask & selectors.EVENT_WRITE:
                     self._flush(ep)
                 if mask & selectors.EVENT_READ and ep.fd >= 0:
-                    self._read_endpoint(ep, self.link_now())
+                    frame = ((self._feed_link_t, self._frame_s)
+                             if self._mode == _REALTIME and self._frame_s > 0 else None)
+                    self._read_endpoint(ep, self.link_now(), frame=frame)
         if self._stats_requested.is_set():
             self._stats_requested.clear()
             self.write_stats()
@@ -287,7 +290,8 @@ class Emulator:
                 self._write_outputs(self.network.advance(now))
 
     # -- ports -----------------------------------------------------------------------------------
-    def _read_endpoint(self, ep: _Endpoint, t_link: float, limit: int = READ_CHUNK) -> int:
+    def _read_endpoint(self, ep: _Endpoint, t_link: float, limit: int = READ_CHUNK,
+                       frame: tuple[float, float] | None = None) -> int:
         try:
             if ep.kind == PTY:
                 data = os.read(ep.fd, min(limit, READ_CHUNK))
@@ -309,7 +313,7 @@ class Emulator:
             return 0
         i = ep.node
         self._read[i] = (self._read[i] + len(data)) % feedmod.U32
-        self.network.host_write(i, t_link, data, ep.kind)
+        self.network.host_write(i, t_link, data, ep.kind, frame)
         return len(data)
 
     def _accept(self, i: int) -> None:
@@ -462,6 +466,8 @@ class Emulator:
             if self._have_feed and self._mode == _REALTIME and not backwards:
                 d_sim = t_link - self._feed_link_t
                 d_wall = wall - self._feed_wall
+                if d_sim > 0:
+                    self._frame_s = d_sim
                 if d_sim > 0 and d_wall > 1e-4:
                     self._rate = min(max(d_sim / d_wall, 0.01), 1000.0)
                     self._cap_s = 2.0 * d_sim
@@ -491,8 +497,9 @@ class Emulator:
         self._feed_link_t = t_prev
         if ns.lockstep_steps == 1 and feed.seq > 0:
             self._draining.update(range(self.n))  # restarted mid-run: no count is ours
-        self._sync_reads(self._lockstep_targets(feed), t_prev)
         t_new = max(t_link, t_prev)
+        # what the OBCs wrote during the frame that began at t_prev
+        self._sync_reads(self._lockstep_targets(feed), t_prev, (t_prev, t_new - t_prev))
         self._write_outputs(self.network.advance(t_new))
         self.network.set_positions(positions)
         self._feed_link_t = t_new
@@ -517,7 +524,8 @@ class Emulator:
                 targets[i] = s.tx_bytes
         return targets
 
-    def _sync_reads(self, targets: dict[int, int], t_prev: float) -> None:
+    def _sync_reads(self, targets: dict[int, int], t_prev: float,
+                    frame: tuple[float, float] | None = None) -> None:
         """Read until every node in `targets` has delivered its byte count (or time runs out).
 
         A node with a target is read up to it and no further: what an OBC writes after the
@@ -549,7 +557,7 @@ class Emulator:
                         continue
                     if ep.node in targets:
                         want = remaining.get(ep.node, 0)
-                        got = self._read_endpoint(ep, t_prev, want) if want > 0 else 0
+                        got = self._read_endpoint(ep, t_prev, want, frame) if want > 0 else 0
                         progress |= got > 0
                         if want - got <= 0:
                             remaining.pop(ep.node, None)
@@ -557,7 +565,7 @@ class Emulator:
                             muted.append(fd)
                         else:
                             remaining[ep.node] = want - got
-                    elif self._read_endpoint(ep, t_prev):
+                    elif self._read_endpoint(ep, t_prev, frame=frame):
                         progress = True
                 if not remaining and not progress:
                     return

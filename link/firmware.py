@@ -112,6 +112,25 @@ class Personality:
     default_my16: int  # MY default: 0xFFFE = 16-bit addressing off (64-bit sources)
     # Broadcast retransmissions: DigiMesh sends every broadcast MT+1 times (MT default 3).
     default_mt: int | None
+    # The firmware's own work per RF packet it sends (data or network ACK), between taking the
+    # packet from its queue and the CSMA-CA: see DIGIMESH_PROCESSING_S.
+    processing_s: float = 0.0
+    # DigiMesh unicasts wait for the destination's network ACK (an RF frame of its own, with
+    # the mesh header) and are sent again up to MR times without one.
+    network_ack: bool = False
+
+
+# The mesh firmware's per-packet processing, from Digi's one published throughput figure:
+# "1 hop, encryption disabled: 27.0 kb/s", 100 000 bytes at 115200 baud (XBee/XBee-PRO
+# DigiMesh 2.4 user guide 90000991, "DigiMesh throughput"), i.e. 73 * 8 / 27 000 = 21.63 ms per
+# full (73-byte) packet. What the model puts on air per packet (CSMA, 133-byte data frame, MAC
+# ACK, 64-byte network ACK frame, its MAC ACK) is 8.03 ms; the rest, 13.6 ms, is processing,
+# half at the sender before the data and half at the destination before the network ACK.
+# tests/test_link_throughput.py checks the figure and the other sizes against this budget.
+DIGIMESH_PROCESSING_S = 6.80e-3
+DEFAULT_NN = 3  # NN (Network Delay Slots) default
+DEFAULT_NH = 7  # NH (Network Hops) default: a TX request's broadcast radius 0 means NH
+DEFAULT_MR = 1  # MR (Mesh Unicast Retries) default
 
 
 PERSONALITIES: dict[str, Personality] = {
@@ -125,7 +144,8 @@ PERSONALITIES: dict[str, Personality] = {
         name=FIRMWARE_DIGIMESH, hardware_version=0x1842, firmware_version=0x8075,
         max_payload=73, tx_types=frozenset((F.TX_REQUEST,)), status_type=F.TX_STATUS,
         air_overhead_bytes=60, default_pan_id=0x7FFF, max_pan_id=0x7FFF,
-        default_my16=0xFFFE, default_mt=3,
+        default_my16=0xFFFE, default_mt=3, processing_s=DIGIMESH_PROCESSING_S,
+        network_ack=True,
     ),
 }
 
@@ -149,6 +169,7 @@ class TxRequest:
     ack: bool  # unicast with MAC acknowledgement and retries
     pan_broadcast: bool
     frame_bytes: int  # size of the API frame (what it occupies in the serial receive buffer)
+    radius: int = 0  # DigiMesh broadcast radius in hops (0 = NH)
 
 
 @dataclass(frozen=True)
@@ -190,6 +211,8 @@ def _param_table(p: Personality) -> dict[str, _Param]:
     else:
         table["MT"] = _Param(1, 0, 0x0F)
         table["NH"] = _Param(1, 1, 0x20)
+        table["NN"] = _Param(1, 1, 0x0A)
+        table["MR"] = _Param(1, 0, 7)
         table["TO"] = _Param(1, 0, 0xFF)
     return table
 
@@ -258,7 +281,8 @@ class RadioFirmware:
         if self.p.name == FIRMWARE_802:
             values.update(MY=self.p.default_my16, RR=0, MM=0)
         else:
-            values.update(MT=self.p.default_mt or 0, NH=7, TO=0xC0)
+            values.update(MT=self.p.default_mt or 0, NH=DEFAULT_NH, NN=DEFAULT_NN, MR=DEFAULT_MR,
+                          TO=0xC0)
         return values
 
     @property
@@ -306,6 +330,22 @@ class RadioFirmware:
     def unicast_rounds(self) -> int:
         """Rounds of MAC attempts per unicast (RR application retries, 802.15.4 only)."""
         return self.values["RR"] + 1 if self.p.name == FIRMWARE_802 else 1
+
+    @property
+    def broadcast_slots(self) -> int:
+        """Random delay slots (NN) before each broadcast copy; 0 = none (802.15.4)."""
+        return 0 if self.p.name == FIRMWARE_802 else self.values["NN"]
+
+    @property
+    def network_retries(self) -> int | None:
+        """MR: network-layer retries of a unicast; None = no network ACK (802.15.4)."""
+        return self.values["MR"] if self.p.network_ack else None
+
+    def broadcast_hops(self, radius: int) -> int:
+        """Hops a broadcast may travel: its radius, 0 meaning NH; 1 on 802.15.4 (no mesh)."""
+        if self.p.name == FIRMWARE_802:
+            return 1
+        return radius if radius else self.values["NH"]
 
     @property
     def mac_acks(self) -> bool:
@@ -445,7 +485,7 @@ class RadioFirmware:
         if decoded is None:
             self.counters.malformed_frames += 1
             return res
-        frame_id, dest64, dest16, options, payload = decoded
+        frame_id, dest64, dest16, options, payload, radius = decoded
         if len(payload) > self.p.max_payload:
             self.counters.oversize_payloads += 1
             if frame_id:
@@ -459,7 +499,7 @@ class RadioFirmware:
             frame_id=frame_id, payload=payload, broadcast=broadcast,
             dest64=None if dest16 is not None else dest64, dest16=dest16, ack=ack,
             pan_broadcast=self.p.name == FIRMWARE_802 and bool(options & OPT_BROADCAST_PAN),
-            frame_bytes=len(data) + 4,
+            frame_bytes=len(data) + 4, radius=radius,
         )
         return res
 
@@ -484,27 +524,30 @@ class RadioFirmware:
         return F.build_rx_packet(source.address64, opts, payload)
 
 
-def _decode_tx64(d: bytes) -> tuple[int, int, int | None, int, bytes] | None:
+_Decoded = tuple[int, int, int | None, int, bytes, int]  # id, dest64, dest16, opts, data, radius
+
+
+def _decode_tx64(d: bytes) -> _Decoded | None:
     if len(d) < 11:
         return None
     _, fid, dest, opts = struct.unpack_from(">BBQB", d)
-    return fid, dest, None, opts, d[11:]
+    return fid, dest, None, opts, d[11:], 0
 
 
-def _decode_tx16(d: bytes) -> tuple[int, int, int | None, int, bytes] | None:
+def _decode_tx16(d: bytes) -> _Decoded | None:
     if len(d) < 5:
         return None
     _, fid, dest16, opts = struct.unpack_from(">BBHB", d)
-    return fid, 0, dest16, opts, d[5:]
+    return fid, 0, dest16, opts, d[5:], 0
 
 
-def _decode_tx_request(d: bytes) -> tuple[int, int, int | None, int, bytes] | None:
+def _decode_tx_request(d: bytes) -> _Decoded | None:
     if len(d) < 14:
         return None
-    _, fid, dest, _dest16, _radius, opts = struct.unpack_from(">BBQHBB", d)
-    return fid, dest, None, opts, d[14:]
+    _, fid, dest, _dest16, radius, opts = struct.unpack_from(">BBQHBB", d)
+    return fid, dest, None, opts, d[14:], radius
 
 
-_DECODERS: dict[int, Callable[[bytes], tuple[int, int, int | None, int, bytes] | None]] = {
+_DECODERS: dict[int, Callable[[bytes], _Decoded | None]] = {
     F.TX64: _decode_tx64, F.TX16: _decode_tx16, F.TX_REQUEST: _decode_tx_request,
 }

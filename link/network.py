@@ -6,6 +6,11 @@ wrote it), node positions and the time to advance to; its outputs are the bytes 
 writes back to its host, each with the time its last byte leaves the radio's UART. No sockets,
 no clock: the emulator process does the I/O, and tests drive this class directly.
 
+Host writes: the bytes a host wrote during one frame of the sim (``host_write``'s ``frame``)
+reach the radio at a random instant of that frame (``host_jitter_s``, default the frame), drawn
+once per radio and frame from the radio's own seeded generator, so the draws do not depend on
+the order in which the emulator happened to read the ports.
+
 Serial port: every byte takes ``10 / baud`` s (start, 8 data, stop bits) in each direction. A
 frame from the host is handled when its last byte has arrived; output frames queue behind each
 other in the radio's serial transmit buffer (``serial_buffer_bytes``); a received packet that
@@ -83,8 +88,12 @@ class Network:
             held_limit_bytes=HELD_BYTES_MAX if config.flow_control else 0,
             tx_power_dbm=config.tx_power_dbm,
             cca_threshold_dbm=config.cca_threshold_dbm, csma_min_be=config.csma_min_be,
+            processing_s=self.personality.processing_s,
         )
         self._rng = random.Random(f"{config.seed}:latency")
+        self._host_rng = [random.Random(f"{config.seed}:host:{i + 1}") for i in range(n)]
+        self._host_frame: list[float | None] = [None] * n  # frame start of the last draw
+        self._host_at = [0.0] * n  # when that frame's bytes reach the radio
         self._positions = np.array([config.position_of(i + 1) for i in range(n)], dtype=float)
         self.channel.set_positions(self._positions)
         self._parsers: list[dict[int, F.FrameParser]] = [{} for _ in range(n)]
@@ -105,11 +114,18 @@ class Network:
     def now(self) -> float:
         return self.sched.now
 
-    def host_write(self, i: int, t_s: float, data: bytes, endpoint: int = 0) -> None:
-        """Bytes radio i's host wrote at link time t_s (clamped to now) on one endpoint."""
+    def host_write(self, i: int, t_s: float, data: bytes, endpoint: int = 0,
+                   frame: tuple[float, float] | None = None) -> None:
+        """Bytes radio i's host wrote at link time t_s (clamped to now) on one endpoint.
+
+        `frame` = (start_s, period_s) of the sim frame the host wrote them in, when known:
+        they then reach the radio at the host's instant of that frame (or t_s if later).
+        """
         if not data:
             return
         now = self.sched.now
+        if frame is not None:
+            t_s = max(t_s, self._host_instant(i, frame[0], frame[1]))
         t = t_s if t_s > now else now
         st = self.stats[i]
         st.bytes_read += len(data)
@@ -124,6 +140,14 @@ class Network:
         for frame in found:
             done = start + max(frame.end - pos0, 0) * bt
             self.sched.at(done, self._on_host_frame, (i, frame.data))
+
+    def _host_instant(self, i: int, start_s: float, period_s: float) -> float:
+        if self._host_frame[i] != start_s:
+            window = self.config.host_jitter_s
+            window = period_s if window is None else window
+            self._host_frame[i] = start_s
+            self._host_at[i] = start_s + self._host_rng[i].random() * window
+        return self._host_at[i]
 
     def reset_endpoint(self, i: int, endpoint: int = 0) -> None:
         """The host closed (or reopened) its port: drop any half-received frame."""
@@ -221,15 +245,21 @@ class Network:
         self.channel.submit(RfRequest(
             i, dest, ack=req.ack, payload_len=len(req.payload), frame_bytes=req.frame_bytes,
             copies=fw.broadcast_copies, rounds=fw.unicast_rounds,
-            pan_broadcast=req.pan_broadcast, handle=req))
+            pan_broadcast=req.pan_broadcast, handle=req, slots=fw.broadcast_slots,
+            hops=fw.broadcast_hops(req.radius), net_retries=fw.network_retries))
 
     # -- channel callbacks ---------------------------------------------------------------------
     def _on_receive(self, rf: RfRequest, receivers: list[int], levels: list[float]) -> None:
         req: TxRequest = rf.handle  # type: ignore[assignment]
-        src = self.fw[rf.src]
+        origin = rf.src if rf.origin is None else rf.origin.src
+        src = self.fw[origin]
         payload = req.payload
         cache: dict[tuple[int, int], bytes] = {}
         now = self.sched.now
+        if rf.dest is None and rf.hops > 1:
+            for r in receivers:  # every router repeats a broadcast with hops left
+                fw = self.fw[r]
+                self.channel.relay(rf, r, fw.broadcast_copies, fw.broadcast_slots)
         for r, level in zip(receivers, levels, strict=True):
             fw = self.fw[r]
             rssi_byte = int(0.5 - level)
@@ -244,9 +274,9 @@ class Network:
             if self._delays:
                 t = self._ready_time(r, now)
                 if t > now:
-                    self.sched.at(t, self._deliver, (r, rf.src, frame, len(payload)))
+                    self.sched.at(t, self._deliver, (r, origin, frame, len(payload)))
                     continue
-            self._deliver((r, rf.src, frame, len(payload)))
+            self._deliver((r, origin, frame, len(payload)))
 
     def _ready_time(self, r: int, now: float) -> float:
         c = self.config

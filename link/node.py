@@ -139,7 +139,10 @@ class XBeeStream:
         if self.firmware == FIRMWARE_802:
             frame = F.build_tx64(fid, dest, options, data)
         else:
-            frame = F.build_tx_request(fid, dest, data, options=options)
+            # Broadcast radius 1: every radio of a swarm hears the others directly, and a
+            # radius of 0 (NH hops) would have every radio repeat every broadcast MT + 1 times.
+            frame = F.build_tx_request(fid, dest, data, radius=1 if dest64 is None else 0,
+                                       options=options)
         return F.encode_frame(frame, self.api_mode)
 
     def at_command(self, command: str, parameter: bytes = b"") -> bytes:

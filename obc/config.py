@@ -30,6 +30,10 @@ class ObcConfig:
     param_defaults: dict[str, float] = field(default_factory=dict)
     signing: bool = False  # a key is required for parameter writes and commands
     signing_epoch_us: int = 0  # signing timestamps = epoch + sim time (deterministic)
+    # How fast this computer's own clock runs against sim time, in parts per million: its radio
+    # schedule's period is off by that much, as a real companion computer's crystal is, so
+    # that two UAVs whose broadcasts share a frame do not share it for ever.
+    clock_drift_ppm: float = 0.0
 
     @property
     def neighbour_sysid(self) -> int:

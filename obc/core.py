@@ -69,11 +69,13 @@ class _Every:
     """A schedule on whole multiples of a period in sim microseconds, shifted by a phase.
 
     The phase (a fraction of the period) staggers the UAVs' radio traffic: in lockstep every
-    OBC sees the same instants, and broadcasts started together would all collide on air.
+    OBC sees the same instants, and broadcasts started together would all collide on air. The
+    drift (ppm) is the OBC's own clock against sim time.
     """
 
-    def __init__(self, phase_frac: float = 0.0) -> None:
+    def __init__(self, phase_frac: float = 0.0, drift_ppm: float = 0.0) -> None:
         self._phase = phase_frac
+        self._scale = 1e6 * (1.0 + drift_ppm * 1e-6)  # us of sim time per second of own clock
         self._next_us = 0
         self._period_us = 0
         self._offset_us = 0
@@ -81,7 +83,7 @@ class _Every:
     def due(self, time_us: int, rate_hz: float) -> bool:
         if rate_hz <= 0:
             return False
-        period = int(round(1e6 / rate_hz))
+        period = int(round(self._scale / rate_hz))
         if period != self._period_us:
             self._period_us = period
             self._offset_us = int(self._phase * period)
@@ -132,8 +134,8 @@ class ObcCore:
         self._sighting: Sighting | None = None
         slot = (sysid - 1) / config.n_uavs  # this UAV's share of each radio period
         self._pursuit_due = _Every()
-        self._bcast_due = _Every(slot)
-        self._hb_due = _Every(slot)
+        self._bcast_due = _Every(slot, config.clock_drift_ppm)
+        self._hb_due = _Every(slot, config.clock_drift_ppm)
         self._tel_udp_due = _Every()
         self._tel_radio_due = _Every()
         self._radio_heartbeat_owed = False

@@ -26,7 +26,8 @@ from swarm.schema import ConfigError, Section, load_yaml
 _INTS = ("api_mode", "baud", "mac_retries", "csma_min_be", "serial_buffer_bytes", "seed")
 _FLOATS = ("range_m", "tx_power_dbm", "sensitivity_dbm", "path_loss_exponent",
            "reference_loss_db", "reference_distance_m", "loss_probability", "latency_s",
-           "jitter_s", "spike_rate_hz", "spike_duration_s", "cca_threshold_dbm", "sync_timeout_s")
+           "jitter_s", "spike_rate_hz", "spike_duration_s", "cca_threshold_dbm", "sync_timeout_s",
+           "clock_drift_ppm")
 _PORTS = ("feed_port", "tcp_base_port")
 
 
@@ -52,6 +53,8 @@ def parse_link_section(data: object, source: str, path: str = "link", *,
         lo, hi, unit = _lim(name)
         values[name] = sec.take_float(name, getattr(defaults, name), lo=lo, hi=hi, unit=unit,
                                       lo_open=name == "range_m")
+    lo, hi, unit = _lim("host_jitter_s")
+    values["host_jitter_s"] = sec.take_float("host_jitter_s", None, lo=lo, hi=hi, unit=unit)
     for name in _PORTS:
         lo, hi, _ = _lim(name)
         values[name] = sec.take_int(name, None, lo=int(lo or 0), hi=int(hi or 65535))

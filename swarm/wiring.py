@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import random
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -150,7 +151,16 @@ def obc_config(scn: Scenario, uav: int, *, lockstep: bool) -> ObcConfig:
         lockstep=lockstep, radio_firmware=scn.link.firmware, radio_api_mode=scn.link.api_mode,
         param_defaults=param_defaults(scn, uav),
         signing=scn.signing.key_file is not None,
+        clock_drift_ppm=clock_drift_ppm(scn, uav),
     )
+
+
+def clock_drift_ppm(scn: Scenario, uav: int) -> float:
+    """UAV `uav`'s clock error: a draw within +-link.clock_drift_ppm, seeded by the scenario."""
+    tol = scn.link.clock_drift_ppm
+    if not tol:
+        return 0.0
+    return random.Random(f"{scn.seed}:clock:{uav}").uniform(-tol, tol)
 
 
 def obc_endpoints(scn: Scenario, uav: int, *, radio: str | None,

@@ -28,8 +28,9 @@ def test_transmit_builds_the_personalitys_request_and_cycles_frame_ids() -> None
     assert s.last_frame_id == 1
     assert s.transmit(b"x") == F.encode_frame(F.build_tx64(2, F.BROADCAST64, 0, b"x"), 1)
     dm = XBeeStream("digimesh", 2)
-    assert dm.transmit(b"\x7e") == F.encode_frame(F.build_tx_request(1, F.BROADCAST64, b"\x7e"),
-                                                  2)
+    # a DigiMesh broadcast travels one hop (radius 1): no radio repeats it
+    assert dm.transmit(b"\x7e") == F.encode_frame(
+        F.build_tx_request(1, F.BROADCAST64, b"\x7e", radius=1), 2)
     ids = [s.next_frame_id() for _ in range(300)]
     assert ids[:253] == list(range(3, 256)) and ids[253:256] == [1, 2, 3]  # never 0
     assert s.transmit(b"quiet", want_status=False)[4] == 0  # frame id 0: no status wanted
