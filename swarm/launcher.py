@@ -503,9 +503,12 @@ class Supervisor:
 
 def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
     """Run the whole rig; returns summary.json's content."""
-    from swarm.wiring import with_designed_autopilot, with_port_offset
+    from swarm.wiring import radio_plan, with_designed_autopilot, with_port_offset
 
     scn.require_radio()
+    warning = radio_plan(scn).warning()
+    if warning:  # said before anything starts: the run goes on, its report will show it
+        print(f"swarm run: warning: {warning}", file=sys.stderr, flush=True)
     scn = with_designed_autopilot(scn)
     scn_run = with_port_offset(scn, opts.port_offset)
     check_ports_free(scn_run)

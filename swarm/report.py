@@ -21,6 +21,16 @@ d >= 1. The settling time is the first sample after which every radius, smoothed
 separation within ``SETTLE_SEPARATION_DEG`` of its window mean. A run that does not settle
 says so; the analytic block is computed for the final winding number when that equilibrium
 exists, else it is null.
+
+A run is settled *in the paper's formation* only if, besides, (1) that equilibrium exists and
+the measured formation matches it (every separation within ``MATCH_SEPARATION_DEG``, every
+radius within ``MATCH_RADIUS_FRAC``: the bounds the rig's tests hold the 6-DOF runs to), and
+(2) no UAV spent any of the window in an unexpected fallback mode: a UAV that sees the target
+must be in ``pursuit``; one blind by the scenario's design (not in ``agents.sees_target``, the
+paper's limited-information formation, Fig. 5(b)) may be ``blind`` but not ``target-only`` or
+``hold``. When it is refused, ``measured.unsettled_reason`` says why. ``measured.mode_share``
+gives per UAV the share of the run in each mode and ``measured.fallback_share`` the share in
+any mode but ``pursuit`` (:mod:`swarm.modes`).
 """
 
 from __future__ import annotations
@@ -31,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from obc import formation
+from swarm import modes as modesmod
 from swarm.trajectory import Trajectory
 
 WINDOW_FRAC = 0.10
@@ -43,6 +54,8 @@ RADIUS_SHARED_FRAC = 0.01
 SMOOTH_S = 10.0
 SETTLE_RADIUS_FRAC = 0.01
 SETTLE_SEPARATION_DEG = 1.0
+MATCH_SEPARATION_DEG = 2.0
+MATCH_RADIUS_FRAC = 0.02
 
 
 def _wrap_deg(x: np.ndarray) -> np.ndarray:
@@ -72,8 +85,13 @@ def _smooth(x: np.ndarray, samples: int) -> np.ndarray:
 
 
 def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], k: float,
-            speed_mps: float) -> dict[str, Any]:
-    """The `analytic`, `measured` blocks of summary.json for a trajectory."""
+            speed_mps: float, modes: list[modesmod.Timeline] | None = None,
+            sees_target: tuple[bool, ...] | None = None) -> dict[str, Any]:
+    """The `analytic`, `measured` blocks of summary.json for a trajectory.
+
+    `modes`: each UAV's pursuit-mode timeline (None: unknown, no mode shares and no mode
+    check); `sees_target`: which UAVs see the target by design (None: all).
+    """
     m = formation.measure(traj.east_m, traj.north_m, target_en)
     t = traj.time_s
     duration = float(t[-1] - t[0]) if len(t) > 1 else 0.0
@@ -144,23 +162,56 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
         "radius_drift_frac": [float(x) for x in r_drift],
         "separation_drift_deg": [float(x) for x in s_drift],
     }
+    reasons: list[str] = []
     if analytic is not None:
-        measured["separation_error_deg"] = [
-            float(x) for x in _sep_deviation_deg(s_mean, np.radians(analytic["separations_deg"]))]
+        sep_err = _sep_deviation_deg(s_mean, np.radians(analytic["separations_deg"]))
+        measured["separation_error_deg"] = [float(x) for x in sep_err]
         measured["radius_error_m"] = [float(r - analytic["radius_m"]) for r in r_mean]
+        worst = int(np.argmax(sep_err))
+        r_err = np.abs(r_mean - analytic["radius_m"]) / analytic["radius_m"]
+        if sep_err[worst] > MATCH_SEPARATION_DEG:
+            reasons.append(f"separation {worst + 1} is {sep_err[worst]:.1f} deg off the analytic "
+                           f"{analytic['separations_deg'][worst]:.1f} deg")
+        if r_err.max() > MATCH_RADIUS_FRAC:
+            i = int(np.argmax(r_err))
+            reasons.append(f"UAV {i + 1}'s radius {r_mean[i]:.1f} m is {100 * r_err[i]:.1f} % off "
+                           f"the analytic {analytic['radius_m']:.2f} m")
+    elif settled:
+        reasons.append(f"the paper has no equilibrium for these gains with d = {d_final}")
+    if modes is not None:
+        t0, t1 = float(t[0]), float(t[-1])
+        share = [modesmod.shares(tl, t0, t1) for tl in modes]
+        measured["mode_share"] = share
+        measured["fallback_share"] = [modesmod.fallback(x) for x in share]
+        sees = sees_target or (True,) * traj.n
+        w0 = float(t[in_window][0])
+        for i, tl in enumerate(modes):
+            w = modesmod.shares(tl, w0, t1)
+            allowed = ("pursuit",) if sees[i] else ("pursuit", "blind")
+            bad = {m: v for m, v in w.items() if m not in allowed and v > 0}
+            if bad:
+                what = ", ".join(f"{m} {100 * v:.0f} %" for m, v in bad.items())
+                reasons.append(f"UAV {i + 1} in {what} of the trailing window")
+    if settled and reasons:
+        measured["settled"] = False
+        measured["settling_time_s"] = None
+    if reasons and (settled or modes is not None or analytic is not None):
+        measured["unsettled_reason"] = "; ".join(reasons[:3]) + (
+            f" (and {len(reasons) - 3} more)" if len(reasons) > 3 else "")
     return {"analytic": analytic, "measured": measured}
 
 
 def summary(scenario_name: str, model: str, traj: Trajectory, target_en: tuple[float, float],
             rho: list[float], k: float, speed_mps: float, duration_s: float,
-            extra: dict[str, Any] | None = None) -> dict[str, Any]:
+            extra: dict[str, Any] | None = None, modes: list[modesmod.Timeline] | None = None,
+            sees_target: tuple[bool, ...] | None = None) -> dict[str, Any]:
     result: dict[str, Any] = {
         "scenario": scenario_name,
         "model": model,
         "n": traj.n,
         "duration_s": duration_s,
     }
-    result.update(analyse(traj, target_en, rho, k, speed_mps))
+    result.update(analyse(traj, target_en, rho, k, speed_mps, modes, sees_target))
     result["gains"] = {"rho": list(rho), "k": k, "speed_mps": speed_mps}
     if extra:
         result.update(extra)
@@ -177,7 +228,8 @@ def comparison_table(s: dict[str, Any]) -> str:
     lines = [f"{s['scenario']} ({s['model']}, n = {n}, {s['duration_s']:g} s): "
              f"d = {meas['d']}, settled: {'yes' if meas['settled'] else 'NO'}"
              + (f" after {meas['settling_time_s']:.0f} s" if meas["settling_time_s"] is not None
-                else "")]
+                else "")
+             + (f" ({meas['unsettled_reason']})" if meas.get("unsettled_reason") else "")]
     lines.append(f"{'':12}" + "".join(f"{h:>{width}}" for h in heads) + f"{'R (m)':>{width + 2}}")
     r_mean = float(np.mean(meas["radius_m"]))
     if ana is not None:
@@ -193,6 +245,9 @@ def comparison_table(s: dict[str, Any]) -> str:
                      + f"{r_mean - ana['radius_m']:{width + 2}.3f}")
     else:
         lines.append("(no analytic equilibrium for this winding number)")
+    if meas.get("fallback_share") is not None:
+        lines.append(f"{'fallback %':12}" + "".join(f"{100 * x:{width}.1f}" for x in
+                                                    meas["fallback_share"]))
     return "\n".join(lines)
 
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import yaml
 
-from swarm import report
+from swarm import modes, report
 from swarm.scenario import Scenario
 from swarm.trajectory import Trajectory
 
@@ -38,11 +38,21 @@ def prepare(out: Path, scn: Scenario) -> Path:
 
 
 def write_summary(out: Path, scn: Scenario, traj: Trajectory,
-                  extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """summary.json and the plots from a trajectory; returns the summary."""
+                  extra: dict[str, Any] | None = None,
+                  mode_timelines: list[modes.Timeline] | None = None, *,
+                  modes_by_design: bool = True) -> dict[str, Any]:
+    """summary.json and the plots from a trajectory; returns the summary.
+
+    `mode_timelines`: each UAV's pursuit modes (from its journals); None: the in-process
+    model's, by design (:func:`swarm.modes.by_design`), or unknown with `modes_by_design`
+    false (no mode shares, no mode check).
+    """
     a = scn.agents
+    if mode_timelines is None and modes_by_design:
+        mode_timelines = modes.by_design(scn, traj)
     s = report.summary(scn.name, scn.model, traj, scn.target_en_m, list(a.rho), a.k,
-                       a.speed_mps, float(traj.time_s[-1]), extra)
+                       a.speed_mps, float(traj.time_s[-1]), extra, mode_timelines,
+                       tuple(a.sees_target))
     (out / SUMMARY_FILE).write_text(json.dumps(s, indent=2) + "\n", encoding="utf-8")
     report.plot_trajectories(traj, scn.target_en_m, s, str(out / TRAJECTORY_PLOT))
     report.plot_radius(traj, scn.target_en_m, s, str(out / RADIUS_PLOT))
@@ -91,7 +101,13 @@ def summarize(out: Path, scn: Scenario) -> dict[str, Any]:
     scn, tuned = tuned_gains(out, scn)
     if tuned:
         extra["tuned"] = tuned
-    return write_summary(out, scn, traj, extra)
+    if scn.has_link:
+        from swarm.wiring import radio_plan
+
+        extra["radio_plan"] = radio_plan(scn).to_dict()
+    # without journals the shares are unknown (None), not "all pursuit"
+    return write_summary(out, scn, traj, extra, modes.from_journals(out, scn.n),
+                         modes_by_design=False)
 
 
 def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, Any]]:

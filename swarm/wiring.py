@@ -13,6 +13,8 @@ import random
 from dataclasses import dataclass
 from pathlib import Path
 
+from link import capacity
+from link.capacity import RadioPlan
 from link.config import LinkConfig
 from obc.autopilot import AUTOPILOT_PARAMS, autopilot_params
 from obc.config import ObcConfig
@@ -173,6 +175,15 @@ def obc_endpoints(scn: Scenario, uav: int, *, radio: str | None,
         gcs_out=[p.gcs_out] if p.gcs_out else [],
         radio=radio, radio_baud=scn.link.baud,
     )
+
+
+def radio_plan(scn: Scenario) -> RadioPlan:
+    """The scenario's broadcast schedule and whether its radio channel carries it."""
+    from obc.paramdefs import PURSUIT_PARAMS
+
+    tel_hz = next(p.default for p in PURSUIT_PARAMS if p.name == "TEL_RADIO_HZ")
+    return capacity.plan(scn.n, scn.link, broadcast_rate_hz=scn.control.broadcast_rate_hz,
+                         frame_rate_hz=scn.sim.imu_rate_hz, telemetry_rate_hz=tel_hz)
 
 
 def link_config(scn: Scenario) -> LinkConfig:

@@ -1,0 +1,97 @@
+"""How long each UAV spent in each pursuit mode: from its OBC journals, or by design.
+
+The OBC journals a ``mode`` event whenever its pursuit mode changes (``pursuit``, ``blind``,
+``target-only``, ``hold``; ``init`` before its first pursuit step), so a UAV's journals (with
+those of its restarts, in order) are the authoritative record of its modes. ``swarm simulate``
+has no OBC: there a UAV is blind exactly when it cannot see the target (not in
+``agents.sees_target``, or beyond ``sim.vision_range``) and in pursuit otherwise.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from obc import journal
+from swarm.scenario import Scenario
+from swarm.trajectory import Trajectory
+
+FALLBACK_MODES = ("blind", "target-only", "hold")
+INIT = "init"
+
+# One UAV's modes: (sim time s from which it holds, mode), in time order.
+Timeline = list[tuple[float, str]]
+
+
+def from_journals(run_dir: Path, n: int) -> list[Timeline] | None:
+    """Every UAV's mode timeline from RUN/journal/uav-N[.rK].journal; None if a UAV has none."""
+    from swarm.replay import ReplayError, journal_paths
+
+    out: list[Timeline] = []
+    for uav in range(1, n + 1):
+        try:
+            paths = journal_paths(run_dir, uav)
+        except ReplayError:
+            return None
+        timeline: Timeline = []
+        for path in paths:
+            try:
+                jr = journal.read(path)
+            except journal.JournalError:
+                continue
+            for k, rec in enumerate(jr.records):
+                if k == 0:
+                    timeline.append((rec.time_us * 1e-6, INIT))  # a (re)started OBC
+                if rec.kind != journal.Kind.EVENT:
+                    continue
+                try:
+                    ev = json.loads(rec.payload)
+                except ValueError:
+                    continue
+                if isinstance(ev, dict) and ev.get("event") == "mode":
+                    timeline.append((float(ev.get("t", rec.time_us * 1e-6)), str(ev["mode"])))
+        out.append(timeline)
+    return out
+
+
+def by_design(scn: Scenario, traj: Trajectory) -> list[Timeline]:
+    """The modes of the in-process model: blind when the target cannot be seen."""
+    a = scn.agents
+    tx, ty = scn.target_en_m
+    sees = np.asarray(a.sees_target, dtype=bool)[None, :].repeat(len(traj.time_s), axis=0)
+    if scn.sim.vision_range_m is not None:
+        sees &= np.hypot(traj.east_m - tx, traj.north_m - ty) <= scn.sim.vision_range_m
+    out: list[Timeline] = []
+    for i in range(traj.n):
+        timeline: Timeline = []
+        for t, s in zip(traj.time_s, sees[:, i], strict=True):
+            mode = "pursuit" if s else "blind"
+            if not timeline or timeline[-1][1] != mode:
+                timeline.append((float(t), mode))
+        out.append(timeline)
+    return out
+
+
+def shares(timeline: Timeline, t0_s: float, t1_s: float) -> dict[str, float]:
+    """Share of [t0_s, t1_s] spent in each mode (``init`` before the first event)."""
+    span = t1_s - t0_s
+    if span <= 0:
+        return {}
+    times: dict[str, float] = {}
+    mode, since = INIT, t0_s
+    for t, m in timeline:
+        if t > since:
+            lo, hi = max(since, t0_s), min(t, t1_s)
+            if hi > lo:
+                times[mode] = times.get(mode, 0.0) + hi - lo
+        mode, since = m, max(t, since)
+    lo = max(since, t0_s)
+    if t1_s > lo:
+        times[mode] = times.get(mode, 0.0) + t1_s - lo
+    return {m: round(v / span, 6) for m, v in sorted(times.items())}
+
+
+def fallback(share: dict[str, float]) -> float:
+    return round(sum(share.get(m, 0.0) for m in FALLBACK_MODES), 6)

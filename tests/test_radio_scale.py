@@ -1,0 +1,164 @@
+"""The radio at swarm scale (issue 16 item 1): past 25 UAVs, every UAV keeps hearing its neighbour.
+
+Before, the UAVs whose broadcast slots fell in the same 20 ms frame as another's (25 frames per
+0.5 s broadcast period) started their transmissions at the same instant, every period, and
+collided every time: at N = 30, UAVs 5, 6, 11, 12, ... never heard their neighbour and flew the
+target-only orbit while summary.json said "settled". The rig runs here start the swarm on its
+analytic formation (heterogeneous rho), so that a short run shows whether it holds there with
+every UAV in pursuit; the channel-level tests show the collisions are now random and seeded.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+
+import numpy as np
+import pytest
+import yaml
+
+from link import frames as F
+from link.capacity import plan
+from link.config import LinkConfig
+from link.network import Network
+from obc import formation
+from tests.sitl_util import assert_no_process_left, scenario_copy, swarm
+
+FRAME_S = 0.02
+PERIOD_S = 0.5
+
+
+def _two_senders_one_frame(seed: int, periods: int = 300) -> tuple[list[int], int]:
+    """Radios 1 and 2 broadcast in the same frame of every period; radio 3 counts what it gets.
+    (receptions from radio 1, from radio 2), and collisions counted by the channel."""
+    positions = ((1, (0.0, 0.0, 0.0)), (2, (300.0, 0.0, 0.0)), (3, (0.0, 300.0, 0.0)))
+    net = Network(LinkConfig(seed=seed, positions_m=positions), 3)
+    payload = b"s" * 61  # GLOBAL_POSITION_INT + HEARTBEAT, as an OBC sends them
+    frame = F.encode_frame(F.build_tx64(0, F.BROADCAST64, 0, payload), 1)
+    parser = F.FrameParser(1)
+    got = [0, 0]
+    for k in range(periods):
+        t = k * PERIOD_S
+        for i in (0, 1):
+            net.host_write(i, t, frame, frame=(t, FRAME_S))
+        for _, r, data in net.run(t + PERIOD_S - 1e-6):
+            if r == 2:
+                for fr in parser.feed(data):
+                    src = int.from_bytes(fr.data[1:9], "big") & 0xFF
+                    got[src - 1] += 1
+    return got, net.stats[0].lost_collision + net.stats[1].lost_collision
+
+
+def test_broadcasts_sharing_a_frame_collide_at_random_not_every_time():
+    got, collided = _two_senders_one_frame(seed=1)
+    periods = 300
+    # Each host's write lands at a uniform instant of the frame; the frames collide when
+    # they start within one frame's time on air (plus serial time: both radios alike) of
+    # each other: P = 1 - (1 - a)^2, a = air / frame.
+    air_s = (61 + 33) * 8 / 250_000 + (8 + 12) * 16e-6
+    a = air_s / FRAME_S
+    p = 1 - (1 - a) ** 2
+    lost = 1 - np.array(got) / periods
+    print(f"received {got} of {periods} each, {collided} collisions; expected loss {p:.3f}")
+    sigma = math.sqrt(p * (1 - p) / periods)
+    assert np.all(np.abs(lost - p) < 4 * sigma)
+    # a collision loses both frames at radio 3 (and at the other sender, listening)
+    assert got[0] == got[1] and collided >= 2 * periods - sum(got)
+
+
+def test_the_collisions_are_seeded():
+    assert _two_senders_one_frame(seed=4, periods=100) == _two_senders_one_frame(4, 100)
+    assert _two_senders_one_frame(seed=4, periods=100) != _two_senders_one_frame(5, 100)
+
+
+@pytest.mark.parametrize("n", [30, 50])
+def test_the_default_channel_carries_30_and_50_uavs_and_warns_at_100(n):
+    p = plan(n, LinkConfig(), broadcast_rate_hz=2.0, frame_rate_hz=50.0, telemetry_rate_hz=0.5)
+    assert p.fits and p.warning() is None
+    assert p.slots_per_period == 25 and p.uavs_per_slot == 2
+    big = plan(100, LinkConfig(), broadcast_rate_hz=2.0, frame_rate_hz=50.0,
+               telemetry_rate_hz=0.5)
+    assert not big.fits and "RAD_BCAST_HZ 0.9 would fit" in big.warning()
+    slower = plan(100, LinkConfig(), broadcast_rate_hz=big.max_rate_hz, frame_rate_hz=50.0,
+                  telemetry_rate_hz=0.5)
+    assert slower.fits and slower.air_share <= 0.5
+
+
+def test_digimesh_at_30_uavs_warns_with_the_rate_that_fits():
+    p = plan(30, LinkConfig(firmware="digimesh"), broadcast_rate_hz=2.0, frame_rate_hz=50.0,
+             telemetry_rate_hz=0.5)
+    # four copies of every broadcast: 30 x 2 Hz x 4 x ~3.9 ms is more than the whole channel
+    assert not p.fits and p.air_share > 1.0
+    assert p.warning().startswith("the radio channel cannot carry 30 UAVs at RAD_BCAST_HZ 2")
+    assert plan(30, LinkConfig(firmware="digimesh"), broadcast_rate_hz=p.max_rate_hz,
+                frame_rate_hz=50.0, telemetry_rate_hz=0.5).fits
+
+
+def _rho(n: int) -> list[float]:
+    rng = random.Random(16)
+    return [round(rng.uniform(0.3, 0.9), 3) for _ in range(n)]
+
+
+def _near_equilibrium(n: int, speed: float = 15.0, k: float = 0.1) -> tuple[list[float], int,
+                                                                          list[list[float]]]:
+    """Heterogeneous gains and starts on their analytic formation (counter-clockwise orbit)."""
+    rho = _rho(n)
+    d = formation.feasible_windings(rho)[0]
+    eq = formation.equilibrium(rho, d, speed, k)
+    theta, starts = 0.0, []
+    for f in eq.separations_rad:
+        east, north = eq.radius_m * math.cos(theta), eq.radius_m * math.sin(theta)
+        starts.append([round(east, 3), round(north, 3), round((-math.degrees(theta)) % 360, 3)])
+        theta += f
+    return rho, d, starts
+
+
+def _scale_run(tmp_path, n: int, mode: list[str], duration: float) -> dict:
+    rho, d, starts = _near_equilibrium(n)
+    path = scenario_copy(tmp_path, "paper-table1-d3", **{
+        "agents.rho": rho, "agents.initial": starts, "duration": duration, "link": {}})
+    data = yaml.safe_load(path.read_text())
+    assert len(data["agents"]["initial"]) == n
+    out = tmp_path / "run"
+    r = swarm("run", str(path), *mode, "--out", str(out), "--quiet", timeout=1500)
+    assert r.returncode == 0, r.stderr
+    assert "cannot carry" not in r.stderr  # the default channel carries 30 and 50 UAVs
+    assert_no_process_left(out)
+    s = json.loads((out / "summary.json").read_text())
+    m = s["measured"]
+    lost = s["link"]["totals"]["lost"]
+    print(f"N = {n} {mode}: d = {m['d']} (analytic {d}), settled {m['settled']} "
+          f"({m.get('unsettled_reason')}), worst fallback {max(m['fallback_share']):.4f}, "
+          f"separation error max {max(m['separation_error_deg']):.3f} deg, radius "
+          f"{min(m['radius_m']):.2f}-{max(m['radius_m']):.2f} m (analytic "
+          f"{s['analytic']['radius_m']:.2f}), collisions {lost}, RTF {s['sim']['rtf']:.2f}")
+    assert m["d"] == d
+    # every UAV in pursuit once its first pursuit step is done (t = 1 s)
+    for i, share in enumerate(m["mode_share"], start=1):
+        assert share.get("pursuit", 0.0) >= 1.0 - 1.5 / duration, (i, share)
+    assert max(m["fallback_share"]) == 0.0
+    assert m["settled"], m.get("unsettled_reason")
+    assert max(m["separation_error_deg"]) < 2.0
+    assert np.allclose(m["radius_m"], s["analytic"]["radius_m"], rtol=0.02)
+    return s
+
+
+@pytest.mark.slow
+def test_30_uavs_in_lockstep_hold_their_formation_in_pursuit(tmp_path):
+    _scale_run(tmp_path, 30, ["--lockstep"], 120)
+
+
+@pytest.mark.slow
+def test_50_uavs_in_lockstep_hold_their_formation_in_pursuit(tmp_path):
+    _scale_run(tmp_path, 50, ["--lockstep"], 90)
+
+
+@pytest.mark.slow
+def test_30_uavs_in_realtime_hold_their_formation_in_pursuit(tmp_path):
+    _scale_run(tmp_path, 30, ["--realtime", "--speed", "2"], 120)
+
+
+@pytest.mark.slow
+def test_50_uavs_in_realtime_hold_their_formation_in_pursuit(tmp_path):
+    _scale_run(tmp_path, 50, ["--realtime"], 75)
