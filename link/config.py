@@ -29,10 +29,12 @@ Defaults describe a network of XBee-PRO 802.15.4 ("S1") radios, in the open, lin
 What keeps real radios from colliding period after period (issue 16: without it, UAVs whose
 broadcasts fell in the same 20 ms frame collided every time in lockstep):
 
-* ``host_jitter_s`` (default: one sim frame): the bytes a host writes during a frame reach its
-  radio at a seeded random instant of that frame, as an OBC's write lands wherever its own
-  loop and computation put it, not on the sim's frame boundary. Seeded per radio, so lockstep
-  runs stay bit-identical.
+* ``host_jitter_s`` (default: half the sim frame): the bytes a host writes during a frame reach
+  its radio after a seeded random delay within this window, as an OBC's write lands wherever
+  its own loop and computation put it, not on the sim's frame boundary. Half a frame keeps a
+  UAV's burst (up to 10 ms of serial time and 6 ms on air for 133 bytes) inside its own slot
+  of the broadcast schedule, so UAVs in different frames never meet on air, while two that
+  share a frame collide at random. Seeded per radio, so lockstep runs stay bit-identical.
 * ``clock_drift_ppm`` 20: the tolerance of the hosts' clocks (a common crystal specification).
   Each OBC's radio schedule runs at a rate off by a seeded draw in +-this, so that two UAVs
   whose slots share a frame drift apart (the link process itself does not use it).
@@ -110,7 +112,7 @@ class LinkConfig:
     flow_control: bool = True
     seed: int = 0
     sync_timeout_s: float = 1.0
-    host_jitter_s: float | None = None  # None: the frame period of the sim feed
+    host_jitter_s: float | None = None  # None: half the frame period of the sim feed
     clock_drift_ppm: float = 20.0
     feed_host: str = "127.0.0.1"
     feed_port: int | None = None  # UDP port of the sim->link feed; None = no feed

@@ -7,7 +7,7 @@ writes back to its host, each with the time its last byte leaves the radio's UAR
 no clock: the emulator process does the I/O, and tests drive this class directly.
 
 Host writes: the bytes a host wrote during one frame of the sim (``host_write``'s ``frame``)
-reach the radio at a random instant of that frame (``host_jitter_s``, default the frame), drawn
+reach the radio after a random delay within ``host_jitter_s`` (default half the frame), drawn
 once per radio and frame from the radio's own seeded generator, so the draws do not depend on
 the order in which the emulator happened to read the ports.
 
@@ -93,7 +93,7 @@ class Network:
         self._rng = random.Random(f"{config.seed}:latency")
         self._host_rng = [random.Random(f"{config.seed}:host:{i + 1}") for i in range(n)]
         self._host_frame: list[float | None] = [None] * n  # frame start of the last draw
-        self._host_at = [0.0] * n  # when that frame's bytes reach the radio
+        self._host_delay_s = [0.0] * n  # that frame's delay
         self._positions = np.array([config.position_of(i + 1) for i in range(n)], dtype=float)
         self.channel.set_positions(self._positions)
         self._parsers: list[dict[int, F.FrameParser]] = [{} for _ in range(n)]
@@ -119,13 +119,16 @@ class Network:
         """Bytes radio i's host wrote at link time t_s (clamped to now) on one endpoint.
 
         `frame` = (start_s, period_s) of the sim frame the host wrote them in, when known:
-        they then reach the radio at the host's instant of that frame (or t_s if later).
+        they then reach the radio the host's delay of that frame after t_s (or after the
+        frame's start, if later): in lockstep, where t_s is the frame's start, at a random
+        instant of the frame; in realtime, where t_s is when the emulator read them, that much
+        later, so that writes read together (the emulator woke late) do not start together.
         """
         if not data:
             return
         now = self.sched.now
         if frame is not None:
-            t_s = max(t_s, self._host_instant(i, frame[0], frame[1]))
+            t_s = max(t_s, frame[0]) + self._host_delay(i, frame[0], frame[1])
         t = t_s if t_s > now else now
         st = self.stats[i]
         st.bytes_read += len(data)
@@ -141,13 +144,14 @@ class Network:
             done = start + max(frame.end - pos0, 0) * bt
             self.sched.at(done, self._on_host_frame, (i, frame.data))
 
-    def _host_instant(self, i: int, start_s: float, period_s: float) -> float:
+    def _host_delay(self, i: int, start_s: float, period_s: float) -> float:
+        """Radio i's host delay in the frame starting at start_s: drawn once per frame."""
         if self._host_frame[i] != start_s:
             window = self.config.host_jitter_s
-            window = period_s if window is None else window
+            window = 0.5 * period_s if window is None else window
             self._host_frame[i] = start_s
-            self._host_at[i] = start_s + self._host_rng[i].random() * window
-        return self._host_at[i]
+            self._host_delay_s[i] = self._host_rng[i].random() * window
+        return self._host_delay_s[i]
 
     def reset_endpoint(self, i: int, endpoint: int = 0) -> None:
         """The host closed (or reopened) its port: drop any half-received frame."""

@@ -315,10 +315,14 @@ class Supervisor:
 
     def _start_link(self) -> None:
         scn, lay = self.scn, self.layout
+        # In realtime the radio network dates what each OBC writes by when it reads it: run
+        # as the sim does (a niced batch process read the ports in bunches, up to 0.2 s late
+        # at N = 30, and the writes it read together collided on air).
         link = Child("link", self._swarm(
             "link", "--nodes", str(scn.n + 1), "--dir", str(lay.radio_dir), "--config",
             str(lay.link_config), "--feed-port", str(scn.ports.link_feed), "--stats",
-            str(lay.link_stats)), lay.log("link"), batch=True, group_nice=not self.opts.lockstep)
+            str(lay.link_stats)), lay.log("link"), batch=self.opts.lockstep,
+            short_slice=not self.opts.lockstep)
         self.children["link"] = link
         link.start()
         deadline = time.monotonic() + START_TIMEOUT_S

@@ -163,6 +163,20 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
         "separation_drift_deg": [float(x) for x in s_drift],
     }
     reasons: list[str] = []
+    if not settled:
+        if duration < WINDOW_MIN_S:
+            reasons.append(f"the run ({duration:.0f} s) is shorter than the {WINDOW_MIN_S:.0f} s "
+                           "window")
+        elif d_final < 1 or not bool(np.all(m.d[in_window] == d_final)):
+            reasons.append("the agents do not keep one winding number d >= 1")
+        else:
+            if not steady:
+                reasons.append("the formation drifts over the window")
+            if not calm:
+                reasons.append("the formation wanders (radius or separation spread too large)")
+            if not shared:
+                reasons.append(f"the agents do not share one radius ({r_mean.min():.1f} to "
+                               f"{r_mean.max():.1f} m)")
     if analytic is not None:
         sep_err = _sep_deviation_deg(s_mean, np.radians(analytic["separations_deg"]))
         measured["separation_error_deg"] = [float(x) for x in sep_err]
@@ -192,10 +206,9 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
             if bad:
                 what = ", ".join(f"{m} {100 * v:.0f} %" for m, v in bad.items())
                 reasons.append(f"UAV {i + 1} in {what} of the trailing window")
-    if settled and reasons:
+    if reasons:
         measured["settled"] = False
         measured["settling_time_s"] = None
-    if reasons and (settled or modes is not None or analytic is not None):
         measured["unsettled_reason"] = "; ".join(reasons[:3]) + (
             f" (and {len(reasons) - 3} more)" if len(reasons) > 3 else "")
     return {"analytic": analytic, "measured": measured}

@@ -23,6 +23,7 @@ from link.capacity import plan
 from link.config import LinkConfig
 from link.network import Network
 from obc import formation
+from swarm.freeports import free_udp_block
 from tests.sitl_util import assert_no_process_left, scenario_copy, swarm
 
 FRAME_S = 0.02
@@ -53,11 +54,11 @@ def _two_senders_one_frame(seed: int, periods: int = 300) -> tuple[list[int], in
 def test_broadcasts_sharing_a_frame_collide_at_random_not_every_time():
     got, collided = _two_senders_one_frame(seed=1)
     periods = 300
-    # Each host's write lands at a uniform instant of the frame; the frames collide when
-    # they start within one frame's time on air (plus serial time: both radios alike) of
-    # each other: P = 1 - (1 - a)^2, a = air / frame.
+    # Each host's write lands at a uniform instant of the frame's first half (the default
+    # window); the frames collide when they start within one frame's time on air (plus
+    # serial time: both radios alike) of each other: P = 1 - (1 - a)^2, a = air / window.
     air_s = (61 + 33) * 8 / 250_000 + (8 + 12) * 16e-6
-    a = air_s / FRAME_S
+    a = air_s / (FRAME_S / 2)
     p = 1 - (1 - a) ** 2
     lost = 1 - np.array(got) / periods
     print(f"received {got} of {periods} each, {collided} collisions; expected loss {p:.3f}")
@@ -72,17 +73,27 @@ def test_the_collisions_are_seeded():
     assert _two_senders_one_frame(seed=4, periods=100) != _two_senders_one_frame(5, 100)
 
 
-@pytest.mark.parametrize("n", [30, 50])
-def test_the_default_channel_carries_30_and_50_uavs_and_warns_at_100(n):
-    p = plan(n, LinkConfig(), broadcast_rate_hz=2.0, frame_rate_hz=50.0, telemetry_rate_hz=0.5)
-    assert p.fits and p.warning() is None
-    assert p.slots_per_period == 25 and p.uavs_per_slot == 2
-    big = plan(100, LinkConfig(), broadcast_rate_hz=2.0, frame_rate_hz=50.0,
-               telemetry_rate_hz=0.5)
-    assert not big.fits and "RAD_BCAST_HZ 0.9 would fit" in big.warning()
-    slower = plan(100, LinkConfig(), broadcast_rate_hz=big.max_rate_hz, frame_rate_hz=50.0,
-                  telemetry_rate_hz=0.5)
-    assert slower.fits and slower.air_share <= 0.5
+def test_the_schedule_gives_each_uav_a_frame_or_says_which_rate_would():
+    def at(n, rate=2.0, **kw):
+        return plan(n, LinkConfig(**kw), broadcast_rate_hz=rate, frame_rate_hz=50.0,
+                    telemetry_rate_hz=0.5)
+
+    assert at(25).fits and at(25).warning() is None and at(25).uavs_per_slot == 1
+    # 26 and more at 2 Hz: 25 frames of 20 ms per 0.5 s period, some UAVs share one
+    for n, fit in ((26, 1.9), (30, 1.65), (50, 1.0)):
+        p = at(n)
+        assert not p.fits and p.uavs_per_slot == 2 and p.max_rate_hz == fit
+        assert p.warning().endswith(f"RAD_BCAST_HZ {fit:g} would fit")
+        assert "share a frame" in p.warning()
+        assert at(n, fit).fits and at(n, fit).slots_per_period >= n
+    # the share a frame-sharing UAV loses: two writes uniform in half a frame, 3.3 ms on air
+    air_s = (61 + 33) * 8 / 250_000 + (8 + 12) * 16e-6
+    assert at(30).shared_frame_loss == pytest.approx(1 - (1 - air_s / (FRAME_S / 2)) ** 2,
+                                                     abs=1e-3)
+    # 100 UAVs: the air time itself is too much at 2 Hz
+    big = at(100)
+    assert big.air_share > 0.5 and "of the air time" in big.warning()
+    assert at(100, big.max_rate_hz).fits
 
 
 def test_digimesh_at_30_uavs_warns_with_the_rate_that_fits():
@@ -114,16 +125,26 @@ def _near_equilibrium(n: int, speed: float = 15.0, k: float = 0.1) -> tuple[list
     return rho, d, starts
 
 
-def _scale_run(tmp_path, n: int, mode: list[str], duration: float) -> dict:
+def _scale_run(tmp_path, n: int, mode: list[str], duration: float,
+               rate_hz: float = 2.0) -> dict:
     rho, d, starts = _near_equilibrium(n)
     path = scenario_copy(tmp_path, "paper-table1-d3", **{
-        "agents.rho": rho, "agents.initial": starts, "duration": duration, "link": {}})
+        "agents.rho": rho, "agents.initial": starts, "duration": duration, "link": {},
+        "control.broadcast_rate_hz": rate_hz})
     data = yaml.safe_load(path.read_text())
-    assert len(data["agents"]["initial"]) == n
+    base = free_udp_block(2 * n + 8)  # scenario_copy sized the ports for the 7 of the file
+    data["ports"] = {"sim": base, "link_feed": base + 1, "obc_hil_base": base + 2,
+                     "obc_gcs_base": base + 3 + n}
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
     out = tmp_path / "run"
     r = swarm("run", str(path), *mode, "--out", str(out), "--quiet", timeout=1500)
     assert r.returncode == 0, r.stderr
-    assert "cannot carry" not in r.stderr  # the default channel carries 30 and 50 UAVs
+    warning = plan(n, LinkConfig(), broadcast_rate_hz=rate_hz, frame_rate_hz=50.0,
+                   telemetry_rate_hz=0.5).warning()
+    if warning is None:
+        assert "cannot carry" not in r.stderr
+    else:  # said at start, first
+        assert r.stderr.splitlines()[0] == f"swarm run: warning: {warning}"
     assert_no_process_left(out)
     s = json.loads((out / "summary.json").read_text())
     m = s["measured"]
@@ -132,12 +153,21 @@ def _scale_run(tmp_path, n: int, mode: list[str], duration: float) -> dict:
           f"({m.get('unsettled_reason')}), worst fallback {max(m['fallback_share']):.4f}, "
           f"separation error max {max(m['separation_error_deg']):.3f} deg, radius "
           f"{min(m['radius_m']):.2f}-{max(m['radius_m']):.2f} m (analytic "
-          f"{s['analytic']['radius_m']:.2f}), collisions {lost}, RTF {s['sim']['rtf']:.2f}")
+          f"{s['analytic']['radius_m']:.2f}), collisions {lost}, RTF {s['sim']['rtf']:.2f}, "
+          f"missed frames {s['sim']['counters'].get('missed_frames')}, lateness "
+          f"{s['sim'].get('lateness_ms')}")
+    missed = s["sim"]["counters"].get("missed_frames", 0)
+    if missed > 0.005 * s["sim"]["counters"]["frames"]:
+        # a realtime rig that did not keep up says nothing about the radio (the OBCs' writes
+        # bunch up whenever the machine falls behind)
+        pytest.skip(f"the machine did not keep up in realtime: {missed} frames missed")
     assert m["d"] == d
-    # every UAV in pursuit once its first pursuit step is done (t = 1 s)
+    # Every UAV in pursuit from its first pursuit steps on: at t = 1 s a UAV may not have
+    # heard its neighbour yet (one lost first broadcast), so allow one step of fallback.
     for i, share in enumerate(m["mode_share"], start=1):
-        assert share.get("pursuit", 0.0) >= 1.0 - 1.5 / duration, (i, share)
-    assert max(m["fallback_share"]) == 0.0
+        assert share.get("pursuit", 0.0) >= 1.0 - 2.5 / duration, (i, share)
+    assert max(m["fallback_share"]) <= 1.5 / duration
+    # and no fallback at all in the trailing window, or it would not be settled
     assert m["settled"], m.get("unsettled_reason")
     assert max(m["separation_error_deg"]) < 2.0
     assert np.allclose(m["radius_m"], s["analytic"]["radius_m"], rtol=0.02)
@@ -145,20 +175,45 @@ def _scale_run(tmp_path, n: int, mode: list[str], duration: float) -> dict:
 
 
 @pytest.mark.slow
-def test_30_uavs_in_lockstep_hold_their_formation_in_pursuit(tmp_path):
+def test_30_uavs_in_lockstep_at_2_hz_warn_and_still_hold_their_formation(tmp_path):
+    # two UAVs share a frame five times per period: about half their broadcasts collide, at
+    # random, and the 5 s neighbour timeout rides through (the run warns at start)
     _scale_run(tmp_path, 30, ["--lockstep"], 120)
 
 
 @pytest.mark.slow
-def test_50_uavs_in_lockstep_hold_their_formation_in_pursuit(tmp_path):
-    _scale_run(tmp_path, 50, ["--lockstep"], 90)
+def test_50_uavs_in_lockstep_at_the_rate_that_fits_hold_their_formation(tmp_path):
+    _scale_run(tmp_path, 50, ["--lockstep"], 90, rate_hz=1.0)
 
 
 @pytest.mark.slow
-def test_30_uavs_in_realtime_hold_their_formation_in_pursuit(tmp_path):
+def test_30_uavs_in_realtime_at_2_hz_warn_and_still_hold_their_formation(tmp_path):
     _scale_run(tmp_path, 30, ["--realtime", "--speed", "2"], 120)
 
 
 @pytest.mark.slow
-def test_50_uavs_in_realtime_hold_their_formation_in_pursuit(tmp_path):
-    _scale_run(tmp_path, 50, ["--realtime"], 75)
+def test_50_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
+    _scale_run(tmp_path, 50, ["--realtime"], 75, rate_hz=1.0)
+
+
+def test_swarm_run_warns_at_start_when_the_channel_cannot_carry_the_swarm(tmp_path):
+    n = 30
+    rho, _, starts = _near_equilibrium(n)
+    path = scenario_copy(tmp_path, "paper-table1-d3", **{
+        "agents.rho": rho, "agents.initial": starts, "duration": 2.0,
+        "link": {"firmware": "digimesh"}})
+    data = yaml.safe_load(path.read_text())
+    base = free_udp_block(2 * n + 8)
+    data["ports"] = {"sim": base, "link_feed": base + 1, "obc_hil_base": base + 2,
+                     "obc_gcs_base": base + 3 + n}
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    out = tmp_path / "run"
+    r = swarm("run", str(path), "--out", str(out), "--quiet", timeout=600)
+    assert r.returncode == 0, r.stderr
+    first = r.stderr.splitlines()[0]
+    assert first.startswith("swarm run: warning: the radio channel cannot carry 30 UAVs at "
+                            "RAD_BCAST_HZ 2 (digimesh)")
+    assert first.endswith("RAD_BCAST_HZ 0.45 would fit")
+    s = json.loads((out / "summary.json").read_text())
+    assert s["radio_plan"]["fits"] is False and s["radio_plan"]["max_rate_hz"] == 0.45
+    assert_no_process_left(out)
