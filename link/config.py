@@ -35,9 +35,11 @@ broadcasts fell in the same 20 ms frame collided every time in lockstep):
   UAV's burst (up to 10 ms of serial time and 6 ms on air for 133 bytes) inside its own slot
   of the broadcast schedule, so UAVs in different frames never meet on air, while two that
   share a frame collide at random. Seeded per radio, so lockstep runs stay bit-identical.
-* ``clock_drift_ppm`` 20: the tolerance of the hosts' clocks (a common crystal specification).
-  Each OBC's radio schedule runs at a rate off by a seeded draw in +-this, so that two UAVs
-  whose slots share a frame drift apart (the link process itself does not use it).
+* ``clock_drift_ppm`` 0: the tolerance of the OBCs' clocks. Each OBC's radio schedule runs at
+  a rate off by a seeded draw in +-this (the link process itself does not use it). The default
+  is a schedule on GPS time (the sim clock), as a slotted schedule must be: with free-running
+  clocks (20 ppm is a common crystal specification) the slots wander across frames, 40 ppm
+  apart is one 20 ms frame in 500 s, and UAVs whose slots meet share a frame for minutes.
 * The random back-off: the CSMA-CA of :mod:`link.channel` (RN), and on DigiMesh the random
   network delay slots (NN) before every broadcast copy.
 
@@ -113,7 +115,7 @@ class LinkConfig:
     seed: int = 0
     sync_timeout_s: float = 1.0
     host_jitter_s: float | None = None  # None: half the frame period of the sim feed
-    clock_drift_ppm: float = 20.0
+    clock_drift_ppm: float = 0.0
     feed_host: str = "127.0.0.1"
     feed_port: int | None = None  # UDP port of the sim->link feed; None = no feed
     tcp_host: str = "127.0.0.1"

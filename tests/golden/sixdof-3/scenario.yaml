@@ -71,7 +71,7 @@ link:
   seed: 0
   sync_timeout_s: 1.0
   host_jitter_s: null
-  clock_drift_ppm: 20.0
+  clock_drift_ppm: 0.0
   feed_host: 127.0.0.1
   feed_port: null
   tcp_host: 127.0.0.1
