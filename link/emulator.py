@@ -270,9 +270,13 @@ class Emulator:
                 if mask & selectors.EVENT_WRITE:
                     self._flush(ep)
                 if mask & selectors.EVENT_READ and ep.fd >= 0:
-                    frame = ((self._feed_link_t, self._frame_s)
-                             if self._mode == _REALTIME and self._frame_s > 0 else None)
-                    self._read_endpoint(ep, self.link_now(), frame=frame)
+                    if self._mode == _REALTIME and self._frame_s > 0:
+                        # dated by the frame it was written in, not by when this process got
+                        # to read it: reads that come together (it woke late) stay apart
+                        self._read_endpoint(ep, self._feed_link_t,
+                                            frame=(self._feed_link_t, self._frame_s))
+                    else:
+                        self._read_endpoint(ep, self.link_now())
         if self._stats_requested.is_set():
             self._stats_requested.clear()
             self.write_stats()

@@ -120,9 +120,8 @@ class Network:
 
         `frame` = (start_s, period_s) of the sim frame the host wrote them in, when known:
         they then reach the radio the host's delay of that frame after t_s (or after the
-        frame's start, if later): in lockstep, where t_s is the frame's start, at a random
-        instant of the frame; in realtime, where t_s is when the emulator read them, that much
-        later, so that writes read together (the emulator woke late) do not start together.
+        frame's start, if later; the emulator passes the frame's start), at a random instant
+        of the frame: writes the emulator read together (it woke late) do not start together.
         """
         if not data:
             return
