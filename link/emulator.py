@@ -106,7 +106,9 @@ class Emulator:
         self._feed_link_t = 0.0
         self._feed_wall = 0.0
         self._rate = 1.0
-        self._frame_s = 0.0  # sim time between the last two feeds: the frame period
+        self._frame_s = 0.0  # realtime: link time between the last two feeds (the frame)
+        self._last_feed_sim_s: float | None = None  # lockstep: the previous feed's sim time
+        self._feed_sim_us = 0  # realtime: the last feed's sim time
         self._cap_s: float | None = None
         self._have_feed = False
         self._started = False
@@ -273,8 +275,8 @@ class Emulator:
                     if self._mode == _REALTIME and self._frame_s > 0:
                         # dated by the frame it was written in, not by when this process got
                         # to read it: reads that come together (it woke late) stay apart
-                        self._read_endpoint(ep, self._feed_link_t,
-                                            frame=(self._feed_link_t, self._frame_s))
+                        self._read_endpoint(ep, self._feed_link_t, frame=(
+                            self._feed_link_t, self._frame_s, self._feed_sim_us))
                     else:
                         self._read_endpoint(ep, self.link_now())
         if self._stats_requested.is_set():
@@ -295,7 +297,7 @@ class Emulator:
 
     # -- ports -----------------------------------------------------------------------------------
     def _read_endpoint(self, ep: _Endpoint, t_link: float, limit: int = READ_CHUNK,
-                       frame: tuple[float, float] | None = None) -> int:
+                       frame: tuple[float, float, int] | None = None) -> int:
         try:
             if ep.kind == PTY:
                 data = os.read(ep.fd, min(limit, READ_CHUNK))
@@ -467,6 +469,7 @@ class Emulator:
             self._lockstep_step(feed, t_link, positions)
             self._feed_sock.sendto(self._ack(feed), addr)  # type: ignore[union-attr]
         else:
+            self._feed_sim_us = feed.time_usec
             if self._have_feed and self._mode == _REALTIME and not backwards:
                 d_sim = t_link - self._feed_link_t
                 d_wall = wall - self._feed_wall
@@ -502,8 +505,13 @@ class Emulator:
         if ns.lockstep_steps == 1 and feed.seq > 0:
             self._draining.update(range(self.n))  # restarted mid-run: no count is ours
         t_new = max(t_link, t_prev)
-        # what the OBCs wrote during the frame that began at t_prev
-        self._sync_reads(self._lockstep_targets(feed), t_prev, (t_prev, t_new - t_prev))
+        # What the OBCs wrote during the frame that began at t_prev, whose length is the sim
+        # time between the two feeds (not link time: the first step's t_prev is the wall
+        # clock's); before the second feed there is no frame to spread them over.
+        last, self._last_feed_sim_s = self._last_feed_sim_s, feed.time_s
+        frame = ((t_prev, feed.time_s - last, int(round(last * 1e6)))
+                 if last is not None and feed.time_s > last else None)
+        self._sync_reads(self._lockstep_targets(feed), t_prev, frame)
         self._write_outputs(self.network.advance(t_new))
         self.network.set_positions(positions)
         self._feed_link_t = t_new
@@ -529,7 +537,7 @@ class Emulator:
         return targets
 
     def _sync_reads(self, targets: dict[int, int], t_prev: float,
-                    frame: tuple[float, float] | None = None) -> None:
+                    frame: tuple[float, float, int] | None = None) -> None:
         """Read until every node in `targets` has delivered its byte count (or time runs out).
 
         A node with a target is read up to it and no further: what an OBC writes after the

@@ -7,9 +7,9 @@ writes back to its host, each with the time its last byte leaves the radio's UAR
 no clock: the emulator process does the I/O, and tests drive this class directly.
 
 Host writes: the bytes a host wrote during one frame of the sim (``host_write``'s ``frame``)
-reach the radio after a random delay within ``host_jitter_s`` (default half the frame), drawn
-once per radio and frame from the radio's own seeded generator, so the draws do not depend on
-the order in which the emulator happened to read the ports.
+reach the radio after a random delay within ``host_jitter_s`` (default half the frame): a
+seeded function of the radio and the frame, so it does not depend on when or in which order the
+emulator happened to read the ports.
 
 Serial port: every byte takes ``10 / baud`` s (start, 8 data, stop bits) in each direction. A
 frame from the host is handled when its last byte has arrived; output frames queue behind each
@@ -53,6 +53,15 @@ from link.stats import NetworkStats, RadioStats, document
 _SPIKE_CATCH_UP_PERIODS = 100.0
 
 
+def _unit(x: int) -> float:
+    """A number in [0, 1) from a 64-bit key (splitmix64's finaliser: every bit of the key
+    moves about half the output bits)."""
+    x = (x + 0x9E3779B97F4A7C15) & 0xFFFFFFFFFFFFFFFF
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
+    return ((x ^ (x >> 31)) >> 11) * (1.0 / (1 << 53))
+
+
 class Network:
     """`n` radios numbered 1..n (index i = node - 1)."""
 
@@ -91,9 +100,7 @@ class Network:
             processing_s=self.personality.processing_s,
         )
         self._rng = random.Random(f"{config.seed}:latency")
-        self._host_rng = [random.Random(f"{config.seed}:host:{i + 1}") for i in range(n)]
-        self._host_frame: list[float | None] = [None] * n  # frame start of the last draw
-        self._host_delay_s = [0.0] * n  # that frame's delay
+        self._host_key = random.Random(f"{config.seed}:host").getrandbits(64)
         self._positions = np.array([config.position_of(i + 1) for i in range(n)], dtype=float)
         self.channel.set_positions(self._positions)
         self._parsers: list[dict[int, F.FrameParser]] = [{} for _ in range(n)]
@@ -115,10 +122,12 @@ class Network:
         return self.sched.now
 
     def host_write(self, i: int, t_s: float, data: bytes, endpoint: int = 0,
-                   frame: tuple[float, float] | None = None) -> None:
+                   frame: tuple[float, float, int] | None = None) -> None:
         """Bytes radio i's host wrote at link time t_s (clamped to now) on one endpoint.
 
-        `frame` = (start_s, period_s) of the sim frame the host wrote them in, when known:
+        `frame` = (start_s, period_s, number) of the sim frame the host wrote them in (its
+        start in link time, its length and a number naming it, e.g. its sim time in us), when
+        known:
         they then reach the radio the host's delay of that frame after t_s (or after the
         frame's start, if later; the emulator passes the frame's start), at a random instant
         of the frame: writes the emulator read together (it woke late) do not start together.
@@ -127,7 +136,7 @@ class Network:
             return
         now = self.sched.now
         if frame is not None:
-            t_s = max(t_s, frame[0]) + self._host_delay(i, frame[0], frame[1])
+            t_s = max(t_s, frame[0]) + self._host_delay(i, frame[1], frame[2])
         t = t_s if t_s > now else now
         st = self.stats[i]
         st.bytes_read += len(data)
@@ -143,14 +152,13 @@ class Network:
             done = start + max(frame.end - pos0, 0) * bt
             self.sched.at(done, self._on_host_frame, (i, frame.data))
 
-    def _host_delay(self, i: int, start_s: float, period_s: float) -> float:
-        """Radio i's host delay in the frame starting at start_s: drawn once per frame."""
-        if self._host_frame[i] != start_s:
-            window = self.config.host_jitter_s
-            window = 0.5 * period_s if window is None else window
-            self._host_frame[i] = start_s
-            self._host_delay_s[i] = self._host_rng[i].random() * window
-        return self._host_delay_s[i]
+    def _host_delay(self, i: int, period_s: float, number: int) -> float:
+        """Radio i's host delay in frame `number`: a function of the seed, the radio and the
+        frame only, so it does not matter in which step, or after how many other frames, the
+        emulator read the bytes (at the start of a run that is a race)."""
+        window = self.config.host_jitter_s
+        window = 0.5 * period_s if window is None else window
+        return _unit(self._host_key ^ ((i + 1) << 48) ^ (number & 0xFFFFFFFFFFFF)) * window
 
     def reset_endpoint(self, i: int, endpoint: int = 0) -> None:
         """The host closed (or reopened) its port: drop any half-received frame."""

@@ -39,7 +39,8 @@ class RadioStats:
     # transmissions
     tx_requests: int = 0
     tx_payload_bytes: int = 0
-    rf_frames: int = 0  # data frames on air, including retries and broadcast copies
+    rf_frames: int = 0  # frames on air: data with retries and broadcast copies, DigiMesh relays
+    # and network ACKs
     rf_acks: int = 0  # MAC acknowledgements this radio sent
     retries: int = 0
     airtime_s: float = 0.0

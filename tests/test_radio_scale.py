@@ -44,7 +44,7 @@ def _two_senders_one_frame(seed: int, periods: int = 300) -> tuple[list[int], in
     for k in range(periods):
         t = k * PERIOD_S
         for i in (0, 1):
-            net.host_write(i, t, frame, frame=(t, FRAME_S))
+            net.host_write(i, t, frame, frame=(t, FRAME_S, k))
         for _, r, data in net.run(t + PERIOD_S - 1e-6):
             if r == 2:
                 for fr in parser.feed(data):
