@@ -341,10 +341,14 @@ class Supervisor:
 
     def _start_link(self) -> None:
         scn, lay = self.scn, self.layout
+        # In realtime the radio network dates what each OBC writes by when it reads it: run
+        # as the sim does (a niced batch process read the ports in bunches, up to 0.2 s late
+        # at N = 30, and the writes it read together collided on air).
         link = Child("link", self._swarm(
             "link", "--nodes", str(scn.n + 1), "--dir", str(lay.radio_dir), "--config",
             str(lay.link_config), "--feed-port", str(scn.ports.link_feed), "--stats",
-            str(lay.link_stats)), lay.log("link"), batch=True, group_nice=not self.opts.lockstep)
+            str(lay.link_stats)), lay.log("link"), batch=self.opts.lockstep,
+            short_slice=not self.opts.lockstep)
         self.children["link"] = link
         link.start()
         deadline = time.monotonic() + START_TIMEOUT_S
@@ -539,10 +543,13 @@ class Supervisor:
 
 def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
     """Run the whole rig; returns summary.json's content."""
-    from swarm.wiring import with_designed_autopilot, with_port_offset
+    from swarm.wiring import radio_plan, with_designed_autopilot, with_port_offset
 
     scn.require_radio()
     scn.require_system_ids()
+    warning = radio_plan(scn).warning()
+    if warning:  # said before anything starts: the run goes on, its report will show it
+        print(f"swarm run: warning: {warning}", file=sys.stderr, flush=True)
     scn = with_designed_autopilot(scn)
     scn_run = with_port_offset(scn, opts.port_offset)
     check_ports_free(scn_run)

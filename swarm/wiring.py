@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import random
 from dataclasses import dataclass
 from pathlib import Path
 
+from link import capacity
+from link.capacity import RadioPlan
 from link.config import LinkConfig
 from obc.autopilot import AUTOPILOT_PARAMS, autopilot_params
 from obc.config import ObcConfig
@@ -152,7 +155,16 @@ def obc_config(scn: Scenario, uav: int, *, lockstep: bool) -> ObcConfig:
         lockstep=lockstep, radio_firmware=scn.link.firmware, radio_api_mode=scn.link.api_mode,
         param_defaults=param_defaults(scn, uav),
         signing=scn.signing.key_file is not None,
+        clock_drift_ppm=clock_drift_ppm(scn, uav),
     )
+
+
+def clock_drift_ppm(scn: Scenario, uav: int) -> float:
+    """UAV `uav`'s clock error: a draw within +-link.clock_drift_ppm, seeded by the scenario."""
+    tol = scn.link.clock_drift_ppm
+    if not tol:
+        return 0.0
+    return random.Random(f"{scn.seed}:clock:{uav}").uniform(-tol, tol)
 
 
 def obc_endpoints(scn: Scenario, uav: int, *, radio: str | None,
@@ -165,6 +177,15 @@ def obc_endpoints(scn: Scenario, uav: int, *, radio: str | None,
         gcs_out=[p.gcs_out] if p.gcs_out else [],
         radio=radio, radio_baud=scn.link.baud,
     )
+
+
+def radio_plan(scn: Scenario) -> RadioPlan:
+    """The scenario's broadcast schedule and whether its radio channel carries it."""
+    from obc.paramdefs import PURSUIT_PARAMS
+
+    tel_hz = next(p.default for p in PURSUIT_PARAMS if p.name == "TEL_RADIO_HZ")
+    return capacity.plan(scn.n, scn.link, broadcast_rate_hz=scn.control.broadcast_rate_hz,
+                         frame_rate_hz=scn.sim.imu_rate_hz, telemetry_rate_hz=tel_hz)
 
 
 def link_config(scn: Scenario) -> LinkConfig:
