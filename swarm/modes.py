@@ -65,12 +65,9 @@ def by_design(scn: Scenario, traj: Trajectory) -> list[Timeline]:
         sees &= np.hypot(traj.east_m - tx, traj.north_m - ty) <= scn.sim.vision_range_m
     out: list[Timeline] = []
     for i in range(traj.n):
-        timeline: Timeline = []
-        for t, s in zip(traj.time_s, sees[:, i], strict=True):
-            mode = "pursuit" if s else "blind"
-            if not timeline or timeline[-1][1] != mode:
-                timeline.append((float(t), mode))
-        out.append(timeline)
+        col = sees[:, i]
+        starts = [0, *(np.flatnonzero(col[1:] != col[:-1]) + 1).tolist()]  # where it changes
+        out.append([(float(traj.time_s[j]), "pursuit" if col[j] else "blind") for j in starts])
     return out
 
 

@@ -16,7 +16,7 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from swarm import report
+from swarm import modes, report
 from swarm.simulate import simulate
 from swarm.sweep import rows
 from swarm.sweep import spec as spec_mod
@@ -86,8 +86,10 @@ def test_fast_path_rows_equal_swarm_simulate_run_by_run(tmp_path):
         scn = run.scenario
         traj = simulate(scn)
         a = scn.agents
-        ref = unicycle_metrics(scn, traj, report.analyse(traj, scn.target_en_m, list(a.rho),
-                                                         a.k, a.speed_mps))
+        # what `swarm simulate` writes: rundir.write_summary's analysis, modes by design
+        ref = unicycle_metrics(traj, report.summary(
+            scn.name, scn.model, traj, scn.target_en_m, list(a.rho), a.k, a.speed_mps,
+            scn.duration_s, None, modes.by_design(scn, traj), tuple(a.sees_target)))
         for col in METRIC_COLUMNS:  # to 1e-6 deg and 1e-6 m, as the issue asks
             assert close(row[col], ref[col]), (rid, col, row[col], ref[col])
         assert row["agents.k"] == a.k and row["error"] is None
@@ -109,9 +111,12 @@ def test_fast_path_rows_equal_swarm_simulate_run_by_run(tmp_path):
     sim = swarm("simulate", str(scn_file), "--out", str(tmp_path / "one"), "--quiet")
     assert sim.returncode == 0, sim.stderr
     summary = json.loads((tmp_path / "one" / "summary.json").read_text())
-    assert summary["measured"]["d"] == got[rid]["d"]
-    assert close(summary["measured"]["settling_time_s"], got[rid]["settling_time_s"])
-    assert close(max(summary["measured"]["separation_error_deg"]), got[rid]["sep_error_deg"])
+    from swarm.sweep.metrics import fallback_share_of, metrics
+
+    from_file = metrics(summary, (got[rid]["min_distance_m"], got[rid]["min_distance_time_s"]),
+                        fallback_share_of(summary))
+    for col in METRIC_COLUMNS:
+        assert close(from_file[col], got[rid][col]), (col, from_file[col], got[rid][col])
 
     # `swarm sweep rerun` turns the row into a run directory whose summary is the row.
     again = swarm("sweep", "rerun", str(out), rid, "--out", str(tmp_path / "rerun"))

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from obc import pursuit
-from swarm import report
+from swarm import modes, report
 from swarm.scenario import Scenario
 from swarm.simulate import chunks, step_counts, turn_rates
 from swarm.sweep.metrics import closest_approach, unicycle_metrics
@@ -165,13 +165,15 @@ def trajectory(flown: Flown, r: int, scn: Scenario) -> Trajectory:
 
 
 def rows(scns: Sequence[Scenario]) -> list[dict[str, object]]:
-    """The formation columns of every run: what `swarm simulate` would report for each."""
+    """The formation columns of every run: what `swarm simulate` would report for each (the
+    same analysis, with the modes the in-process model flies by design)."""
     flown = fly(scns)
     closest_m, closest_s = closest_approach(flown.time_s, flown.east_m, flown.north_m)
     out = []
     for r, scn in enumerate(scns):
         traj = trajectory(flown, r, scn)
         a = scn.agents
-        analysis = report.analyse(traj, scn.target_en_m, list(a.rho), a.k, a.speed_mps)
-        out.append(unicycle_metrics(scn, traj, analysis, (closest_m[r], closest_s[r])))
+        analysis = report.analyse(traj, scn.target_en_m, list(a.rho), a.k, a.speed_mps,
+                                  modes.by_design(scn, traj), tuple(a.sees_target))
+        out.append(unicycle_metrics(traj, analysis, (closest_m[r], closest_s[r])))
     return out

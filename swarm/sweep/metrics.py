@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 
-from swarm.scenario import Scenario
 from swarm.trajectory import Trajectory
 
 METRIC_COLUMNS = ("d", "settled", "settling_time_s", "sep_error_deg", "radius_error_m",
@@ -64,28 +63,18 @@ def metrics(summary: dict[str, Any], closest: tuple[float, float],
     }
 
 
-def blind_share(scn: Scenario, traj: Trajectory) -> float:
-    """Unicycle level: the share of agent-samples without the target (the paper's blind mode,
-    rho = 1): agents that never see it, and any beyond the vision range."""
-    sees = np.broadcast_to(np.asarray(scn.agents.sees_target), traj.east_m.shape)
-    if scn.sim.vision_range_m is not None:
-        tx, ty = scn.target_en_m
-        near = np.hypot(traj.east_m - tx, traj.north_m - ty) <= scn.sim.vision_range_m
-        sees = sees & near
-    return float(1.0 - sees.mean())
-
-
-def unicycle_metrics(scn: Scenario, traj: Trajectory, analysis: dict[str, Any],
+def unicycle_metrics(traj: Trajectory, analysis: dict[str, Any],
                      closest: tuple[float, float] | None = None) -> dict[str, Any]:
     """The row of a unicycle-level run (the fast path and `swarm simulate` alike); `closest`
     when already computed for a batch of runs."""
     if closest is None:
         closest = closest_approach(traj.time_s, traj.east_m, traj.north_m)
-    return metrics(analysis, closest, blind_share(scn, traj))
+    return metrics(analysis, closest, fallback_share_of(analysis))
 
 
 def fallback_share_of(summary: dict[str, Any]) -> float | None:
-    """The share of UAV-time in a fallback mode, from a rig run's summary (per-UAV shares)."""
+    """The share of UAV-time in a fallback mode, from a summary's per-UAV shares (a rig run's
+    from its journals; the in-process model's by design: blind without the target)."""
     shares = summary.get("measured", {}).get("fallback_share")
     if not isinstance(shares, list) or not shares:
         return None

@@ -77,5 +77,5 @@ def rerun(sweep_dir: Path, rid: str, out: Path | None) -> Rerun:
                                        {"wall_time_s": time.perf_counter() - started,
                                         "sweep": {"dir": str(sweep_dir), "run_id": rid}})
         row = key_row(spec, run)
-        row.update(unicycle_metrics(scn, traj, summary))
+        row.update(unicycle_metrics(traj, summary))
     return Rerun(target, row, recorded)
