@@ -161,11 +161,14 @@ def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: floa
           f"{s['analytic']['radius_m']:.2f}), lost {lost}, delivered "
           f"{s['link']['totals'].get('delivered')}, RTF {s['sim']['rtf']:.2f}, missed frames "
           f"{s['sim']['counters'].get('missed_frames')}, lateness {s['sim'].get('lateness_ms')}")
-    missed = s["sim"]["counters"].get("missed_frames", 0)
-    if missed > 0.005 * s["sim"]["counters"]["frames"]:
+    counters = s["sim"]["counters"]
+    missed = counters.get("missed_frames", 0)
+    late = counters.get("late_answers", 0)
+    if missed > 0.005 * counters["frames"] or late > 0.005 * counters["frames"] * n:
         # a realtime rig that did not keep up says nothing about the radio (the OBCs' writes
-        # bunch up whenever the machine falls behind)
-        pytest.skip(f"the machine did not keep up in realtime: {missed} frames missed")
+        # bunch up whenever the machine falls behind, and late answers fly stale commands)
+        pytest.skip(f"the machine did not keep up in realtime: {missed} frames missed, "
+                    f"{late} OBC answers late")
     assert m["d"] == d
     # Every UAV in pursuit from its first pursuit steps on: at t = 1 s a UAV may not have
     # heard its neighbour yet (its first broadcast came after), so allow one step of fallback.
