@@ -18,6 +18,7 @@ import shutil
 import struct
 import subprocess
 import sys
+import tempfile
 import zlib
 from pathlib import Path
 
@@ -33,7 +34,24 @@ from swarm import cli, golden, replay
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "golden" / golden.GOLDEN_NAME
-SOURCE = GOLDEN / "journal" / "uav-1.journal"
+
+
+def swj1_copy(path: Path) -> Path:
+    """The journal at `path` in the first format (SWJ1: every record uncompressed with its own
+    header and CRC), the layout old runs have; written once to a temporary file."""
+    jr = journal.read(path)
+    head = json.dumps(jr.header).encode()
+    out = [b"SWJ1", struct.pack("<I", len(head)), head, struct.pack("<I", zlib.crc32(head))]
+    for r in jr.records:
+        out += [struct.pack("<IBBQI", len(r.payload), int(r.kind), int(r.channel), r.time_us,
+                            zlib.crc32(r.payload)), r.payload]
+    target = Path(tempfile.mkdtemp(prefix="swj1-")) / path.name
+    target.write_bytes(b"".join(out))
+    return target
+
+
+# The golden run's first journal as an old run would have it (the reader reads both formats).
+SOURCE = swj1_copy(GOLDEN / "journal" / "uav-1.journal")
 
 
 @pytest.fixture(scope="module")
