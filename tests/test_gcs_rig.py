@@ -350,13 +350,15 @@ def _autogroup_nice(pid: int) -> int | None:
     return int(text.split("nice")[1])
 
 
-def test_in_realtime_the_obcs_and_radio_network_yield_to_the_sim(rig: Rig) -> None:
-    """SCHED_BATCH and nice 10, for the process and for its session's scheduling group (the
-    nice that weighs against the sim, in another session); the sim keeps the defaults."""
+def test_in_realtime_the_obcs_yield_to_the_sim_and_the_radio_network_does_not(rig: Rig) -> None:
+    """OBCs: SCHED_BATCH and nice 10, for the process and for its session's scheduling group
+    (the nice that weighs against the sim, in another session). The sim and, in realtime, the
+    radio network keep the defaults: the radio network dates what each OBC writes by when it
+    reads it, so it must read on time (niced, 87 % of receptions collided at 30 UAVs)."""
     pids = json.loads((rig.out / "endpoints.json").read_text())["pids"]
     assert {"sim", "link", "obc-1", "obc-2", "obc-3"} <= set(pids)
     for name, pid in pids.items():
-        yields = name == "link" or name.startswith("obc-")
+        yields = name.startswith("obc-")
         assert os.sched_getscheduler(pid) == (os.SCHED_BATCH if yields else os.SCHED_OTHER), name
         assert os.getpriority(os.PRIO_PROCESS, pid) == (10 if yields else 0), name
         assert _autogroup_nice(pid) in ((10 if yields else 0), None), name
