@@ -91,16 +91,18 @@ def test_lockstep_run_reproduces_table1(tmp_path, name, duration):
 
 
 def test_realtime_run_settles_to_the_same_formation(tmp_path):
-    out, s = _run(tmp_path, "paper-table1-d4", "--realtime", "--speed", "20",
+    # x10: at x20 this 2-core machine is at its limit with 7 OBCs and the radio network at
+    # the sim's priority (answers come late and the transient can end in another winding)
+    out, s = _run(tmp_path, "paper-table1-d4", "--realtime", "--speed", "10",
                   "--duration", "800")
     d, seps, radius = TABLE1["paper-table1-d4"]
     m = s["measured"]
-    assert s["mode"] == "realtime x20"
+    assert s["mode"] == "realtime x10"
     assert m["d"] == d
     assert_allclose(m["separations_deg"], seps, atol=3.0)
     assert_allclose(m["radius_m"], [radius] * 7, rtol=0.03)
-    # Paced: 800 s at 20x is 40 s of wall time, give or take start-up.
-    assert 38 < s["sim"]["wall_s"] < 60
+    # Paced: 800 s at 10x is 80 s of wall time, give or take start-up.
+    assert 78 < s["sim"]["wall_s"] < 100
 
 
 def test_realtime_faster_than_the_machine_can_says_so_and_still_completes(tmp_path):
