@@ -14,9 +14,7 @@ from pathlib import Path
 import pytest
 import yaml
 from netns import Hosts, NamespacesUnavailable
-
-from swarm.sweep import rows
-from swarm.sweep import spec as spec_mod
+from sweep_util import intrinsic, read_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 PORT = 8786
@@ -30,16 +28,6 @@ RIG = {
     "vary": {"agents.initial": {"random": {"half_width": 200}},
              "link.loss_probability": [0.0, 0.3]},
 }
-
-
-def read_rows(sweep_dir: Path) -> dict[str, dict]:
-    spec = spec_mod.load(sweep_dir / "sweep.yaml")
-    return rows.RowLog(sweep_dir / "runs.csv", rows.columns(spec.varied_paths)).read()
-
-
-def intrinsic(table: dict[str, dict]) -> dict[str, dict]:
-    return {rid: {c: v for c, v in r.items() if c not in rows.CIRCUMSTANTIAL}
-            for rid, r in table.items()}
 
 
 def swarm_cmd(*args: str) -> list[str]:

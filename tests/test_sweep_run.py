@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 from numpy.testing import assert_allclose
+from sweep_util import intrinsic, read_rows
 
 from swarm import modes, report
 from swarm.simulate import simulate
@@ -53,17 +54,6 @@ def swarm(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "swarm.cli", *args], capture_output=True,
                           text=True, timeout=timeout, cwd=ROOT,
                           env=dict(os.environ, MPLBACKEND="Agg"))
-
-
-def read_rows(sweep_dir: Path) -> dict[str, dict]:
-    spec = spec_mod.load(sweep_dir / "sweep.yaml")
-    return rows.RowLog(sweep_dir / "runs.csv", rows.columns(spec.varied_paths)).read()
-
-
-def intrinsic(table: dict[str, dict]) -> dict[str, dict]:
-    """The rows without where and when they were flown."""
-    return {rid: {c: v for c, v in r.items() if c not in rows.CIRCUMSTANTIAL}
-            for rid, r in table.items()}
 
 
 def close(a: object, b: object) -> bool:
