@@ -45,6 +45,9 @@ from swarm.wiring import RunLayout, gcs_node, link_config
 
 START_TIMEOUT_S = 30.0
 STOP_GRACE_S = 5.0
+# A group stopping at once shares the cores: each process of it adds this to the group's grace
+# (100 OBCs flushing their journals on two loaded cores took more than 5 s).
+STOP_GRACE_PER_PROCESS_S = 0.25
 _PR_SET_PDEATHSIG = 1
 BATCH_NICE = 10  # OBCs and the radio network yield to the sim (raising niceness needs no rights)
 SIM_SLICE_NS = 100_000
@@ -531,8 +534,9 @@ class Supervisor:
             children = [self.children[name] for name in group if name in self.children]
             for child in children:
                 child.signal(signal.SIGTERM)
+            deadline = time.monotonic() + STOP_GRACE_S + STOP_GRACE_PER_PROCESS_S * len(children)
             for child in children:
-                if child.wait(STOP_GRACE_S) is None:
+                if child.wait(max(0.0, deadline - time.monotonic())) is None:
                     child.signal(signal.SIGKILL)
                     child.wait(2.0)
                 if child.name == "sim" and self.sim_result is None and child.proc is not None:

@@ -71,8 +71,28 @@ def run_pids(run_dir: Path) -> dict[str, int]:
     return pids
 
 
-def assert_no_process_left(run_dir: Path, wait_s: float = 5.0) -> None:
+def descendants(pid: int) -> list[int]:
+    """Every live process below `pid` (children start their own sessions, so the process
+    group would miss them; the parent links in /proc do not)."""
+    parents: dict[int, int] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError, ValueError, IndexError):
+            parents[int(stat.parent.name)] = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+    found: list[int] = []
+    frontier = [pid]
+    while frontier:
+        p = frontier.pop()
+        kids = [c for c, parent in parents.items() if parent == p]
+        found.extend(kids)
+        frontier.extend(kids)
+    return found
+
+
+def assert_no_process_left(run_dir: Path, wait_s: float = 5.0,
+                           also: list[int] | None = None) -> None:
+    """Every process the run recorded (and `also`, seen alive earlier) is gone."""
     pids = run_pids(run_dir)
+    pids.update({f"seen@{p}": p for p in also or []})
     assert pids, "the run recorded no processes"
     deadline = time.monotonic() + wait_s
     alive = [p for p in pids.values() if pid_alive(p)]

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 from numpy.testing import assert_allclose
-from sitl_util import ROOT, assert_no_process_left, scenario_copy
+from sitl_util import ROOT, assert_no_process_left, descendants, scenario_copy
 
 from obc import formation
 from obc.journal import Channel, Kind
@@ -186,13 +186,19 @@ def test_flight_dynamics_killed(tmp_path):
 def test_ctrl_c_leaves_nothing_behind(tmp_path, when):
     run = Run(tmp_path, 600)
     if when == "starting":
-        time.sleep(0.8)
+        # Interrupt while the launcher is still starting its children: as soon as the first one
+        # exists (how long the imports take before that depends on the machine's load).
+        deadline = time.monotonic() + 60.0
+        while not descendants(run.proc.pid):
+            assert run.proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.005)
     else:
         run.wait_for(30.0)
+    seen = descendants(run.proc.pid)
     run.proc.send_signal(signal.SIGINT)
     code, _, err = run.finish(timeout=60)
     assert code == 130, err[-2000:]
-    assert_no_process_left(run.out)
+    assert_no_process_left(run.out, also=seen)
     if when == "flying":
         s = run.summary()
         assert s["interrupted"] is True
