@@ -19,6 +19,7 @@ import contextlib
 import ctypes
 import functools
 import json
+import math
 import os
 import selectors
 import signal
@@ -48,6 +49,7 @@ STOP_GRACE_S = 5.0
 # A group stopping at once shares the cores: each process of it adds this to the group's grace
 # (100 OBCs flushing their journals on two loaded cores took more than 5 s).
 STOP_GRACE_PER_PROCESS_S = 0.25
+MISSED_EVENT_EVERY_S = 5.0
 _PR_SET_PDEATHSIG = 1
 BATCH_NICE = 10  # OBCs and the radio network yield to the sim (raising niceness needs no rights)
 SIM_SLICE_NS = 100_000
@@ -275,6 +277,8 @@ class Supervisor:
     history: list[tuple[float, list[list[float]]]] = field(default_factory=list)
     interrupted: bool = False
     write_failed: str | None = None  # the first file of the run that could not be written
+    missed_reported: int = 0  # realtime frames sent late, as far as events.json says
+    missed_reported_at: float = -math.inf  # monotonic s
 
     def _write(self, path: Path, text: str) -> None:
         """Write one of the launcher's files; a failure (a full disk) stops the run."""
@@ -434,10 +438,14 @@ class Supervisor:
             return
         if "result" in msg:
             self.sim_result = msg["result"]
+            if isinstance(self.sim_result, dict):  # the last ones, not held back by the rate
+                counters = self.sim_result.get("counters") or {}
+                self._note_missed(counters.get("missed_frames"), now=math.inf)
             if isinstance(self.sim_result, dict) and self.sim_result.get("write_failed"):
                 self._failed(str(self.sim_result["write_failed"]))
             return
         self.last_status = msg
+        self._note_missed(msg.get("missed"))
         if "pos" in msg:
             self.history.append((msg["t"], msg["pos"]))
             if len(self.history) > 400:
@@ -453,6 +461,19 @@ class Supervisor:
             elif event.get("event") == "answering":
                 self.absent_since.pop(uav, None)
                 self._event("answering", process=name)
+
+    def _note_missed(self, missed: Any, now: float | None = None) -> None:
+        """Realtime frames the sim sent late become events (what a ground station shows),
+        at most one per MISSED_EVENT_EVERY_S so a machine that cannot keep up does not
+        rewrite events.json at the status rate."""
+        if not isinstance(missed, int) or missed <= self.missed_reported:
+            return
+        now = time.monotonic() if now is None else now
+        if now - self.missed_reported_at < MISSED_EVENT_EVERY_S:
+            return
+        self._event("missed-frames", process="sim", frames=missed - self.missed_reported,
+                    total=missed)
+        self.missed_reported, self.missed_reported_at = missed, now
 
     def settled_now(self) -> bool:
         """A quick live check: one radius and steady separations over the last ~30 s."""

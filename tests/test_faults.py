@@ -205,3 +205,29 @@ def test_ctrl_c_leaves_nothing_behind(tmp_path, when):
         for uav in (1, 2, 3):
             jr = read_journal(run.out / "journal" / f"uav-{uav}.journal")
             assert jr.stopped is None and json.loads(jr.records[-1].payload)["event"] == "exit"
+
+
+def test_realtime_frames_sent_late_are_events_a_ground_station_shows(tmp_path):
+    from groundstation.web.live import supervision_text
+
+    run = Run(tmp_path, 40, "--realtime", "--speed", "4")
+    run.wait_for(8.0, timeout=60.0)
+    sim = run.pid("sim")
+    os.kill(sim, signal.SIGSTOP)  # a machine that stalls for one second of wall time
+    time.sleep(1.0)
+    os.kill(sim, signal.SIGCONT)
+    code, _, err = run.finish(timeout=120)
+    assert code == 0, err[-2000:]
+    events = json.loads((run.out / "events.json").read_text())
+    missed = [e for e in events if e["event"] == "missed-frames"]
+    assert missed and all(e["process"] == "sim" for e in missed)
+    counted = json.loads((run.out / "sim-result.json").read_text())["counters"]["missed_frames"]
+    # Every one is in events.json (the last ones with the sim's result), at most one event
+    # per 5 s of wall time while the run flies.
+    assert sum(e["frames"] for e in missed) == missed[-1]["total"] == counted
+    assert all(b["wall_s"] - a["wall_s"] >= 4.9 for a, b in zip(missed, missed[1:-1]))
+    # A 1 s stall at x4 puts 4 s of sim (200 frames of 20 ms) behind the wall clock.
+    assert counted >= 150
+    text = supervision_text(missed[-1])
+    assert text.startswith("sim missed-frames at sim t = ") and f"total={counted}" in text
+    assert_no_process_left(run.out)
