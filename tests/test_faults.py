@@ -225,7 +225,8 @@ def test_realtime_frames_sent_late_are_events_a_ground_station_shows(tmp_path):
     # Every one is in events.json (the last ones with the sim's result), at most one event
     # per 5 s of wall time while the run flies.
     assert sum(e["frames"] for e in missed) == missed[-1]["total"] == counted
-    assert all(b["wall_s"] - a["wall_s"] >= 4.9 for a, b in zip(missed, missed[1:-1]))
+    assert all(b["wall_s"] - a["wall_s"] >= 4.9 for a, b in
+               zip(missed[:-2], missed[1:-1], strict=True))
     # A 1 s stall at x4 puts 4 s of sim (200 frames of 20 ms) behind the wall clock.
     assert counted >= 150
     text = supervision_text(missed[-1])
