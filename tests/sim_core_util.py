@@ -99,12 +99,13 @@ class Driver:
         if settle:
             self.settle()
 
-    def at(self, now_s: float) -> None:
+    def at(self, now_s: float, settle: bool = True) -> None:
         """The clock reads `now_s` (the process woke at its deadline, or a receive slice
-        passed): hand the core the time."""
+        passed): hand the core the time; with `settle`, then what is due at once."""
         self.now_s = now_s
         self._take(self.core.on_time(now_s))
-        self.settle()
+        if settle:
+            self.settle()
 
     def _take(self, sends: list[Datagram]) -> None:
         self.sent.extend(sends)
@@ -139,33 +140,28 @@ Responder = Callable[[int, int, float], list[tuple[float, bytes]]]
 
 def run_events(driver: Driver, respond: Responder, until_s: float = 1e9) -> None:
     """Run the core to its end as the process would, with OBCs that answer what they hear
-    after the delays `respond` chooses: a datagram arriving at the same clock reading as a
-    deadline is handed over first (the process drains its socket before the deadline's
-    call)."""
+    after the delays `respond` chooses. Whenever the core is due, the datagrams that have
+    arrived by then are handed over first (the process drains its socket before it calls
+    the core for a deadline), so an answer with no delay is in before the frame it answers
+    is integrated."""
     core = driver.core
     queue: list[tuple[float, int, bytes]] = []
     seq = 0
     seen = 0
-
-    def hear() -> None:
-        nonlocal seen, seq
+    driver.heard.clear()
+    driver._take(core.start(driver.now_s))
+    while not core.done and driver.now_s < until_s:
         for h in driver.heard[seen:]:
             for delay_s, data in respond(h.uav, h.t_us, h.at_s):
                 heapq.heappush(queue, (h.at_s + delay_s, seq, data))
                 seq += 1
         seen = len(driver.heard)
-
-    driver.start()
-    hear()
-    while not core.done and driver.now_s < until_s:
-        if queue and queue[0][0] <= core.deadline_s:
-            # the process wakes with data: it takes in all that has arrived by then
+        due_s = max(driver.now_s, core.deadline_s)
+        if queue and queue[0][0] <= due_s:
             driver.now_s = max(driver.now_s, queue[0][0])
             while queue and queue[0][0] <= driver.now_s:
                 driver.deliver(heapq.heappop(queue)[2], settle=False)
-            driver.settle()
-        elif math.isfinite(core.deadline_s):
-            driver.at(max(driver.now_s, core.deadline_s))
+        elif math.isfinite(due_s):
+            driver.at(due_s, settle=False)
         else:
             raise AssertionError("the core waits for nothing and nothing comes")
-        hear()
