@@ -29,7 +29,6 @@ MODELS = (("unicycle", "point-mass model (in process)"),
 
 def compare(scn: Scenario, out: Path, duration_s: float | None = None, port_offset: int = 0,
             quiet: bool = True) -> dict[str, Any]:
-    scn.require_radio()  # both rig runs need them: refuse before the first one
     scn.require_system_ids()
     out.mkdir(parents=True, exist_ok=True)
     duration = scn.duration_s if duration_s is None else duration_s

@@ -545,7 +545,6 @@ def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
     """Run the whole rig; returns summary.json's content."""
     from swarm.wiring import radio_plan, with_designed_autopilot, with_port_offset
 
-    scn.require_radio()
     scn.require_system_ids()
     warning = radio_plan(scn).warning()
     if warning:  # said before anything starts: the run goes on, its report will show it

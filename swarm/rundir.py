@@ -13,7 +13,7 @@ from typing import Any
 import yaml
 
 from swarm import modes, report
-from swarm.scenario import Scenario
+from swarm.scenario import Scenario, link_to_dict
 from swarm.trajectory import Trajectory
 
 SCENARIO_FILE = "scenario.yaml"
@@ -139,10 +139,11 @@ def summarize(out: Path, scn: Scenario) -> dict[str, Any]:
     journals = journal_integrity(out)
     if journals:
         extra["journals"] = journals
-    if scn.has_link:
-        from swarm.wiring import radio_plan
+    from swarm.wiring import radio_plan
 
-        extra["radio_plan"] = radio_plan(scn).to_dict()
+    # the radios the run flew with: the scenario's `link:` section, defaults filled in
+    extra["link_settings"] = link_to_dict(scn.link)
+    extra["radio_plan"] = radio_plan(scn).to_dict()
     # without journals the shares are unknown (None), not "all pursuit"
     return write_summary(out, scn, traj, extra, modes.from_journals(out, scn.n),
                          modes_by_design=False)

@@ -21,7 +21,7 @@ from link import hil
 from link.config import LinkConfig
 from swarm.link_section import parse_link_section
 from swarm.ports import PortError, Ports, layout
-from swarm.schema import MISSING, ConfigError, Section, check_float_list, load_yaml
+from swarm.schema import ConfigError, Section, check_float_list, load_yaml
 
 MODELS = ("unicycle", "sixdof")
 
@@ -111,14 +111,6 @@ class Scenario:
     wind: Wind = field(default_factory=Wind)
     autopilot: dict[str, float] = field(default_factory=dict)  # 6-DOF gains (param name: value)
     source: str = "<memory>"
-    has_link: bool = False  # the file describes its radio network (the rig needs one)
-
-    def require_radio(self) -> None:
-        """The multi-process rig flies with radios: the scenario must say which."""
-        if not self.has_link:
-            raise ConfigError(self.source, "link", MISSING,
-                              "the radio network of the rig (write `link: {}` for the XBee-PRO "
-                              "802.15.4 defaults)")
 
     def require_system_ids(self) -> None:
         """The rig gives UAV i MAVLink system id i: one MAVLink network holds 249 UAVs."""
@@ -227,7 +219,6 @@ def from_mapping(data: object, source: str = "<memory>") -> Scenario:
     agents = _agents(top.take_section("agents", required=True))
     sim = _sim(top.take_section("sim"))
     control = _control(top.take_section("control"), sim)
-    has_link = top.has("link")
     link = parse_link_section(top.take_raw("link", None), source, "link", nodes=agents.n + 1)
     ports = _ports(top.take_section("ports"), agents.n)
     supervision = _supervision(top.take_section("supervision"))
@@ -237,8 +228,7 @@ def from_mapping(data: object, source: str = "<memory>") -> Scenario:
     autopilot = _autopilot(top.take_section("autopilot"))
     top.finish()
     return Scenario(name, model, duration, seed, (target[0], target[1]), agents, sim, control,
-                    link, ports, supervision, signing, sensors, wind, autopilot, source,
-                    has_link)
+                    link, ports, supervision, signing, sensors, wind, autopilot, source)
 
 
 def _agents(sec: Section) -> Agents:

@@ -121,7 +121,6 @@ def test_generated_scenario_is_valid_and_uses_exactly_its_port_block() -> None:
     base = free_udp_block(2 * n + 2)
     scn = from_mapping(scenario(RigSpec(n, "lockstep", 20.0), base))
     assert scn.n == n and scn.model == "sixdof" and scn.duration_s == 20.0
-    scn.require_radio()  # the rig flies with radios
     assert set(scn.agents.rho) == {0.5} and scn.agents.k == 0.1
     assert sorted(scn.ports.all_udp(n).values()) == list(range(base, base + 2 * n + 2))
     # random starts inside the square, which fits in the radios' range

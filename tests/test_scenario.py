@@ -4,6 +4,7 @@ one line naming the file, the field, the value and what is allowed."""
 from __future__ import annotations
 
 import copy
+import json
 import math
 import subprocess
 import sys
@@ -12,7 +13,9 @@ from pathlib import Path
 import pytest
 import yaml
 
+from link.config import LinkConfig
 from swarm import cli, scenario
+from swarm.freeports import free_udp_block
 from swarm.schema import ConfigError
 from swarm.simulate import simulate
 
@@ -166,14 +169,33 @@ def test_every_shipped_scenario_loads_and_runs_briefly(path):
     assert (step <= (scn.agents.speed_mps * dt) ** 2 * (1 + 1e-9)).all()
 
 
-def test_rig_requires_a_radio_section(tmp_path, capsys):
-    data = dict(BASE)
-    f = tmp_path / "noradio.yaml"
+@pytest.mark.parametrize("link", [None, {"range_m": 1200.0, "loss_probability": 0.05}],
+                         ids=["no-link-section", "link-section"])
+def test_rig_flies_the_default_radios_without_a_link_section_and_says_which(tmp_path, link):
+    """`link:` is optional like every other section; summary.json names the radios flown."""
+    data = copy.deepcopy(BASE)
+    base = free_udp_block(2 * 3 + 8)
+    data["ports"] = {"sim": base, "link_feed": base + 1, "obc_hil_base": base + 2,
+                     "obc_gcs_base": base + 6}
+    if link is not None:
+        data["link"] = link
+    f = tmp_path / "radio.yaml"
     f.write_text(yaml.safe_dump(data))
-    code = cli.main(["run", str(f), "--out", str(tmp_path / "run"), "--quiet"])
-    err = capsys.readouterr().err.strip()
-    assert code == 2 and "link: (missing)" in err and "link: {}" in err
-    assert not (tmp_path / "run").exists()
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "swarm.cli", "run", str(f), "--duration", "4",
+                           "--out", str(out), "--quiet"], capture_output=True, text=True,
+                          timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    # independent of the code under test: the documented XBee-PRO 802.15.4 defaults
+    expected = {**scenario.link_to_dict(LinkConfig()), **(link or {})}
+    assert summary["link_settings"] == expected
+    assert summary["link_settings"]["firmware"] == "802.15.4"
+    assert summary["link_settings"]["range_m"] == (1500.0 if link is None else 1200.0)
+    # the run's resolved scenario says the same, and the radios did carry the broadcasts
+    resolved = yaml.safe_load((out / "scenario.yaml").read_text())
+    assert resolved["link"] == expected
+    assert summary["link"]["totals"]["rx_frames"] > 0
 
 
 def test_rig_refuses_a_taken_port(tmp_path, capsys):

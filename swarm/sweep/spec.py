@@ -367,8 +367,6 @@ def _check(spec: SweepSpec) -> None:
                 raise ConfigError(where, "model", scn.model,
                                   f"a model flown at level {spec.level!r} "
                                   f"({', '.join(level_needs_model)})")
-            if spec.level == "rig":
-                scn.require_radio()
     for where, path in paths:  # after the cells: an unknown path is named as such first
         _check_level(spec, f"{where}.{path}", path)
 
