@@ -20,6 +20,7 @@ import ctypes
 import functools
 import json
 import os
+import platform
 import selectors
 import signal
 import socket
@@ -41,6 +42,7 @@ from swarm import rundir
 from swarm.errors import Interrupted, UsageError, UserError
 from swarm.progress import ProgressLine
 from swarm.scenario import Scenario, link_to_dict
+from swarm.syscalls import sched_setattr_number
 from swarm.wiring import RunLayout, gcs_node, link_config
 
 START_TIMEOUT_S = 30.0
@@ -49,7 +51,7 @@ _PR_SET_PDEATHSIG = 1
 BATCH_NICE = 10  # OBCs and the radio network yield to the sim (raising niceness needs no rights)
 SIM_SLICE_NS = 100_000
 AUTOGROUP = "/proc/self/autogroup"
-_SYS_SCHED_SETATTR = 314  # x86_64
+_SYS_SCHED_SETATTR = sched_setattr_number(platform.machine())  # None: not set (syscalls.py)
 _SCHED_ATTR_SIZE = 56
 
 
@@ -65,17 +67,15 @@ def _die_with_parent_batch(group_nice: bool) -> None:
     sim mid-frame, and the sim gets a CPU as soon as it is runnable.
 
     The sim sends N datagrams per frame; with normal wake-up preemption each sendto hands
-    the CPU to the OBC it woke, and the sim's frame takes N context switches longer. The sim's
-    loop is the rig's critical path: with the OBCs SCHED_BATCH, lockstep at N = 50 on 2 cores
-    ran at 3.0x real time instead of 2.1x (the same CPU, less waiting for it).
+    the CPU to the OBC it woke, and the sim's frame, the rig's critical path, takes N context
+    switches longer.
 
     Each child has its own session, so with the kernel's autogroups (on by default in desktop
     and server kernels) each is its own scheduling group, and a nice value only weighs against
     the other processes of its group: against the sim, the group's nice counts (sched(7)).
-    With `group_nice` (realtime) the group is niced too: the sim then takes a CPU from the
-    OBCs when a deadline wakes it. Measured on realtime N = 50 (2-minute runs): p99 lateness
-    0.18-0.23 -> 0.11-0.13 ms and 10 % less CPU; in lockstep 1-8 % slower (N = 7, 5 A/B
-    pairs: the sim preempts the OBCs for each answer), so not there.
+    With `group_nice` (realtime) the group is niced too, so that the sim takes a CPU from the
+    OBCs as soon as a deadline wakes it; in lockstep it would preempt them at every answer
+    instead, so not there. The figures: docs/performance.md.
     """
     die_with_parent()
     with contextlib.suppress(OSError, AttributeError):
@@ -90,9 +90,10 @@ def _die_with_parent_batch(group_nice: bool) -> None:
 def _die_with_parent_short_slice() -> None:
     """Also a short scheduler slice (EEVDF custom slice, Linux 6.12+: no rights needed; an
     older kernel ignores it), so that a wake-up preempts what runs instead of waiting for the
-    end of its slice (1.4 ms by default here). Measured on realtime N = 50, one A/B pair of
-    runs: p99 lateness 4.1 -> 2.2 ms."""
+    end of its slice: the realtime sim sends each frame on time (docs/performance.md)."""
     die_with_parent()
+    if _SYS_SCHED_SETATTR is None:
+        return  # an architecture whose system-call number is not known: keep the default slice
     attr = struct.pack("<IIQiIQQQII", _SCHED_ATTR_SIZE, os.SCHED_OTHER, 0, 0, 0,
                        SIM_SLICE_NS, 0, 0, 0, 0)
     with contextlib.suppress(OSError, AttributeError):
@@ -332,7 +333,7 @@ class Supervisor:
         if self.opts.tlog:
             argv.append("--tlog")
         # In realtime the sim must wake on time at each frame's deadline; in lockstep it would
-        # only preempt the OBCs for each answer (measured: a few % slower).
+        # only preempt the OBCs for each answer.
         sim = Child("sim", argv, lay.log("sim"), short_slice=not self.opts.lockstep)
         self.children["sim"] = sim
         sim.start()
@@ -342,8 +343,8 @@ class Supervisor:
     def _start_link(self) -> None:
         scn, lay = self.scn, self.layout
         # In realtime the radio network dates what each OBC writes by when it reads it: run
-        # as the sim does (a niced batch process read the ports in bunches, up to 0.2 s late
-        # at N = 30, and the writes it read together collided on air).
+        # as the sim does (niced, it reads the ports in bunches, and the writes it read
+        # together collide on air).
         link = Child("link", self._swarm(
             "link", "--nodes", str(scn.n + 1), "--dir", str(lay.radio_dir), "--config",
             str(lay.link_config), "--feed-port", str(scn.ports.link_feed), "--stats",
