@@ -1,5 +1,6 @@
-"""How `swarm bench` shows its results: table rows as they come, Markdown tables for the README,
-and a plot of cost against N. Reads the document built by :mod:`swarm.bench`; measures nothing.
+"""How `swarm bench` shows its results: table rows as they come, Markdown tables for
+docs/performance.md, and a plot of cost against N. Reads the document built by
+:mod:`swarm.bench`; measures nothing.
 """
 
 from __future__ import annotations
@@ -96,7 +97,7 @@ def target_rows(doc: dict[str, Any]) -> list[str]:
 
 
 def markdown(doc: dict[str, Any]) -> str:
-    """The README's performance tables from a result document."""
+    """The performance tables of docs/performance.md from a result document."""
     m = doc["machine"]
     nproc = m["nproc"]
     where = f"commit {m.get('commit') or '?'}" + (" with local changes" if m.get(

@@ -123,7 +123,7 @@ def test_radio_network_killed_and_restarted(tmp_path):
 
 def test_lossy_radio_with_latency_spikes_still_settles(tmp_path):
     """30 % of frames lost per receiver, and 2 s latency spikes (one every 20 s per radio on
-    average). The formation still settles; how well is printed (see the README's table)."""
+    average). The formation still settles; how well is printed (see docs/faults.md)."""
     run = Run(tmp_path, 800, **{"link.loss_probability": 0.3, "link.spike_rate_hz": 0.05,
                                 "link.spike_duration_s": 2.0})
     code, _, err = run.finish()

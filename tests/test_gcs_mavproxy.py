@@ -29,7 +29,7 @@ from link.hil import mavlink
 pytestmark = pytest.mark.slow
 
 MAVPROXY = Path(sys.executable).parent / "mavproxy.py"
-N_PARAMS = 10  # a unicycle OBC's parameters (README, "On-board parameters")
+N_PARAMS = 10  # a unicycle OBC's parameters (docs/parameters.md)
 FTP_HEADER = struct.Struct("<HBBBBBBI")  # MAVLink FTP payload header (mavlink.io/en/services/ftp)
 FTP_OPEN_FILE_RO, FTP_NAK, FTP_ERR_UNKNOWN_COMMAND = 4, 129, 7  # the spec's numbers
 

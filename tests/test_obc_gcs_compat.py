@@ -23,7 +23,7 @@ FTP_ACK, FTP_NAK, FTP_ERR_UNKNOWN_COMMAND = 128, 129, 7
 # The spec's request opcodes: TerminateSession .. BurstReadFile, and MAVProxy's
 # ListDirectoryWithTime (16), which servers that do not know it must NAK.
 FTP_REQUESTS = range(0, 17)
-# README "Pursuit modes": what MAVProxy shows for each (ArduPlane's names for these numbers)
+# docs/wire.md, "Pursuit modes": what MAVProxy shows for each (ArduPlane's names for these numbers)
 SHOWN = {"init": "INITIALISING", "pursuit": "AUTO", "blind": "GUIDED", "target-only": "LOITER",
          "hold": "CIRCLE"}
 

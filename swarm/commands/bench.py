@@ -38,7 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", type=Path, metavar="DIR",
                    help=f"write DIR/{bench_report.PLOT_FILE}, cost against N")
     p.add_argument("--markdown", action="store_true",
-                   help="print the README's performance tables at the end")
+                   help="print the performance tables (docs/performance.md) at the end")
     p.add_argument("--runs", type=Path, metavar="DIR",
                    help="keep the rig runs' directories here (default: a temporary one)")
     p.add_argument("--update", type=Path, metavar="FILE",
