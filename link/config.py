@@ -53,7 +53,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from pathlib import Path
 
+from link import configfile
 from link.firmware import FIRMWARES, MAX_NONSTANDARD_BAUD
 
 # (lo, hi, unit) for every numeric field: the one place both LinkConfig and the scenario reader
@@ -149,7 +151,49 @@ class LinkConfig:
                 return pos
         return (0.0, 0.0, 0.0)
 
+    def check_nodes(self, nodes: int) -> tuple[str, object, str] | None:
+        """What does not fit a network of `nodes` radios: (field, value, what is allowed)."""
+        for node, _ in self.positions_m:
+            if node > nodes:
+                return "positions_m", node, f"node numbers of the {nodes} radios"
+        if self.tcp_base_port is not None and self.tcp_base_port + nodes - 1 > 65535:
+            return ("tcp_base_port", self.tcp_base_port,
+                    f"a base whose {nodes} ports end at 65535 at most")
+        return None
+
     @property
     def byte_time_s(self) -> float:
         """Serial time of one byte: start bit, 8 data bits, stop bit."""
         return 10.0 / self.baud
+
+
+MAX_NODES = 1000  # radios one network process serves
+KIND = "link"  # the `process` of the radio network's configuration file
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """Everything the radio network process is told: ``config/link.json`` of a run."""
+
+    link: LinkConfig
+    nodes: int  # radios: the UAVs' (1..N), then the ground station's
+    radio_dir: str  # where the radio-<n> serial ports appear
+    stats_path: str | None = None  # statistics JSON; None = radio_dir/link-stats.json
+
+    @classmethod
+    def from_dict(cls, data: object, source: str = "<link config>", where: str = ""
+                  ) -> NetworkConfig:
+        cfg = configfile.decode(cls, data, source, where)
+        at = f"{where}." if where else ""
+        if not 1 <= cfg.nodes <= MAX_NODES:
+            raise configfile.bad_value(source, f"{at}nodes", cfg.nodes, f"1..{MAX_NODES}")
+        problem = cfg.link.check_nodes(cfg.nodes)
+        if problem is not None:
+            field, value, allowed = problem
+            raise configfile.bad_value(source, f"{at}link.{field}", value, allowed)
+        return cfg
+
+    @classmethod
+    def load(cls, path: str | Path) -> NetworkConfig:
+        """Read a radio network configuration file (ConfigFileError naming the field)."""
+        return configfile.read(path, KIND, cls)

@@ -1,8 +1,11 @@
-"""What one on-board computer is told at start: who it is and what it flies.
+"""What one on-board computer is told at start: who it is, what it flies, where it talks.
 
-It is written by the launcher (or given to ``swarm obc`` by hand) as JSON, and stored in the
-journal's header so that ``swarm replay`` rebuilds the same core. Nothing secret goes in here
-(the signing key is passed separately and never journaled).
+:class:`ObcConfig` is what the core is built from; it is stored in the journal's header, so
+that ``swarm replay`` rebuilds the same core with :meth:`ObcConfig.from_dict`.
+:class:`ObcProcessConfig` adds what only the process needs (its addresses, the signing key's
+file, the run directory): ``config/obc-N.json`` of a run, written by the launcher or by
+``swarm configs`` and read by ``swarm obc --config FILE``, through the same ``from_dict``.
+Nothing secret goes in either (the signing key is read from its file and never journaled).
 """
 
 from __future__ import annotations
@@ -10,7 +13,13 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
+
+from link import configfile
+
+KIND = "obc"  # the `process` of its configuration file
+MODELS = ("unicycle", "sixdof")
 
 
 @dataclass(frozen=True)
@@ -47,14 +56,52 @@ class ObcConfig:
         return json.dumps(self.to_dict(), indent=2, sort_keys=True)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> ObcConfig:
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ValueError(f"unknown OBC config keys: {', '.join(unknown)}")
-        cfg = cls(**data)
+    def from_dict(cls, data: Any, source: str = "<OBC config>", where: str = "") -> ObcConfig:
+        """The configuration in `data` (JSON values, e.g. a journal header's ``config``);
+        :class:`link.configfile.ConfigFileError` (a ValueError) naming the bad field."""
+        cfg = configfile.decode(cls, data, source, where)
+        at = f"{where}." if where else ""
         if not 1 <= cfg.sysid <= cfg.n_uavs:
-            raise ValueError(f"sysid {cfg.sysid} outside 1..{cfg.n_uavs}")
-        if cfg.model not in ("unicycle", "sixdof"):
-            raise ValueError(f"model {cfg.model!r}: expected 'unicycle' or 'sixdof'")
+            raise configfile.bad_value(source, f"{at}sysid", cfg.sysid, f"1..{cfg.n_uavs} "
+                                       "(n_uavs)")
+        if cfg.model not in MODELS:
+            raise configfile.bad_value(source, f"{at}model", cfg.model, " or ".join(
+                repr(m) for m in MODELS))
         return cfg
+
+
+@dataclass(frozen=True)
+class ObcEndpoints:
+    """Where the OBC process listens and sends: (host, port) pairs and the radio's port."""
+
+    sim: tuple[str, int]  # the sim's HIL port (answers go there)
+    hil_bind: tuple[str, int]  # sensor frames arrive here
+    gcs_bind: tuple[str, int]  # ground stations send here
+    gcs_out: list[tuple[str, int]] = field(default_factory=list)  # also sent telemetry
+    radio: str | None = None  # a pty path, /dev/ttyUSB0 or socket://host:port; None = none
+    radio_baud: int = 115200
+
+
+@dataclass(frozen=True)
+class ObcProcessConfig:
+    """Everything one OBC process is told: ``config/obc-N.json``."""
+
+    config: ObcConfig
+    endpoints: ObcEndpoints
+    signing_key_file: str | None = None  # where the key is (required when config.signing)
+    run_dir: str | None = None  # journal/ and params/ go here; None = no journal
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "<OBC process config>", where: str = ""
+                  ) -> ObcProcessConfig:
+        start = configfile.decode(cls, data, source, where)
+        if start.config.signing and start.signing_key_file is None:
+            at = f"{where}." if where else ""
+            raise configfile.bad_value(source, f"{at}signing_key_file", None,
+                                       "the signing key's file (config.signing is true)")
+        return start
+
+    @classmethod
+    def load(cls, path: str | Path) -> ObcProcessConfig:
+        """Read an OBC configuration file (ConfigFileError naming file, field and value)."""
+        return configfile.read(path, KIND, cls)

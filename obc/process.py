@@ -20,14 +20,13 @@ import select
 import signal
 import socket
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import serial
 
 from link import fastmav, hil
-from obc.config import ObcConfig
+from obc.config import ObcConfig, ObcEndpoints
 from obc.core import ObcCore
 from obc.journal import HEADER_FORMAT, Channel, JournalWriter, Kind
 from obc.paramdefs import accepted_values
@@ -41,16 +40,6 @@ RADIO_RETRY_S = 0.5  # wall time between attempts to reopen a radio that went aw
 JOURNAL_FLUSH_S = 0.05  # wall time between journal writes: at most this much is lost to SIGKILL
 WRITE_FAILED_EXIT = 74  # sysexits' EX_IOERR: the journal or the parameters could not be written
 WRITE_FAILED = "WRITE-FAILED"  # the line on stdout that tells the launcher which file and why
-
-
-@dataclass
-class ObcEndpoints:
-    sim: tuple[str, int]
-    hil_bind: tuple[str, int]
-    gcs_bind: tuple[str, int]
-    gcs_out: list[tuple[str, int]] = field(default_factory=list)
-    radio: str | None = None
-    radio_baud: int = 115200
 
 
 class ObcProcess:

@@ -1,11 +1,30 @@
-"""What the flight-dynamics process is told at start (JSON, written by the launcher)."""
+"""What the flight-dynamics process is told at start: ``config/sim.json`` of a run.
+
+The launcher (or ``swarm configs``) resolves the scenario into a :class:`SimConfig` and writes
+it with :mod:`link.configfile`; ``swarm sim --config FILE`` reads it back with
+:meth:`SimConfig.load`. Every field is final: ports with the offset applied, addresses as
+(host, port), the sensor and wind models as their own dataclasses.
+"""
 
 from __future__ import annotations
 
-import dataclasses
-import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
+
+from link import configfile
+from sim.sensor_config import SensorConfig
+
+KIND = "sim"  # the `process` of its configuration file
+MODELS = ("unicycle", "sixdof")
+
+
+@dataclass(frozen=True)
+class WindSettings:
+    """The scenario's `wind:` section: a steady air-mass velocity and a Dryden level."""
+
+    steady_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the air mass's velocity
+    turbulence: str | None = None  # a key of sim.wind.DRYDEN_LEVELS; None = no gusts
 
 
 @dataclass(frozen=True)
@@ -37,14 +56,14 @@ class SimConfig:
     sim_port: int = 14560
     obc_host: str = "127.0.0.1"
     obc_hil_base: int = 14600
-    link_feed: str | None = None  # "host:port" of the radio network's feed, None = no radio
+    link_feed: tuple[str, int] | None = None  # the radio network's feed; None = no radio
     link_nodes: int = 0  # radios in the network (UAVs first, then the ground station)
     run_dir: str | None = None  # truth.csv (and live tlogs) go here
     tlog: bool = False  # live tlogs of the sim <-> OBC traffic (swarm tlog writes them later)
     status_rate_hz: float = 2.0  # status lines on stdout, wall time
-    sensors: dict[str, Any] = field(default_factory=dict)  # sensor model settings
+    sensors: SensorConfig = field(default_factory=SensorConfig)
     airframe: str | None = None
-    wind: dict[str, Any] = field(default_factory=dict)
+    wind: WindSettings = field(default_factory=WindSettings)
 
     @property
     def frame_period_us(self) -> int:
@@ -57,13 +76,33 @@ class SimConfig:
     def frames_per(self, rate_hz: float) -> int:
         return max(1, int(round(self.imu_rate_hz / rate_hz)))
 
-    def to_json(self) -> str:
-        return json.dumps(dataclasses.asdict(self), indent=2, sort_keys=True)
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "<sim config>", where: str = "") -> SimConfig:
+        """The configuration in `data` (JSON values); ConfigFileError naming the bad field."""
+        cfg = configfile.decode(cls, data, source, where)
+        at = f"{where}." if where else ""
+        if cfg.model not in MODELS:
+            raise configfile.bad_value(source, f"{at}model", cfg.model, " or ".join(MODELS))
+        if cfg.n < 1:
+            raise configfile.bad_value(source, f"{at}n", cfg.n, "at least 1 UAV")
+        for name in ("initial", "sees_target"):
+            if len(getattr(cfg, name)) != cfg.n:
+                raise configfile.bad_value(source, f"{at}{name}", getattr(cfg, name),
+                                           f"one entry per UAV ({cfg.n})")
+        if len(cfg.target_en_m) != 2:
+            raise configfile.bad_value(source, f"{at}target_en_m", cfg.target_en_m,
+                                       "[east_m, north_m]")
+        if any(len(row) != 3 for row in cfg.initial):
+            raise configfile.bad_value(source, f"{at}initial", cfg.initial,
+                                       "[east_m, north_m, heading_rad] per UAV")
+        for name in ("duration_s", "step_s", "imu_rate_hz", "gps_rate_hz", "vision_rate_hz",
+                     "truth_rate_hz", "speed_factor", "lockstep_timeout_s"):
+            if getattr(cfg, name) <= 0:
+                raise configfile.bad_value(source, f"{at}{name}", getattr(cfg, name),
+                                           "a positive number")
+        return cfg
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> SimConfig:
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ValueError(f"unknown sim config keys: {', '.join(unknown)}")
-        return cls(**data)
+    def load(cls, path: str | Path) -> SimConfig:
+        """Read a sim configuration file (ConfigFileError naming file, field and value)."""
+        return configfile.read(path, KIND, cls)

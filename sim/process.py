@@ -42,25 +42,12 @@ from link import fastmav, feed, geo, hil
 from sim import atmosphere, hilmsgs
 from sim.config import SimConfig
 from sim.kinematic_fleet import KinematicFleet
-from sim.sensor_config import (
-    BaroConfig,
-    GpsConfig,
-    ImuConfig,
-    MagConfig,
-    PitotConfig,
-    SensorConfig,
-)
 from sim.sensors import SensorSuite
 from sim.tlog import TlogWriter
 from sim.truth import Truth
 
 TRUTH_HEADER = "time_s,uav,east_m,north_m,alt_m,course_deg,speed_mps"
 RECV_SLICE_US = 20_000  # lockstep: the kernel returns from a receive at least this often
-
-
-def _address(text: str) -> tuple[str, int]:
-    host, _, port = text.rpartition(":")
-    return host or "127.0.0.1", int(port)
 
 
 @dataclass
@@ -83,22 +70,11 @@ def build_fleet(cfg: SimConfig, rng: np.random.Generator) -> Any:
         from sim.airframe import load_airframe
         from sim.sixdof_fleet import SixdofFleet
 
-        wind = cfg.wind or {}
         return SixdofFleet(load_airframe(cfg.airframe or "zagi"), init[:, 0], init[:, 1],
                            init[:, 2], cfg.speed_mps, cfg.altitude_m, rho, rng,
-                           tuple(wind.get("steady_ned_mps", (0.0, 0.0, 0.0))),
-                           wind.get("turbulence"))
+                           cfg.wind.steady_ned_mps, cfg.wind.turbulence)
     return KinematicFleet(init[:, 0], init[:, 1], init[:, 2], np.full(cfg.n, cfg.speed_mps),
                           cfg.altitude_m, rho)
-
-
-def sensor_config(settings: dict[str, Any]) -> SensorConfig:
-    """SensorConfig from the sim config's `sensors` mapping (sub-models by name)."""
-    parts: dict[str, Any] = {}
-    for name, cls in (("imu", ImuConfig), ("mag", MagConfig), ("baro", BaroConfig),
-                      ("pitot", PitotConfig), ("gps", GpsConfig)):
-        parts[name] = cls(**settings.get(name, {}))
-    return SensorConfig(**parts, ideal=bool(settings.get("ideal", False)))
 
 
 class SimProcess:
@@ -110,7 +86,7 @@ class SimProcess:
         self.fleet = build_fleet(cfg, np.random.default_rng(seeds[0]))
         self.fleet.warm_up()
         self.origin = geo.GeoOrigin(cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_m)
-        self.sensors = SensorSuite(sensor_config(cfg.sensors), cfg.n, self.origin,
+        self.sensors = SensorSuite(cfg.sensors, cfg.n, self.origin,
                                    np.random.default_rng(seeds[1]))
         self.codec = hil.new_mavlink(hil.SIM_SYSID, hil.SIM_COMPID)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -126,7 +102,7 @@ class SimProcess:
         else:
             self.sock.setblocking(False)
         self.obc_addr = [(cfg.obc_host, cfg.obc_hil_base + i + 1) for i in range(cfg.n)]
-        self.link_addr = _address(cfg.link_feed) if cfg.link_feed else None
+        self.link_addr = cfg.link_feed
         self.time_us = 0
         self.frame = 0
         self.uavs = set(range(cfg.n))  # indices

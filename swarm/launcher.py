@@ -33,15 +33,15 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
-import yaml
 
 from obc import formation
 from obc.process import WRITE_FAILED
 from swarm import rundir
 from swarm.errors import Interrupted, UsageError, UserError
 from swarm.progress import ProgressLine
-from swarm.scenario import Scenario, link_to_dict
-from swarm.wiring import RunLayout, gcs_node, link_config
+from swarm.runlayout import RunLayout, config_files
+from swarm.scenario import Scenario
+from swarm.wiring import RunOptions, gcs_node
 
 START_TIMEOUT_S = 30.0
 STOP_GRACE_S = 5.0
@@ -247,21 +247,10 @@ def _read_line(child: Child, timeout_s: float) -> str | None:
 
 
 @dataclass
-class RunOptions:
-    lockstep: bool = True
-    speed_factor: float = 1.0
-    duration_s: float | None = None
-    quiet: bool = False
-    port_offset: int = 0
-    tlog: bool = False  # the sim writes live tlogs too
-
-
-@dataclass
 class Supervisor:
     scn: Scenario
     layout: RunLayout
     opts: RunOptions
-    scenario_path: Path
     children: dict[str, Child] = field(default_factory=dict)
     restarts: dict[str, int] = field(default_factory=dict)  # by process name
     absent_since: dict[int, float] = field(default_factory=dict)
@@ -288,15 +277,13 @@ class Supervisor:
     def _swarm(self, *args: str) -> list[str]:
         return [sys.executable, "-m", "swarm.cli", *args]
 
-    def _common(self) -> list[str]:
-        return ["--port-offset", str(self.opts.port_offset)] if self.opts.port_offset else []
+    def _config(self, name: str) -> str:
+        """The resolved configuration file of process `name` (see swarm.wiring)."""
+        return str(config_files(self.layout.config_dir, self.scn.n)[name])
 
     def _obc_child(self, uav: int) -> Child:
-        argv = self._swarm("obc", str(self.scenario_path), "--uav", str(uav), "--out",
-                           str(self.layout.root), "--radio", str(self.layout.radio_path(uav)),
-                           "--restart", str(self.restarts.get(f"obc-{uav}", 0)), *self._common())
-        if self.opts.lockstep:
-            argv.append("--lockstep")
+        argv = self._swarm("obc", "--config", self._config(f"obc-{uav}"),
+                           "--restart", str(self.restarts.get(f"obc-{uav}", 0)))
         return Child(f"obc-{uav}", argv, self.layout.log(f"obc-{uav}"), batch=True,
                      group_nice=not self.opts.lockstep)
 
@@ -310,11 +297,6 @@ class Supervisor:
     def start(self) -> None:
         scn = self.scn
         lay = self.layout
-        try:
-            lay.link_config.write_text(yaml.safe_dump(link_to_dict(link_config(scn)),
-                                                      sort_keys=False))
-        except OSError as exc:
-            raise UserError(f"cannot write {lay.link_config}: {exc.strerror}") from None
         self._start_link()
         for uav in range(1, scn.n + 1):
             child = self._obc_child(uav)
@@ -322,15 +304,7 @@ class Supervisor:
             child.start()
         for uav in range(1, scn.n + 1):
             self._await_ready(self.children[f"obc-{uav}"])
-        argv = self._swarm("sim", str(self.scenario_path), "--out", str(lay.root),
-                           *self._common())
-        argv.append("--lockstep" if self.opts.lockstep else "--realtime")
-        if not self.opts.lockstep:
-            argv += ["--speed", str(self.opts.speed_factor)]
-        if self.opts.duration_s is not None:
-            argv += ["--duration", str(self.opts.duration_s)]
-        if self.opts.tlog:
-            argv.append("--tlog")
+        argv = self._swarm("sim", "--config", self._config("sim"))
         # In realtime the sim must wake on time at each frame's deadline; in lockstep it would
         # only preempt the OBCs for each answer (measured: a few % slower).
         sim = Child("sim", argv, lay.log("sim"), short_slice=not self.opts.lockstep)
@@ -344,11 +318,9 @@ class Supervisor:
         # In realtime the radio network dates what each OBC writes by when it reads it: run
         # as the sim does (a niced batch process read the ports in bunches, up to 0.2 s late
         # at N = 30, and the writes it read together collided on air).
-        link = Child("link", self._swarm(
-            "link", "--nodes", str(scn.n + 1), "--dir", str(lay.radio_dir), "--config",
-            str(lay.link_config), "--feed-port", str(scn.ports.link_feed), "--stats",
-            str(lay.link_stats)), lay.log("link"), batch=self.opts.lockstep,
-            short_slice=not self.opts.lockstep)
+        link = Child("link", self._swarm("link", "--config", self._config("link")),
+                     lay.log("link"), batch=self.opts.lockstep,
+                     short_slice=not self.opts.lockstep)
         self.children["link"] = link
         link.start()
         deadline = time.monotonic() + START_TIMEOUT_S
@@ -543,7 +515,7 @@ class Supervisor:
 
 def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
     """Run the whole rig; returns summary.json's content."""
-    from swarm.wiring import radio_plan, with_designed_autopilot, with_port_offset
+    from swarm.wiring import radio_plan, resolve, with_designed_autopilot, write_configs
 
     scn.require_radio()
     scn.require_system_ids()
@@ -551,15 +523,16 @@ def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
     if warning:  # said before anything starts: the run goes on, its report will show it
         print(f"swarm run: warning: {warning}", file=sys.stderr, flush=True)
     scn = with_designed_autopilot(scn)
-    scn_run = with_port_offset(scn, opts.port_offset)
-    check_ports_free(scn_run)
+    resolved = resolve(scn, opts, out)  # the one place ports, gains and paths are decided
+    check_ports_free(resolved.scenario)
     try:
         out = rundir.prepare(out, scn)
         layout = RunLayout(out)
         layout.make()
+        write_configs(resolved, layout.config_dir)
     except OSError as exc:
         raise UserError(f"cannot write {exc.filename or out}: {exc.strerror}") from None
-    sup = Supervisor(scn_run, layout, opts, out / rundir.SCENARIO_FILE)
+    sup = Supervisor(resolved.scenario, layout, opts)
     progress = ProgressLine(enabled=False if opts.quiet else None)
     previous = signal.getsignal(signal.SIGINT)
 

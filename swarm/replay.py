@@ -250,7 +250,7 @@ def _core_from_header(header: object, key_source: KeySource | None) -> ObcCore:
             raise ReplayError("the journal needs the signing key (give --key)")
         key = key_source()
     try:
-        return ObcCore(ObcConfig.from_dict(config), params, key)
+        return ObcCore(ObcConfig.from_dict(config, "the header", "config"), params, key)
     except Exception as exc:  # whatever the current code cannot build from this header
         # (a journal of another version, a damaged but well-formed header, or a bug)
         raise ReplayError(f"the current code rejects the journal's configuration: {exc}"

@@ -177,7 +177,8 @@ def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, Any]]:
 
     from obc.paramdefs import param_specs
     from obc.params import read_values
-    from swarm.wiring import RunLayout, param_defaults
+    from swarm.runlayout import RunLayout
+    from swarm.wiring import param_defaults
 
     layout = RunLayout(out)
     rho = list(scn.agents.rho)

@@ -19,6 +19,8 @@ import numpy as np
 
 from link import hil
 from link.config import LinkConfig
+from sim.config import WindSettings
+from sim.sensor_config import SensorConfig
 from swarm.link_section import parse_link_section
 from swarm.ports import PortError, Ports, layout
 from swarm.schema import MISSING, ConfigError, Section, check_float_list, load_yaml
@@ -73,12 +75,6 @@ class ControlSettings:
 
 
 @dataclass(frozen=True)
-class Wind:
-    steady_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the air mass's velocity
-    turbulence: str | None = None  # Dryden level: low_light, low_moderate, medium_light, ...
-
-
-@dataclass(frozen=True)
 class Signing:
     """MAVLink 2 signing of ground-station traffic (parameter writes and commands)."""
 
@@ -107,8 +103,8 @@ class Scenario:
     ports: Ports = field(default_factory=Ports)
     supervision: Supervision = field(default_factory=Supervision)
     signing: Signing = field(default_factory=Signing)
-    sensors: dict[str, object] = field(default_factory=dict)  # sim.sensors settings by model
-    wind: Wind = field(default_factory=Wind)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    wind: WindSettings = field(default_factory=WindSettings)
     autopilot: dict[str, float] = field(default_factory=dict)  # 6-DOF gains (param name: value)
     source: str = "<memory>"
     has_link: bool = False  # the file describes its radio network (the rig needs one)
@@ -191,7 +187,7 @@ class Scenario:
                             "max_restarts": self.supervision.max_restarts,
                             "hang_timeout": self.supervision.hang_timeout_s},
             "signing": {"key_file": self.signing.key_file, "link_id": self.signing.link_id},
-            "sensors": self.sensors,
+            "sensors": _sensors_to_dict(self.sensors),
             "wind": {"steady": list(self.wind.steady_ned_mps),
                      "turbulence": self.wind.turbulence},
             "autopilot": dict(self.autopilot),
@@ -417,13 +413,14 @@ def _signing(sec: Section, source: str) -> Signing:
     return Signing(key_file, link_id)
 
 
-def _sensors(sec: Section) -> dict[str, object]:
-    """The `sensors:` section: `ideal` and, per model, any field of sim.sensors' configs."""
+def _sensors(sec: Section) -> SensorConfig:
+    """The `sensors:` section: `ideal` and, per model, any field of sim.sensor_config's."""
     import dataclasses
 
     from sim import sensor_config as models
 
-    out: dict[str, object] = {"ideal": sec.take_bool("ideal", False)}
+    ideal = sec.take_bool("ideal", False)
+    parts: dict[str, object] = {}
     for name, cls in (("imu", models.ImuConfig), ("mag", models.MagConfig),
                       ("baro", models.BaroConfig), ("pitot", models.PitotConfig),
                       ("gps", models.GpsConfig)):
@@ -434,9 +431,26 @@ def _sensors(sec: Section) -> dict[str, object]:
                 lo = None if f.name in ("declination_deg", "inclination_deg") else 0.0
                 values[f.name] = sub.take_float(f.name, lo=lo)
         sub.finish()
-        if values:
-            out[name] = values
+        parts[name] = cls(**values)
     sec.finish()
+    return SensorConfig(**parts, ideal=ideal)  # type: ignore[arg-type]
+
+
+def _sensors_to_dict(cfg: SensorConfig) -> dict[str, object]:
+    """The `sensors:` section of `cfg`: `ideal` and the sub-models' fields that are not their
+    defaults (so that a run's scenario.yaml says what the scenario changed)."""
+    import dataclasses
+
+    out: dict[str, object] = {"ideal": cfg.ideal}
+    for f in dataclasses.fields(cfg):
+        part = getattr(cfg, f.name)
+        if not dataclasses.is_dataclass(part):
+            continue
+        default = type(part)()
+        changed = {g.name: getattr(part, g.name) for g in dataclasses.fields(part)
+                   if getattr(part, g.name) != getattr(default, g.name)}
+        if changed:
+            out[f.name] = changed
     return out
 
 
@@ -455,14 +469,14 @@ def _autopilot(sec: Section) -> dict[str, float]:
     return out
 
 
-def _wind(sec: Section) -> Wind:
+def _wind(sec: Section) -> WindSettings:
     from sim.wind import DRYDEN_LEVELS
 
     steady = sec.take_float_list("steady", [0.0, 0.0, 0.0], length=3, lo=-50.0, hi=50.0,
                                  unit="m/s (north, east, down)")
     turbulence = sec.take_str("turbulence", None, choices=tuple(DRYDEN_LEVELS))
     sec.finish()
-    return Wind((steady[0], steady[1], steady[2]), turbulence)
+    return WindSettings((steady[0], steady[1], steady[2]), turbulence)
 
 
 def link_to_dict(cfg: LinkConfig) -> dict[str, object]:

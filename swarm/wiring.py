@@ -1,8 +1,11 @@
-"""From a scenario to each process's settings: the one place ports and paths are derived.
+"""From a scenario to each process's configuration: resolved once, here.
 
-``swarm run`` and the by-hand commands (``swarm sim``, ``swarm obc``, ``swarm link``) all call
-these functions, so a process started by hand on another host gets exactly what the launcher
-would have given it.
+``swarm run`` resolves its scenario with :func:`resolve` (defaults, every port with the
+``--port-offset`` applied, the 6-DOF autopilot designed from the airframe's trim) and writes
+one typed file per process into the run's ``config/`` (:func:`write_configs`); ``swarm
+configs`` writes the same files for processes started by hand on other hosts. The processes
+load their file and nothing else: no child parses a scenario, designs an autopilot or shifts
+a port, so an OBC on a companion computer needs neither the simulator nor its libraries.
 """
 
 from __future__ import annotations
@@ -13,51 +16,76 @@ import random
 from dataclasses import dataclass
 from pathlib import Path
 
-from link import capacity
+from link import capacity, configfile
 from link.capacity import RadioPlan
-from link.config import LinkConfig
+from link.config import KIND as LINK_KIND
+from link.config import LinkConfig, NetworkConfig
 from obc.autopilot import AUTOPILOT_PARAMS, autopilot_params
-from obc.config import ObcConfig
-from obc.process import ObcEndpoints
+from obc.config import KIND as OBC_KIND
+from obc.config import ObcConfig, ObcEndpoints, ObcProcessConfig
+from sim.config import KIND as SIM_KIND
 from sim.config import SimConfig
 from swarm.errors import UsageError
+from swarm.runlayout import RunLayout, config_files
 from swarm.scenario import Scenario
 
 
 @dataclass(frozen=True)
-class RunLayout:
-    """Where a run's files go."""
+class RunOptions:
+    """How a rig is run, besides its scenario (what ``swarm run`` and ``swarm configs`` take)."""
 
-    root: Path
+    lockstep: bool = True
+    speed_factor: float = 1.0  # realtime: sim seconds per wall second
+    duration_s: float | None = None  # None: the scenario's
+    port_offset: int = 0  # every UDP port moved by this
+    tlog: bool = False  # the sim also writes live tlogs
+    sim_host: str | None = None  # where the OBCs find the sim (None: ports.host)
+    obc_host: str | None = None  # where the sim finds the OBCs (None: ports.host)
+    quiet: bool = False  # swarm run: no progress line
 
-    @property
-    def radio_dir(self) -> Path:
-        return self.root / "radio"
 
-    def radio_path(self, node: int) -> Path:
-        return self.radio_dir / f"radio-{node}"
+@dataclass(frozen=True)
+class Resolved:
+    """Every process's configuration for one run."""
 
-    def journal(self, uav: int, restart: int = 0) -> Path:
-        suffix = "" if restart == 0 else f".r{restart}"
-        return self.root / "journal" / f"uav-{uav}{suffix}.journal"
+    scenario: Scenario  # with the designed autopilot and the shifted ports
+    sim: SimConfig
+    obcs: tuple[ObcProcessConfig, ...]  # UAV 1..N
+    link: NetworkConfig
 
-    def params(self, uav: int) -> Path:
-        return self.root / "params" / f"uav-{uav}.json"
 
-    def log(self, name: str) -> Path:
-        return self.root / "logs" / f"{name}.log"
+def resolve(scn: Scenario, opts: RunOptions, run_dir: Path | None) -> Resolved:
+    """The configuration of every process of a run of `scn` that writes into `run_dir`
+    (None: no run directory; the sim then writes no truth.csv and the OBCs no journal)."""
+    scn.require_system_ids()
+    scn = with_port_offset(with_designed_autopilot(scn), opts.port_offset)
+    layout = None if run_dir is None else RunLayout(run_dir)
+    radio_dir = Path("radio") if layout is None else layout.radio_dir
+    sim = sim_config(scn, lockstep=opts.lockstep, speed_factor=opts.speed_factor,
+                     duration_s=opts.duration_s, run_dir=run_dir, radio=True,
+                     obc_host=opts.obc_host, tlog=opts.tlog)
+    obcs = tuple(
+        ObcProcessConfig(
+            config=obc_config(scn, uav, lockstep=opts.lockstep),
+            endpoints=obc_endpoints(scn, uav, radio=str(radio_dir / f"radio-{uav}"),
+                                    sim_host=opts.sim_host),
+            signing_key_file=scn.signing.key_file,
+            run_dir=None if run_dir is None else str(run_dir))
+        for uav in range(1, scn.n + 1))
+    link = NetworkConfig(link_config(scn), scn.n + 1, str(radio_dir),
+                         None if layout is None else str(layout.link_stats))
+    return Resolved(scn, sim, obcs, link)
 
-    @property
-    def link_stats(self) -> Path:
-        return self.root / "link-stats.json"
 
-    @property
-    def link_config(self) -> Path:
-        return self.root / "link.yaml"
-
-    def make(self) -> None:
-        for d in ("journal", "params", "logs", "radio"):
-            (self.root / d).mkdir(parents=True, exist_ok=True)
+def write_configs(resolved: Resolved, directory: Path) -> dict[str, Path]:
+    """Each process's file in `directory` (``sim.json``, ``obc-N.json``, ``link.json``);
+    OSError when one cannot be written."""
+    files = config_files(directory, len(resolved.obcs))
+    configfile.write(files["sim"], SIM_KIND, resolved.sim)
+    configfile.write(files["link"], LINK_KIND, resolved.link)
+    for uav, obc in enumerate(resolved.obcs, start=1):
+        configfile.write(files[f"obc-{uav}"], OBC_KIND, obc)
+    return files
 
 
 def with_port_offset(scn: Scenario, offset: int) -> Scenario:
@@ -97,21 +125,23 @@ def sim_config(scn: Scenario, *, lockstep: bool, speed_factor: float = 1.0,
         lockstep_timeout_s=s.lockstep_timeout_s,
         host=scn.ports.host, sim_port=scn.ports.sim,
         obc_host=obc_host or scn.ports.host, obc_hil_base=scn.ports.obc_hil_base,
-        link_feed=f"{scn.ports.host}:{scn.ports.link_feed}" if radio else None,
+        link_feed=(scn.ports.host, scn.ports.link_feed) if radio else None,
         link_nodes=scn.n + 1 if radio else 0,
         run_dir=None if run_dir is None else str(run_dir), tlog=tlog,
-        sensors=dict(scn.sensors), airframe=a.airframe,
-        wind={"steady_ned_mps": list(scn.wind.steady_ned_mps),
-              "turbulence": scn.wind.turbulence},
+        sensors=scn.sensors, airframe=a.airframe, wind=scn.wind,
     )
 
 
 def with_designed_autopilot(scn: Scenario) -> Scenario:
     """A 6-DOF scenario whose `autopilot:` section holds every gain (designed where missing),
     so that the OBC processes read them instead of each trimming the airframe."""
-    if scn.model != "sixdof":
+    if scn.model != "sixdof" or _complete_autopilot(scn):
         return scn
     return dataclasses.replace(scn, autopilot=autopilot_defaults(scn) | scn.autopilot)
+
+
+def _complete_autopilot(scn: Scenario) -> bool:
+    return {spec.name for spec in AUTOPILOT_PARAMS} <= set(scn.autopilot)
 
 
 def autopilot_defaults(scn: Scenario) -> dict[str, float]:
@@ -132,8 +162,8 @@ def param_defaults(scn: Scenario, uav: int) -> dict[str, float]:
     c = scn.control
     extra: dict[str, float] = {}
     if scn.model == "sixdof":
-        complete = {spec.name for spec in AUTOPILOT_PARAMS} <= set(scn.autopilot)
-        extra = scn.autopilot if complete else autopilot_defaults(scn) | scn.autopilot
+        extra = scn.autopilot if _complete_autopilot(scn) else \
+            autopilot_defaults(scn) | scn.autopilot
     return extra | {
         "PUR_RHO": a.rho[uav - 1],
         "PUR_K": a.k,

@@ -1,22 +1,29 @@
-"""Run the flight-dynamics process of a scenario (what `swarm run` starts; for other hosts too).
+"""Run the flight-dynamics process (what `swarm run` starts; for other hosts too).
 
-It binds the sim port of the scenario's `ports:` section, sends each OBC its sensor frames at
-`ports.obc_hil_base + i` on --obc-host, feeds the radio network at `ports.link_feed`, and
-writes truth.csv under --out (and with --tlog live tlogs of its traffic with each OBC in
-tlog/). Status lines (JSON) go to standard output.
+With --config FILE (a run's config/sim.json, or one written by `swarm configs`) everything comes
+from the file. With a SCENARIO instead it is resolved here, from the options below. The sim binds
+the sim port of the scenario's `ports:` section, sends each OBC its sensor frames at
+`ports.obc_hil_base + i` on the OBC host, feeds the radio network at `ports.link_feed`, and
+writes truth.csv under its run directory (and with --tlog live tlogs of its traffic with each
+OBC in tlog/). Status lines (JSON) go to standard output.
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from swarm import scenario
 from swarm.errors import UsageError
+
+if TYPE_CHECKING:
+    from sim.config import SimConfig
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("scenario", nargs="?", help="scenario YAML file (or --config)")
+    p.add_argument("--config", metavar="FILE", help="sim configuration file (swarm configs / "
+                   "a run's config/sim.json): takes none of the options below")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--lockstep", action="store_true", help="advance only when every OBC "
                       "answered (default)")
@@ -32,17 +39,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port-offset", type=int, default=0, help="move every UDP port by N")
 
 
+_SCENARIO_OPTIONS = ("lockstep", "realtime", "duration", "out", "tlog", "no_radio", "obc_host")
+
+
 def run(args: argparse.Namespace) -> int:
     from sim import process
-    from swarm.wiring import sim_config, with_port_offset
 
-    if args.speed <= 0:
-        raise UsageError(f"--speed {args.speed}: must be positive")
-    scn = with_port_offset(scenario.load(args.scenario), args.port_offset)
-    scn.require_system_ids()
-    cfg = sim_config(scn, lockstep=not args.realtime, speed_factor=args.speed,
-                     duration_s=args.duration, run_dir=args.out, radio=not args.no_radio,
-                     obc_host=args.obc_host, tlog=args.tlog)
+    if args.config is not None:
+        given = [f"--{name.replace('_', '-')}" for name in _SCENARIO_OPTIONS
+                 if getattr(args, name) not in (None, False)]
+        given += ["SCENARIO"] if args.scenario is not None else []
+        given += ["--speed"] if args.speed != 1.0 else []
+        given += ["--port-offset"] if args.port_offset else []
+        if given:
+            raise UsageError(f"--config {args.config}: {', '.join(given)} cannot be given too "
+                             "(the file holds every setting)")
+        cfg = _load(args.config)
+    elif args.scenario is None:
+        raise UsageError("give a SCENARIO or --config FILE")
+    else:
+        cfg = _resolve(args)
     from swarm.profiling import maybe_profile
 
     try:
@@ -50,3 +66,26 @@ def run(args: argparse.Namespace) -> int:
             return process.main(cfg)
     except OSError as exc:
         raise UsageError(f"cannot start the sim: {exc}") from None
+
+
+def _load(path: str) -> SimConfig:
+    from link.configfile import ConfigFileError
+    from sim.config import SimConfig
+
+    try:
+        return SimConfig.load(path)
+    except ConfigFileError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _resolve(args: argparse.Namespace) -> SimConfig:
+    from swarm import scenario
+    from swarm.wiring import sim_config, with_port_offset
+
+    if args.speed <= 0:
+        raise UsageError(f"--speed {args.speed}: must be positive")
+    scn = with_port_offset(scenario.load(args.scenario), args.port_offset)
+    scn.require_system_ids()
+    return sim_config(scn, lockstep=not args.realtime, speed_factor=args.speed,
+                      duration_s=args.duration, run_dir=args.out, radio=not args.no_radio,
+                      obc_host=args.obc_host, tlog=args.tlog)
