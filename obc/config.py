@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from link import configfile
+from link import configfile, hil
 
 KIND = "obc"  # the `process` of its configuration file
 MODELS = ("unicycle", "sixdof")
@@ -61,6 +61,9 @@ class ObcConfig:
         :class:`link.configfile.ConfigFileError` (a ValueError) naming the bad field."""
         cfg = configfile.decode(cls, data, source, where)
         at = f"{where}." if where else ""
+        if not 1 <= cfg.n_uavs <= hil.MAX_UAVS:  # UAV i is system i; the sim is SIM_SYSID
+            raise configfile.bad_value(source, f"{at}n_uavs", cfg.n_uavs,
+                                       f"1..{hil.MAX_UAVS} (the rig's MAVLink system ids)")
         if not 1 <= cfg.sysid <= cfg.n_uavs:
             raise configfile.bad_value(source, f"{at}sysid", cfg.sysid, f"1..{cfg.n_uavs} "
                                        "(n_uavs)")

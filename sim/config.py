@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from link import configfile
+from link import configfile, hil
 from sim.sensor_config import SensorConfig
 
 KIND = "sim"  # the `process` of its configuration file
@@ -83,8 +83,9 @@ class SimConfig:
         at = f"{where}." if where else ""
         if cfg.model not in MODELS:
             raise configfile.bad_value(source, f"{at}model", cfg.model, " or ".join(MODELS))
-        if cfg.n < 1:
-            raise configfile.bad_value(source, f"{at}n", cfg.n, "at least 1 UAV")
+        if not 1 <= cfg.n <= hil.MAX_UAVS:  # UAV i is system i; the sim is SIM_SYSID
+            raise configfile.bad_value(source, f"{at}n", cfg.n,
+                                       f"1..{hil.MAX_UAVS} UAVs (the rig's MAVLink system ids)")
         for name in ("initial", "sees_target"):
             if len(getattr(cfg, name)) != cfg.n:
                 raise configfile.bad_value(source, f"{at}{name}", getattr(cfg, name),
