@@ -62,8 +62,8 @@ def test_defaults_keep_clear_of_ports_given_explicitly() -> None:
 
 
 def test_scenario_file_of_a_run_reloads_to_the_same_ports() -> None:
-    """The resolved scenario.yaml of a run names every port: a by-hand `swarm obc` on another
-    host reads the same layout."""
+    """The resolved scenario.yaml of a run names every port: `swarm configs` of it on another
+    host resolves the same layout."""
     scn = scenario.from_mapping(swarm_data(60))
     again = scenario.from_mapping(copy.deepcopy(scn.to_dict()))
     assert again.ports == scn.ports
@@ -85,13 +85,16 @@ def test_swarm_larger_than_the_system_ids_is_refused_in_one_line(tmp_path: Path)
 
 def test_each_rig_process_refuses_a_swarm_beyond_the_system_ids(tmp_path: Path) -> None:
     """With ports spread out so that only the system ids are wrong: by hand, a 250th OBC
-    would be system 250, the flight-dynamics process's id."""
+    would be system 250, the flight-dynamics process's id (`swarm configs` writes the OBCs'
+    files, so it refuses them)."""
     data = swarm_data(250, sim=20000, link_feed=20001, obc_hil_base=21000, obc_gcs_base=22000)
-    for args in (("obc", "--uav", "250"), ("sim", "--duration", "1", "--no-radio")):
+    for args in (("configs", "--out", str(tmp_path / "configs")),
+                 ("sim", "--duration", "1", "--no-radio")):
         proc = run_cli(tmp_path, data, *args)
         assert proc.returncode == 2, (args, proc.stdout, proc.stderr)
         assert len(proc.stderr.strip().splitlines()) == 1
         assert "agents.rho: '250 agents' is not allowed; expected at most 249" in proc.stderr
+    assert not (tmp_path / "configs").exists()
 
 
 def test_249_uavs_are_the_largest_rig() -> None:
