@@ -58,10 +58,8 @@ def build_fleet(cfg: SimConfig, rng: np.random.Generator) -> Fleet:
         from sim.airframe import load_airframe
         from sim.sixdof_fleet import SixdofFleet
 
-        wind = cfg.wind or {}
         return SixdofFleet(load_airframe(cfg.airframe or "zagi"), init[:, 0], init[:, 1],
                            init[:, 2], cfg.speed_mps, cfg.altitude_m, air_density_kgm3, rng,
-                           tuple(wind.get("steady_ned_mps", (0.0, 0.0, 0.0))),
-                           wind.get("turbulence"))
+                           cfg.wind.steady_ned_mps, cfg.wind.turbulence)
     return KinematicFleet(init[:, 0], init[:, 1], init[:, 2], np.full(cfg.n, cfg.speed_mps),
                           cfg.altitude_m, air_density_kgm3)

@@ -36,34 +36,12 @@ from link import geo
 from sim.config import SimConfig
 from sim.core import LINK, Datagram, SimCore
 from sim.fleet import build_fleet
-from sim.sensor_config import (
-    BaroConfig,
-    GpsConfig,
-    ImuConfig,
-    MagConfig,
-    PitotConfig,
-    SensorConfig,
-)
 from sim.sensors import SensorSuite
 from sim.tlog import TlogWriter
 from sim.truth import Truth
 
 TRUTH_HEADER = "time_s,uav,east_m,north_m,alt_m,course_deg,speed_mps"
 RECV_SLICE_US = 20_000  # lockstep: the kernel returns from a receive at least this often
-
-
-def _address(text: str) -> tuple[str, int]:
-    host, _, port = text.rpartition(":")
-    return host or "127.0.0.1", int(port)
-
-
-def sensor_config(settings: dict[str, Any]) -> SensorConfig:
-    """SensorConfig from the sim config's `sensors` mapping (sub-models by name)."""
-    parts: dict[str, Any] = {}
-    for name, cls in (("imu", ImuConfig), ("mag", MagConfig), ("baro", BaroConfig),
-                      ("pitot", PitotConfig), ("gps", GpsConfig)):
-        parts[name] = cls(**settings.get(name, {}))
-    return SensorConfig(**parts, ideal=bool(settings.get("ideal", False)))
 
 
 class SimProcess:
@@ -75,7 +53,7 @@ class SimProcess:
         fleet = build_fleet(cfg, np.random.default_rng(seeds[0]))
         fleet.warm_up()
         origin = geo.GeoOrigin(cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_m)
-        sensors = SensorSuite(sensor_config(cfg.sensors), cfg.n, origin,
+        sensors = SensorSuite(cfg.sensors, cfg.n, origin,
                               np.random.default_rng(seeds[1]))
         self.core = SimCore(cfg, fleet, sensors)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -88,7 +66,7 @@ class SimProcess:
         else:
             self.sock.setblocking(False)
         self.obc_addr = [(cfg.obc_host, cfg.obc_hil_base + i + 1) for i in range(cfg.n)]
-        self.link_addr = _address(cfg.link_feed) if cfg.link_feed else None
+        self.link_addr = cfg.link_feed
         run_dir = Path(cfg.run_dir) if cfg.run_dir else None
         self.tlogs: list[TlogWriter] = []
         self.truth_file = None

@@ -108,7 +108,7 @@ def test_an_answer_to_the_frame_sent_ahead_is_held_until_its_frame() -> None:
 
 
 def test_radio_counts_of_a_held_answer_go_with_the_frame_it_answers() -> None:
-    d = Driver(new_core(sim_config(lockstep=True, link_feed="127.0.0.1:9")))
+    d = Driver(new_core(sim_config(lockstep=True, link_feed=("127.0.0.1", 9))))
     hold_at = 2 * FRAME_US
     d.start()
 
@@ -145,7 +145,7 @@ def test_radio_counts_of_a_held_answer_go_with_the_frame_it_answers() -> None:
 
 
 def test_the_frame_sent_ahead_waits_for_the_radio_networks_ack_until_its_timeout() -> None:
-    cfg = sim_config(lockstep=True, link_feed="127.0.0.1:9", lockstep_timeout_s=0.3)
+    cfg = sim_config(lockstep=True, link_feed=("127.0.0.1", 9), lockstep_timeout_s=0.3)
     d = Driver(new_core(cfg))
     d.start()
     t0 = d.now_s
