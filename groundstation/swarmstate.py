@@ -31,9 +31,13 @@ STATUS_CHARS = 50
 PHI_NAME = hil.TELEMETRY_PHI_NAME.decode()
 RHO_USED_NAME = hil.TELEMETRY_RHO_USED_NAME.decode()
 MAX_CHUNKS = 20
-# Pursuit modes by HEARTBEAT custom_mode; "target-only" shortened to fit the table's column.
-MODE_NAMES = {number: "target" if name == "target-only" else name
-              for number, name in modes.MODE_BY_CUSTOM.items()}
+
+
+def mode_name(custom_mode: int | None) -> str:
+    """A HEARTBEAT custom_mode by its pursuit mode's name (:mod:`link.modes`); '-' before any."""
+    if custom_mode is None:
+        return "-"
+    return modes.MODE_BY_CUSTOM.get(custom_mode, str(custom_mode))
 
 
 @dataclass
@@ -126,7 +130,7 @@ class UavState:
 
     @property
     def mode_name(self) -> str:
-        return "-" if self.mode is None else MODE_NAMES.get(self.mode, str(self.mode))
+        return mode_name(self.mode)
 
     @property
     def rho(self) -> float | None:

@@ -20,7 +20,7 @@ MESSAGE_LINES = 8
 UAV_MARKS = "123456789abcdefghijklmnopqrstuvwxyz"
 COLUMNS = (
     # header, width
-    ("UAV", 3), ("mode", 8), ("east_m", 8), ("north_m", 8), ("alt_m", 6), ("as_m/s", 6),
+    ("UAV", 3), ("mode", 11), ("east_m", 8), ("north_m", 8), ("alt_m", 6), ("as_m/s", 6),
     ("hdg", 4), ("tgt_m", 7), ("f_deg", 7), ("nbr_m", 7), ("rho", 6), ("k", 6),
     ("loss%", 5), ("rssi", 5), ("age_s", 5), ("link", 9),
 )

@@ -22,6 +22,14 @@ hold           1            CIRCLE          neither: keeps the last turn (ArduPl
 
 from __future__ import annotations
 
-CUSTOM_MODE: dict[str, int] = {"init": 16, "pursuit": 10, "blind": 15, "target-only": 12,
-                               "hold": 1}
+INIT = "init"
+PURSUIT = "pursuit"
+BLIND = "blind"
+TARGET_ONLY = "target-only"
+HOLD = "hold"
+
+CUSTOM_MODE: dict[str, int] = {INIT: 16, PURSUIT: 10, BLIND: 15, TARGET_ONLY: 12, HOLD: 1}
 MODE_BY_CUSTOM: dict[int, str] = {number: name for name, number in CUSTOM_MODE.items()}
+# The law's fallbacks (obc.guidance): a UAV in one of them is not flying the paper's law as
+# designed, so reports and the ground station single them out.
+FALLBACK_MODES: tuple[str, ...] = (BLIND, TARGET_ONLY, HOLD)

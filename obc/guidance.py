@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from link.modes import BLIND, HOLD, PURSUIT, TARGET_ONLY
 from obc import pursuit
 from obc.navigation import NavState
 from obc.neighbours import Estimate
@@ -66,17 +67,17 @@ def update(nav: NavState, sighting: Sighting | None, neighbour: Estimate | None,
         phi_n = pursuit.bearing(los, nav.course_rad)
 
     if phi_t is not None and phi_n is not None:
-        mode = "pursuit"
+        mode = PURSUIT
         rho = pursuit.effective_rho(p.rho, True, range_m, p.near_m)
     elif phi_n is not None:
-        mode, rho = "blind", 1.0
+        mode, rho = BLIND, 1.0
     elif phi_t is not None:
-        mode, rho = "target-only", 0.0
+        mode, rho = TARGET_ONLY, 0.0
     else:
         if previous is not None:
-            return Command("hold", previous.phi_rad, previous.omega_radps, previous.rho_used,
+            return Command(HOLD, previous.phi_rad, previous.omega_radps, previous.rho_used,
                            None, None)
-        return Command("hold", 0.0, 0.0, p.rho, None, None)
+        return Command(HOLD, 0.0, 0.0, p.rho, None, None)
     phi = pursuit.virtual_leader_bearing(phi_t or 0.0, phi_n or 0.0, rho)
     omega = pursuit.turn_rate(phi, p.k, p.omega_max_radps)
     return Command(mode, float(phi), float(omega), float(rho), phi_t, phi_n)

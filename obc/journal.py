@@ -226,6 +226,19 @@ class Journal:
     def outputs(self) -> Iterator[Record]:
         return (r for r in self.records if r.kind == Kind.OUTPUT)
 
+    def events(self) -> Iterator[tuple[Record, dict[str, Any]]]:
+        """Each event record with its JSON object; a payload that is no object is skipped
+        (a reader of a damaged journal keeps what it can read)."""
+        for r in self.records:
+            if r.kind != Kind.EVENT:
+                continue
+            try:
+                ev = json.loads(r.payload)
+            except ValueError:
+                continue
+            if isinstance(ev, dict):
+                yield r, ev
+
     def integrity(self) -> str:
         """One line: intact, cut short (a torn tail), or damaged (with each gap)."""
         if self.gaps:

@@ -9,20 +9,42 @@ has no OBC: there a UAV is blind exactly when it cannot see the target (not in
 
 from __future__ import annotations
 
-import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from link.modes import BLIND, FALLBACK_MODES, INIT, PURSUIT
 from obc import journal
 from swarm.scenario import Scenario
 from swarm.trajectory import Trajectory
 
-FALLBACK_MODES = ("blind", "target-only", "hold")
-INIT = "init"
-
 # One UAV's modes: (sim time s from which it holds, mode), in time order.
 Timeline = list[tuple[float, str]]
+
+
+@dataclass(frozen=True)
+class ModeChange:
+    """One ``mode`` event of an OBC journal."""
+
+    t_s: float  # sim time of the change
+    mode: str
+    previous: str | None  # as journaled (None if the event did not say)
+
+
+def change_of(rec: journal.Record, ev: dict[str, object]) -> ModeChange | None:
+    """The mode change a journal event holds (None for other events)."""
+    if ev.get("event") != "mode":
+        return None
+    t = ev.get("t", rec.time_us * 1e-6)
+    previous = ev.get("previous")
+    return ModeChange(float(t) if isinstance(t, int | float) else rec.time_us * 1e-6,
+                      str(ev.get("mode")), None if previous is None else str(previous))
+
+
+def changes(jr: journal.Journal) -> list[ModeChange]:
+    """Every mode change an OBC journaled, in order."""
+    return [c for rec, ev in jr.events() if (c := change_of(rec, ev)) is not None]
 
 
 def from_journals(run_dir: Path, n: int) -> list[Timeline] | None:
@@ -41,17 +63,9 @@ def from_journals(run_dir: Path, n: int) -> list[Timeline] | None:
                 jr = journal.read(path)
             except journal.JournalError:
                 continue
-            for k, rec in enumerate(jr.records):
-                if k == 0:
-                    timeline.append((rec.time_us * 1e-6, INIT))  # a (re)started OBC
-                if rec.kind != journal.Kind.EVENT:
-                    continue
-                try:
-                    ev = json.loads(rec.payload)
-                except ValueError:
-                    continue
-                if isinstance(ev, dict) and ev.get("event") == "mode":
-                    timeline.append((float(ev.get("t", rec.time_us * 1e-6)), str(ev["mode"])))
+            if jr.records:
+                timeline.append((jr.records[0].time_us * 1e-6, INIT))  # a (re)started OBC
+            timeline += [(c.t_s, c.mode) for c in changes(jr)]
         out.append(timeline)
     return out
 
@@ -67,7 +81,7 @@ def by_design(scn: Scenario, traj: Trajectory) -> list[Timeline]:
     for i in range(traj.n):
         col = sees[:, i]
         starts = [0, *(np.flatnonzero(col[1:] != col[:-1]) + 1).tolist()]  # where it changes
-        out.append([(float(traj.time_s[j]), "pursuit" if col[j] else "blind") for j in starts])
+        out.append([(float(traj.time_s[j]), PURSUIT if col[j] else BLIND) for j in starts])
     return out
 
 

@@ -24,6 +24,7 @@ from groundstation.web.recording import ParamChange, RecordedRun
 from link import geo
 from link.modes import CUSTOM_MODE
 from obc import journal
+from swarm import modes as modesmod
 from swarm import rundir
 from swarm.scenario import Scenario
 
@@ -45,10 +46,6 @@ def _alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
-
-
-def _mode_text(mode: Any, previous: Any) -> str:
-    return f"mode {previous} -> {mode}"
 
 
 def load(run_dir: Path, scn: Scenario) -> RecordedRun:
@@ -91,25 +88,18 @@ def load(run_dir: Path, scn: Scenario) -> RecordedRun:
         else:
             initial[k].update({name: float(v) for name, v in restored.items()})
         seen.add(uav)
-        for rec in j.records:
-            t = rec.time_us * 1e-6
-            if rec.kind == journal.Kind.OUTPUT and rec.channel == journal.Channel.RADIO:
-                b = int(t // RADIO_BIN_S)
-                if 0 <= b < len(radio):
-                    radio[b] += len(rec.payload)
-                continue
-            if rec.kind != journal.Kind.EVENT:
-                continue
-            try:
-                ev = json.loads(rec.payload)
-            except ValueError:
-                continue
+        for rec in j.outputs():
+            b = int(rec.time_us * 1e-6 // RADIO_BIN_S)
+            if rec.channel == journal.Channel.RADIO and 0 <= b < len(radio):
+                radio[b] += len(rec.payload)
+        for rec, ev in j.events():
             what = ev.get("event")
-            t = float(ev.get("t", t))
-            if what == "mode":
-                modes[k].append((t, CUSTOM_MODE.get(str(ev.get("mode")), 0)))
-                events.append({"t": t, "uav": uav, "kind": "mode",
-                               "text": _mode_text(ev.get("mode"), ev.get("previous"))})
+            t = float(ev.get("t", rec.time_us * 1e-6))
+            change = modesmod.change_of(rec, ev)
+            if change is not None:
+                modes[k].append((change.t_s, CUSTOM_MODE.get(change.mode, 0)))
+                events.append({"t": change.t_s, "uav": uav, "kind": "mode",
+                               "text": f"mode {change.previous} -> {change.mode}"})
             elif what == "param":
                 changes[k].append(ParamChange(t, str(ev.get("name")), float(ev.get("new"))))
                 events.append({"t": t, "uav": uav, "kind": "gain",

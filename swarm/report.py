@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from link.modes import BLIND, PURSUIT
 from obc import formation
 from swarm import modes as modesmod
 from swarm.trajectory import Trajectory
@@ -201,7 +202,7 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
         w0 = float(t[in_window][0])
         for i, tl in enumerate(modes):
             w = modesmod.shares(tl, w0, t1)
-            allowed = ("pursuit",) if sees[i] else ("pursuit", "blind")
+            allowed = (PURSUIT,) if sees[i] else (PURSUIT, BLIND)
             bad = {m: v for m, v in w.items() if m not in allowed and v > 0}
             if bad:
                 what = ", ".join(f"{m} {100 * v:.0f} %" for m, v in bad.items())

@@ -27,7 +27,7 @@ from typing import Any
 from groundstation import actions, reshape
 from groundstation.paramclient import FetchParams, ParamOp, SetParam
 from groundstation.station import GroundStation
-from groundstation.swarmstate import MODE_NAMES
+from groundstation.swarmstate import mode_name
 from groundstation.web import protocol, snapshot
 from groundstation.web.server import WebServer
 from obc.formation import FormationError
@@ -218,7 +218,7 @@ class LiveFace:
             before = self._modes.get(u.sysid, -1)
             if u.mode != before:
                 if before != -1:
-                    self._event(now, u.sysid, f"mode {MODE_NAMES.get(before or 0, before)} -> "
+                    self._event(now, u.sysid, f"mode {mode_name(before)} -> "
                                 f"{u.mode_name}")
                 else:
                     self._event(now, u.sysid, f"heard, mode {u.mode_name}")

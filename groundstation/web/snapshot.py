@@ -18,11 +18,11 @@ from typing import Any
 import numpy as np
 
 from groundstation.swarmstate import SwarmState, UavState
-from link.modes import CUSTOM_MODE
+from link import modes
 from obc import formation
 
 SILENT_S = 3.0  # a UAV unheard this long is drawn as silent (3 telemetry periods at 1 Hz)
-FALLBACK_MODES = {CUSTOM_MODE[m]: m for m in ("blind", "target-only", "hold")}
+FALLBACK_MODES = {modes.CUSTOM_MODE[m]: m for m in modes.FALLBACK_MODES}
 # A fading track is the last TRACK_LENGTH_M of path (about one orbit of the paper's
 # circles), one point per TRACK_STEP_M: by distance, not time, so that it looks the same
 # whatever the speed-up of a realtime run or the telemetry rate.

@@ -5,8 +5,6 @@
 
 const SVGNS = "http://www.w3.org/2000/svg";
 const TRACK_PIECES = 6; // a track is drawn in pieces of rising opacity: it fades with age
-const MODE_LABEL = { "pursuit": "pursuit", "blind": "blind", "target": "target-only",
-  "hold": "hold", "init": "init", "-": "-" };
 
 const S = {
   ws: null, hello: null, snap: null, page: null, snapshots: 0, seen: [],
@@ -190,7 +188,7 @@ function drawPicture(s) {
     const lab = sv("text", { x: 1.3 * a, y: -1.1 * a, fill: colour(u.sysid, n) });
     lab.textContent = u.fallback ? `${u.sysid} ${u.fallback}` : (u.silent ? `${u.sysid} silent` : `${u.sysid}`);
     g.append(lab);
-    const tip = sv("title"); tip.textContent = `UAV ${u.sysid}: ${MODE_LABEL[u.mode] || u.mode}`;
+    const tip = sv("title"); tip.textContent = `UAV ${u.sysid}: ${u.mode}`;
     g.append(tip);
     layer.append(g);
   }
@@ -380,7 +378,7 @@ function onPlan(m) {
 
 // -- table ------------------------------------------------------------------------------------
 const COLUMNS = [
-  ["UAV", (u) => `${u.sysid}`], ["mode", (u) => MODE_LABEL[u.mode] || u.mode, "mode"],
+  ["UAV", (u) => `${u.sysid}`], ["mode", (u) => u.mode, "mode"],
   ["east m", (u) => fmt(u.east_m, 1)], ["north m", (u) => fmt(u.north_m, 1)],
   ["alt m", (u) => fmt(u.alt_m, 1)], ["airspeed m/s", (u) => fmt(u.airspeed_mps, 1)],
   ["hdg deg", (u) => fmt(u.heading_deg, 0)], ["target m", (u) => fmt(u.target_m, 1)],
