@@ -43,14 +43,6 @@ class Received:
     rssi_dbm: float | None = None
 
 
-def parse_address(text: str) -> tuple[str, int]:
-    """'host:port' (host defaults to 127.0.0.1)."""
-    host, sep, port = text.rpartition(":")
-    if not sep or not port.isdigit() or not 0 < int(port) < 65536:
-        raise ValueError(f"{text!r}: expected HOST:PORT")
-    return host or "127.0.0.1", int(port)
-
-
 class UdpLink:
     name = "udp"
 

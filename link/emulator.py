@@ -29,6 +29,7 @@ import tty
 from dataclasses import dataclass
 from pathlib import Path
 
+from link import bytecount
 from link import feed as feedmod
 from link.config import LinkConfig
 from link.firmware import address64
@@ -318,7 +319,7 @@ class Emulator:
                 self._drop_tcp(ep)
             return 0
         i = ep.node
-        self._read[i] = (self._read[i] + len(data)) % feedmod.U32
+        self._read[i] = bytecount.add(self._read[i], len(data))
         self.network.host_write(i, t_link, data, ep.kind, frame)
         return len(data)
 
@@ -383,7 +384,7 @@ class Emulator:
                     ep.pending += rest
                     self._want_write(ep, True)
                     data = data[: k + len(rest)]
-            self._written[i] = (self._written[i] + len(data)) % feedmod.U32
+            self._written[i] = bytecount.add(self._written[i], len(data))
             self.network.stats[i].bytes_written += len(data)
 
     def _want_write(self, ep: _Endpoint, on: bool) -> None:
@@ -529,7 +530,7 @@ class Emulator:
                 continue
             i = s.node - 1
             last = self._last_target[i]
-            if last is not None and not feedmod.count_reached(s.tx_bytes, last):
+            if last is not None and not bytecount.reached(s.tx_bytes, last):
                 self._draining.add(i)
             self._last_target[i] = s.tx_bytes
             if i not in self._draining:
@@ -546,8 +547,9 @@ class Emulator:
         are drained.
         """
         deadline = time.monotonic() + self.config.sync_timeout_s
-        remaining = {i: (target - self._read[i]) % feedmod.U32 for i, target in targets.items()
-                     if not feedmod.count_reached(self._read[i], target)}
+        remaining = {i: bytecount.remaining(self._read[i], target)
+                     for i, target in targets.items()
+                     if not bytecount.reached(self._read[i], target)}
         poller = self._poller
         muted: list[int] = []  # ports whose frame is complete: not polled until we are done
         try:

@@ -66,7 +66,6 @@ KIND_FEED = 1
 KIND_ACK = 2
 FLAG_LOCKSTEP = 0x0001
 TX_BYTES_UNKNOWN = 0xFFFFFFFF
-U32 = 0x1_0000_0000
 
 _HEADER = struct.Struct("<4sBBHIQHH")
 _FEED_NODE = struct.Struct("<HdddI")
@@ -108,12 +107,6 @@ class FeedAck:
     time_usec: int
     seq: int
     rx_bytes: tuple[tuple[int, int], ...]  # (node, cumulative bytes written to its port)
-
-    def rx_bytes_of(self, node: int) -> int | None:
-        for n, count in self.rx_bytes:
-            if n == node:
-                return count
-        return None
 
 
 def encode_feed(feed: Feed) -> bytes:
@@ -189,8 +182,3 @@ def decode_ack(data: bytes) -> FeedAck:
     if not isinstance(msg, FeedAck):
         raise FeedError("expected an ACK datagram, got a FEED")
     return msg
-
-
-def count_reached(count: int, target: int) -> bool:
-    """Whether a cumulative uint32 byte counter has reached `target` (wrap-around safe)."""
-    return (count - target) % U32 < U32 // 2

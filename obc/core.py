@@ -9,7 +9,8 @@ through three entry points, one per input channel:
 * :meth:`ObcCore.on_radio` bytes read from the XBee serial port,
 * :meth:`ObcCore.on_gcs`   a UDP datagram from a ground station,
 
-each returning the ``(channel, bytes)`` outputs to send, in order. Events worth journaling
+each returning the ``(channel, bytes)`` outputs to send, in order; :meth:`ObcCore.on_input`
+routes an input by its journal channel to one of them. Events worth journaling
 (parameter changes, mode changes, counted drops) are collected in :attr:`ObcCore.events`.
 
 Each HIL_SENSOR frame: the estimator takes the IMU sample; the pursuit law runs when due
@@ -133,7 +134,7 @@ class ObcCore:
         self.time_us = 0
         self.frames = 0
         self.command: Command | None = None
-        self.mode = "init"
+        self.mode = modes.INIT
         self._sighting: Sighting | None = None
         slot = (sysid - 1) / config.n_uavs  # this UAV's share of each radio period
         self._pursuit_due = _Every()
@@ -166,6 +167,16 @@ class ObcCore:
         north, east, down = geo.geodetic_to_ned(self._home, lat_e7 * 1e-7, lon_e7 * 1e-7,
                                                 alt_mm * 1e-3)
         return east, north, -down
+
+    def on_input(self, channel: Channel, data: bytes) -> list[Output]:
+        """One input by its journal channel: what the process and ``swarm replay`` both feed."""
+        if channel == Channel.SIM:
+            return self.on_sim(data)
+        if channel == Channel.RADIO:
+            return self.on_radio(data)
+        if channel == Channel.GCS:
+            return self.on_gcs(data)
+        raise ValueError(f"journal channel {channel.name} carries no input")
 
     # -- sim channel ---------------------------------------------------------------------------
     def on_sim(self, datagram: bytes) -> list[Output]:

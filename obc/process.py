@@ -26,7 +26,7 @@ from typing import Any
 
 import serial
 
-from link import fastmav, hil
+from link import bytecount, fastmav, hil
 from obc.config import ObcConfig
 from obc.core import ObcCore
 from obc.journal import HEADER_FORMAT, Channel, JournalWriter, Kind
@@ -104,12 +104,7 @@ class ObcProcess:
     def _feed(self, channel: Channel, data: bytes) -> None:
         if self.journal is not None:
             self.journal.add(Kind.INPUT, channel, self.core.time_us, data)
-        if channel == Channel.SIM:
-            outputs = self.core.on_sim(data)
-        elif channel == Channel.RADIO:
-            outputs = self.core.on_radio(data)
-        else:
-            outputs = self.core.on_gcs(data)
+        outputs = self.core.on_input(channel, data)
         sim_out = []
         for out_channel, payload in outputs:
             if self.journal is not None:
@@ -272,11 +267,11 @@ class ObcProcess:
         behind (exactness is lost after such a fault, and only then).
         """
         if self._radio_rx_base is None:
-            self._radio_rx_base = (expected - self.radio_read) % (1 << 32)
+            self._radio_rx_base = bytecount.remaining(self.radio_read, expected)
             self._radio_exact = expected == 0 and self.stats["radio_reopens"] == 0
-        target = (expected - self._radio_rx_base) % (1 << 32)
+        target = bytecount.remaining(self._radio_rx_base, expected)
         deadline = time.monotonic() + RADIO_SYNC_TIMEOUT_S
-        while (self.radio_read - target) % (1 << 32) >= (1 << 31):
+        while not bytecount.reached(self.radio_read, target):
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 self.stats["radio_sync_timeouts"] += 1
@@ -287,7 +282,7 @@ class ObcProcess:
                 return
             readable, _, _ = select.select([self.radio_fd], [], [], remaining)
             # no more than the count: later bytes belong to a later frame (determinism)
-            if readable and self._read_radio((target - self.radio_read) % (1 << 32)) == 0:
+            if readable and self._read_radio(bytecount.remaining(self.radio_read, target)) == 0:
                 return  # end of file: the radio network went away
         # A tty in raw mode (VMIN = VTIME = 0) reads 0 bytes when it is empty, like an end of
         # file: drain only what select calls readable (a hang-up is readable, then reads 0).
@@ -316,7 +311,7 @@ class ObcProcess:
         """The RADIO_RX count at the head of a sim datagram (see :mod:`link.hil`)."""
         named = fastmav.unpack_named_int(datagram[:hil.first_packet_length(datagram)])
         if named is not None and named[0] == hil.RADIO_RX_NAME:
-            return named[1] & 0xFFFFFFFF
+            return bytecount.from_int32(named[1])
         return None
 
     def _read_gcs(self) -> None:

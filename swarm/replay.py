@@ -378,18 +378,13 @@ class _Replayer:
     def _feed(self, rec: Record) -> list[Produced]:
         core = self.core
         res = self.result
-        if rec.channel == Channel.SIM:
-            frames = core.frames
-            outputs = core.on_sim(rec.payload)
-            if core.frames != frames:
-                res.frames = core.frames
-                if res.first_frame_s is None:
-                    res.first_frame_s = core.time_s
-                res.last_frame_s = core.time_s
-        elif rec.channel == Channel.RADIO:
-            outputs = core.on_radio(rec.payload)
-        else:
-            outputs = core.on_gcs(rec.payload)
+        frames = core.frames
+        outputs = core.on_input(rec.channel, rec.payload)
+        if core.frames != frames:
+            res.frames = core.frames
+            if res.first_frame_s is None:
+                res.first_frame_s = core.time_s
+            res.last_frame_s = core.time_s
         return [(Kind.OUTPUT, ch, core.time_us, bytes(p)) for ch, p in outputs] + self._take()
 
     def _take(self) -> list[Produced]:

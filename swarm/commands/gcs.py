@@ -32,6 +32,7 @@ from swarm.errors import UsageError, UserError
 DEFAULT_TIMEOUT_S = 15.0
 DISCOVERY_ALL_S = 2.5  # 'all' without a run directory: listen this long for heartbeats
 DEFAULT_WEB_PORT = 8080
+DEFAULT_REFRESH_S = 0.5
 DEFAULT_WEB_BIND = "127.0.0.1"
 
 
@@ -112,8 +113,9 @@ def _web_options(p: argparse.ArgumentParser, suppress: Any) -> None:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     _connection(p, None)
-    p.add_argument("--refresh", type=float, default=0.5,
-                   help="interactive: screen period in s (default 0.5, at most 1)")
+    p.add_argument("--refresh", type=float, default=DEFAULT_REFRESH_S,
+                   help=f"interactive: screen period in s (default {DEFAULT_REFRESH_S:g}, "
+                        "at most 1)")
     _web_options(p, None)
     sub = p.add_subparsers(dest="action", metavar="[ACTION]", action=_ActionOrRunDir,
                            parser_class=_Intermixed)
@@ -126,7 +128,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     ui = add("ui", "interactive ground station (the default: `swarm gcs RUN_DIR`)", "RUN_DIR")
     ui.add_argument("--refresh", type=float, default=argparse.SUPPRESS,
-                    help="screen period in s (default 0.5, at most 1)")
+                    help=f"screen period in s (default {DEFAULT_REFRESH_S:g}, at most 1)")
     _web_options(ui, argparse.SUPPRESS)
     s = add("set", "set a parameter; exit 0 once every UAV concerned confirmed it",
             "[RUN_DIR] NAME VALUE")
@@ -170,11 +172,13 @@ def _read_run_dir(run_dir: Path) -> tuple[dict[str, Any], Any]:
 
 
 def build_station(args: argparse.Namespace, run_dir: Path | None) -> Any:
-    from groundstation.links import RadioLink, UdpLink, parse_address
+    from groundstation.links import RadioLink, UdpLink
     from groundstation.signing import GcsCodec, key_from
     from groundstation.station import GroundStation
     from groundstation.swarmstate import Geometry, SwarmState
     from link import geo
+    from link.address import parse_host_port
+    from link.hil import DEFAULT_HOST
     from obc.signing import SigningKeyError
 
     ends: dict[str, Any] | None = None
@@ -222,11 +226,11 @@ def build_station(args: argparse.Namespace, run_dir: Path | None) -> Any:
             radio_port = ends.get("ground_station_radio")
             if not radio_port:
                 raise UsageError(f"{run_dir}: endpoints.json names no ground-station radio")
-        udp_addrs = [parse_address(a) for a in (args.udp or [])]
+        udp_addrs = [parse_host_port(a, DEFAULT_HOST) for a in (args.udp or [])]
         known: dict[int, tuple[str, int]] = {}
         if ends is not None and args.via != "radio" and not args.radio:
             for u in ends["uavs"]:
-                known[int(u["sysid"])] = parse_address(u["gcs_udp"])
+                known[int(u["sysid"])] = parse_host_port(u["gcs_udp"], DEFAULT_HOST)
             udp_addrs += list(known.values())
         if udp_addrs:
             links.append(UdpLink(codec, udp_addrs, known))

@@ -1,0 +1,43 @@
+"""A UDP address as people write it: ``HOST:PORT`` (scenario files, the command line).
+
+Every reader of such text uses :func:`parse_host_port`, so they accept and refuse the same
+things. IPv6 literals keep their colons: the port is what follows the last one.
+"""
+
+from __future__ import annotations
+
+ALLOWED = "'host:port' with a port in 1..65535"
+
+
+class AddressError(ValueError):
+    """Text that is not ``HOST:PORT``; the message names it and what is allowed."""
+
+
+def parse_host_port(text: object, default_host: str | None = None) -> tuple[str, int]:
+    """``(host, port)`` of ``"host:port"``.
+
+    Parameters
+    ----------
+    text
+        The address as written; anything else than a string is refused.
+    default_host
+        The host of ``":port"``; None: the host must be written.
+
+    Returns
+    -------
+    tuple of (str, int)
+        The host and the UDP port (1..65535).
+
+    Raises
+    ------
+    AddressError
+        With a one-line message naming the text and :data:`ALLOWED`.
+    """
+    if not isinstance(text, str):
+        raise AddressError(f"{text!r}: expected {ALLOWED}")
+    host, sep, port = text.rpartition(":")
+    if not host and default_host is not None:
+        host = default_host
+    if not sep or not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise AddressError(f"{text!r}: expected {ALLOWED}")
+    return host, int(port)
