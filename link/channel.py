@@ -46,6 +46,7 @@ import heapq
 import random
 from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -186,56 +187,46 @@ ReceiveFn = Callable[[RfRequest, list[int], list[float]], None]
 CompleteFn = Callable[[RfRequest, int, int, bool], None]
 
 
+@dataclass(frozen=True)
+class ChannelParams:
+    """What the medium model needs to know: the firmware's constants and the scenario's radio
+    settings (:mod:`link.config` documents each; :class:`~link.network.Network` fills them)."""
+
+    air_overhead_bytes: int  # PHY + MAC/NWK/APP headers + FCS around each payload on the air
+    range_m: float  # nobody hears a frame from farther away
+    sensitivity_dbm: float  # weakest received power a radio decodes
+    path_loss_exponent: float  # n of the log-distance path loss
+    reference_loss_db: float  # PL0, the path loss at reference_distance_m
+    reference_distance_m: float  # d0
+    loss_probability: float  # independent loss of each (frame, receiver), 0..1
+    mac_retries: int  # unicast retries after a missing MAC acknowledgement (RR / MR)
+    queue_limit_bytes: int  # a radio's serial receive buffer: requests waiting for the air
+    held_limit_bytes: int  # with CTS flow control, bytes that may wait for room; 0: drop
+    tx_power_dbm: float  # every radio's power at start (AT PL changes one with set_node)
+    cca_threshold_dbm: float  # every radio's CCA threshold at start (AT CA)
+    csma_min_be: int  # every radio's initial backoff exponent at start (AT RN)
+    processing_s: float = 0.0  # the firmware's own work before each packet it sends
+
+
 class Channel:
     """The radios' shared medium. Node indices are 0..n-1."""
 
-    def __init__(
-        self,
-        n: int,
-        sched: Scheduler,
-        rng: random.Random,
-        stats: list[RadioStats],
-        on_receive: ReceiveFn,
-        on_complete: CompleteFn,
-        *,
-        air_overhead_bytes: int,
-        range_m: float,
-        sensitivity_dbm: float,
-        path_loss_exponent: float,
-        reference_loss_db: float,
-        reference_distance_m: float,
-        loss_probability: float,
-        mac_retries: int,
-        queue_limit_bytes: int,
-        held_limit_bytes: int,
-        tx_power_dbm: float,
-        cca_threshold_dbm: float,
-        csma_min_be: int,
-        processing_s: float = 0.0,
-    ) -> None:
+    def __init__(self, n: int, params: ChannelParams, sched: Scheduler, rng: random.Random,
+                 stats: list[RadioStats], on_receive: ReceiveFn, on_complete: CompleteFn
+                 ) -> None:
         self.n = n
-        self.processing_s = processing_s
+        self.params = params
         self.sched = sched
         self.rng = rng
         self.stats = stats
         self.on_receive = on_receive
         self.on_complete = on_complete
-        self.air_overhead_bytes = air_overhead_bytes
-        self.range_m = range_m
-        self.sensitivity_dbm = sensitivity_dbm
-        self.path_loss_exponent = path_loss_exponent
-        self.reference_loss_db = reference_loss_db
-        self.reference_distance_m = reference_distance_m
-        self.loss_probability = loss_probability
-        self.mac_retries = mac_retries
-        self.queue_limit_bytes = queue_limit_bytes
-        self.held_limit_bytes = held_limit_bytes
         self._pos = np.zeros((n, 3))
-        self._tx_power = np.full(n, float(tx_power_dbm))
-        self._cca_thr = np.full(n, float(cca_threshold_dbm))
+        self._tx_power = np.full(n, float(params.tx_power_dbm))
+        self._cca_thr = np.full(n, float(params.cca_threshold_dbm))
         self._ch = np.zeros(n, dtype=np.int64)
         self._pan = np.zeros(n, dtype=np.int64)
-        self._min_be = [csma_min_be] * n
+        self._min_be = [params.csma_min_be] * n
         self._queue: list[deque[RfRequest]] = [deque() for _ in range(n)]
         self._queued_bytes = [0] * n
         self._held: list[deque[RfRequest]] = [deque() for _ in range(n)]
@@ -270,7 +261,7 @@ class Channel:
         self._min_be[i] = min_be
 
     def air_time_s(self, payload_len: int) -> float:
-        return (payload_len + self.air_overhead_bytes) * 8 / RF_BITRATE_BPS
+        return (payload_len + self.params.air_overhead_bytes) * 8 / RF_BITRATE_BPS
 
     def _refresh(self) -> None:
         if not self._settings_dirty and not (
@@ -288,14 +279,14 @@ class Channel:
         if row is None:
             p = self._geo_pos
             d = np.sqrt(((p[s][None, :] - p) ** 2).sum(axis=-1))
-            d0 = self.reference_distance_m
-            loss = self.reference_loss_db + 10.0 * self.path_loss_exponent * np.log10(
+            d0 = self.params.reference_distance_m
+            loss = self.params.reference_loss_db + 10.0 * self.params.path_loss_exponent * np.log10(
                 np.maximum(d, d0) / d0)
             rssi = self._tx_power[s] - loss
             same_ch = self._ch == self._ch[s]
             same_ch[s] = False
-            in_range = (d <= self.range_m) & same_ch
-            reach = in_range & (rssi >= self.sensitivity_dbm)
+            in_range = (d <= self.params.range_m) & same_ch
+            reach = in_range & (rssi >= self.params.sensitivity_dbm)
             cca = in_range & (rssi >= self._cca_thr)
             member = same_ch & (self._pan == self._pan[s])
             row = self._rows[s] = _Row(rssi, reach, cca, member, same_ch)
@@ -305,8 +296,8 @@ class Channel:
     def submit(self, req: RfRequest) -> None:
         """A request the radio's firmware accepted at the scheduler's current time."""
         s = req.src
-        if self._held[s] or self._queued_bytes[s] + req.frame_bytes > self.queue_limit_bytes:
-            if self._held_bytes[s] + req.frame_bytes > self.held_limit_bytes:
+        if self._held[s] or self._queued_bytes[s] + req.frame_bytes > self.params.queue_limit_bytes:
+            if self._held_bytes[s] + req.frame_bytes > self.params.held_limit_bytes:
                 self.on_complete(req, DROPPED, 0, False)
                 return
             self._held[s].append(req)  # CTS de-asserted: the frame waits in the host
@@ -326,14 +317,14 @@ class Channel:
         req = q.popleft()
         self._queued_bytes[s] -= req.frame_bytes
         held = self._held[s]
-        while held and self._queued_bytes[s] + held[0].frame_bytes <= self.queue_limit_bytes:
+        while held and self._queued_bytes[s] + held[0].frame_bytes <= self.params.queue_limit_bytes:
             h = held.popleft()
             self._held_bytes[s] -= h.frame_bytes
             q.append(h)
             self._queued_bytes[s] += h.frame_bytes
         self._current[s] = req
-        if self.processing_s:
-            self.sched.at(self.sched.now + self.processing_s, self._begin, req)
+        if self.params.processing_s:
+            self.sched.at(self.sched.now + self.params.processing_s, self._begin, req)
         else:
             self._begin(req)
 
@@ -422,7 +413,7 @@ class Channel:
             for o in tx.overlaps:
                 if o.src == r or self._row(o.src).reach[r]:
                     return 1
-        p = self.loss_probability
+        p = self.params.loss_probability
         if p and self.rng.random() < p:
             return 2
         return 0
@@ -550,7 +541,7 @@ class Channel:
         req, attempt = arg
         if req.done or req.acked or attempt != req.attempts:
             return
-        if req.tries <= self.mac_retries:
+        if req.tries <= self.params.mac_retries:
             self._start_attempt(req)
         elif req.round + 1 < req.rounds:
             req.round += 1

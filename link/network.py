@@ -27,7 +27,17 @@ from collections import deque
 import numpy as np
 
 from link import frames as F
-from link.channel import CCA_FAILURE, DROPPED, NO_ACK, NOBODY, OK, Channel, RfRequest, Scheduler
+from link.channel import (
+    CCA_FAILURE,
+    DROPPED,
+    NO_ACK,
+    NOBODY,
+    OK,
+    Channel,
+    ChannelParams,
+    RfRequest,
+    Scheduler,
+)
 from link.config import HELD_BYTES_MAX, LinkConfig
 from link.firmware import (
     DM_CCA_FAILURE,
@@ -84,9 +94,7 @@ class Network:
         ]
         self._by64 = {fw.address64: i for i, fw in enumerate(self.fw)}
         self._by16: dict[int, int] = {}
-        self.channel = Channel(
-            n, self.sched, random.Random(f"{config.seed}:channel"), self.stats,
-            self._on_receive, self._on_complete,
+        params = ChannelParams(
             air_overhead_bytes=self.personality.air_overhead_bytes, range_m=config.range_m,
             sensitivity_dbm=config.sensitivity_dbm,
             path_loss_exponent=config.path_loss_exponent,
@@ -99,6 +107,8 @@ class Network:
             cca_threshold_dbm=config.cca_threshold_dbm, csma_min_be=config.csma_min_be,
             processing_s=self.personality.processing_s,
         )
+        self.channel = Channel(n, params, self.sched, random.Random(f"{config.seed}:channel"),
+                               self.stats, self._on_receive, self._on_complete)
         self._rng = random.Random(f"{config.seed}:latency")
         self._host_key = random.Random(f"{config.seed}:host").getrandbits(64)
         self._positions = np.array([config.position_of(i + 1) for i in range(n)], dtype=float)
