@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass
 
 from obc.autopilot_design import Gains
-from obc.estimator import Estimate
+from obc.estimator import Estimate, wrap_pi
 from obc.params import ParamSpec, ParamTable
 from obc.pid import PID
 
@@ -128,10 +128,6 @@ class Controls:
     elevator: float
     rudder: float
     throttle: float
-
-
-def wrap_pi(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def bank_for_turn_rate(omega_rps: float, v_mps: float, theta_rad: float) -> float:

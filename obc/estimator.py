@@ -7,7 +7,7 @@
   the magnetometer corrects the heading only (its error is applied about the down axis, so it
   cannot tilt the roll/pitch estimate).
 * altitude above home: barometric pressure altitude minus the home altitude, low-passed.
-* airspeed: sqrt(2 dp / rho) with rho = p / (R T) from the static pressure and temperature,
+* airspeed: sqrt(2 dp / density) with density = p / (R T) from the static pressure and temperature,
   low-passed.
 * course: set from each GPS fix (atan2(ve, vn)) and propagated in between with the paper's
   ``chi_dot = (q sin(phi) + r cos(phi)) / cos(theta)``; ``chi_dot`` is exposed for HKd.
@@ -90,8 +90,10 @@ class Estimate:
     gps_ok: bool
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+def wrap_pi(angle_rad: float) -> float:
+    """A scalar angle mapped to [-pi, pi] rad (one modulo: the per-frame code's wrap; arrays
+    and the pursuit law use :func:`obc.pursuit.wrap_pi`)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class Estimator:
@@ -123,7 +125,7 @@ class Estimator:
         if math.hypot(fix.vn_mps, fix.ve_mps) >= self.config.min_course_speed_mps:
             # the course at the last processed frame: the next update propagates it from there
             age = 0.0 if self._t is None else self._t - fix.t_s
-            self._chi = _wrap(math.atan2(fix.ve_mps, fix.vn_mps) + self._chi_dot * age)
+            self._chi = wrap_pi(math.atan2(fix.ve_mps, fix.vn_mps) + self._chi_dot * age)
 
     # -- IMU + air data -------------------------------------------------------------------
     def _init_attitude(self, s: SensorFrame, va: float) -> None:
@@ -154,8 +156,9 @@ class Estimator:
         """Process one sensor frame at time ``s.t_s``; returns the new estimate."""
         cfg = self.config
         h_meas = s.pressure_alt_m - cfg.home.alt_m
-        rho = s.abs_pressure_hpa * 100.0 / (GAS_CONSTANT_AIR * (s.temperature_degc + 273.15))
-        va_meas = math.sqrt(2.0 * max(s.diff_pressure_hpa, 0.0) * 100.0 / rho)
+        density_kgpm3 = s.abs_pressure_hpa * 100.0 / (GAS_CONSTANT_AIR
+                                                      * (s.temperature_degc + 273.15))
+        va_meas = math.sqrt(2.0 * max(s.diff_pressure_hpa, 0.0) * 100.0 / density_kgpm3)
         if self._t is None:
             self._init_attitude(s, va_meas)
             self._h = h_meas
@@ -210,7 +213,7 @@ class Estimator:
                 ez = dmx * r32 - dmy * r31
             phi = math.atan2(r32, r33)
             theta = -math.asin(max(-1.0, min(1.0, r31)))
-            e_psi = _wrap(self._mag_heading(s, phi, theta) - math.atan2(r21, r11))
+            e_psi = wrap_pi(self._mag_heading(s, phi, theta) - math.atan2(r21, r11))
             e_psi *= cfg.heading_weight
             ex += e_psi * r31
             ey += e_psi * r32
@@ -233,7 +236,7 @@ class Estimator:
             q0, q1, q2, q3 = q0 * n, q1 * n, q2 * n, q3 * n
             self._q0, self._q1, self._q2, self._q3 = q0, q1, q2, q3
             # course between fixes: the paper's heading-rate propagation
-            self._chi = _wrap(self._chi + self._chi_dot * dt)
+            self._chi = wrap_pi(self._chi + self._chi_dot * dt)
 
         phi = math.atan2(2.0 * (q2 * q3 + q0 * q1), q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3)
         theta = -math.asin(max(-1.0, min(1.0, 2.0 * (q1 * q3 - q0 * q2))))
