@@ -47,6 +47,11 @@ class GeoOrigin:
         )
 
 
+# The home point when a scenario names none: PX4 SITL's default home (PX4_HOME_LAT/LON/ALT),
+# so that a ground station shows our swarm where it shows any SITL vehicle.
+DEFAULT_HOME = GeoOrigin(47.397742, 8.545594, 488.0)
+
+
 def ned_to_geodetic(origin: GeoOrigin, north_m, east_m, down_m):
     """(lat_deg, lon_deg, alt_m MSL) of a local NED position."""
     lat = origin.lat_deg + (north_m / origin._m_per_rad_lat) * (180.0 / math.pi)

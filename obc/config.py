@@ -12,21 +12,23 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from link.geo import DEFAULT_HOME
+
 
 @dataclass(frozen=True)
 class ObcConfig:
     sysid: int  # MAVLink system id = UAV number (1-based)
     n_uavs: int
     model: str = "unicycle"  # or "sixdof"
-    home_lat_deg: float = 47.397742  # local frame origin (the target's frame)
-    home_lon_deg: float = 8.545594
-    home_alt_m: float = 488.0
+    home_lat_deg: float = DEFAULT_HOME.lat_deg  # local frame origin (the target's frame)
+    home_lon_deg: float = DEFAULT_HOME.lon_deg
+    home_alt_m: float = DEFAULT_HOME.alt_m
     cruise_speed_mps: float = 15.0
     cruise_alt_m: float = 100.0  # above home
     lockstep: bool = False
     radio_firmware: str = "802.15.4"
     radio_api_mode: int = 1
-    airframe: str | None = None
+    airframe: str | None = None  # read by nothing; recorded journal headers carry it
     param_defaults: dict[str, float] = field(default_factory=dict)
     signing: bool = False  # a key is required for parameter writes and commands
     signing_epoch_us: int = 0  # signing timestamps = epoch + sim time (deterministic)

@@ -140,6 +140,10 @@ def max_rho_eq(separations_rad: Sequence[float]) -> float:
     return min(abs(f - math.pi) for f in separations_rad) / (math.pi * abs(2 * d - n))
 
 
+# The largest rho_i of the paper's Table I: with it agents keep weighing the target.
+DEFAULT_RHO_MAX = 0.8
+
+
 def design(
     separations_rad: Sequence[float],
     *,
@@ -147,13 +151,12 @@ def design(
     radius_m: float | None = None,
     k: float | None = None,
     rho_eq_value: float | None = None,
-    rho_max: float = 0.8,
+    rho_max: float = DEFAULT_RHO_MAX,
 ) -> Design:
     """Gains (rho_i, k) that give the requested separations.
 
     Give any two of `radius_m`, `k` and `rho_eq_value`; with only `radius_m`, rho_eq is chosen
-    so that the largest rho_i equals `rho_max` (default 0.8, the largest gain of the paper's
-    Table I: agents keep weighing the target).
+    so that the largest rho_i equals `rho_max` (default :data:`DEFAULT_RHO_MAX`).
     """
     if speed_mps <= 0:
         raise FormationError(f"speed {speed_mps} m/s must be positive")

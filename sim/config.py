@@ -7,6 +7,8 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from link.geo import DEFAULT_HOME
+
 
 @dataclass(frozen=True)
 class SimConfig:
@@ -25,9 +27,9 @@ class SimConfig:
     truth_rate_hz: float = 5.0
     vision_range_m: float | None = None
     vision_ranging: bool = False
-    home_lat_deg: float = 47.397742
-    home_lon_deg: float = 8.545594
-    home_alt_m: float = 488.0
+    home_lat_deg: float = DEFAULT_HOME.lat_deg
+    home_lon_deg: float = DEFAULT_HOME.lon_deg
+    home_alt_m: float = DEFAULT_HOME.alt_m
     seed: int = 0
     lockstep: bool = True
     speed_factor: float = 1.0  # realtime pacing: sim seconds per wall second

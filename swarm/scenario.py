@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from link import hil
+from link import address, hil
 from link.config import LinkConfig
+from link.geo import DEFAULT_HOME
 from swarm.link_section import parse_link_section
 from swarm.ports import PortError, Ports, layout
 from swarm.schema import MISSING, ConfigError, Section, check_float_list, load_yaml
@@ -61,7 +62,8 @@ class SimSettings:
     gps_rate_hz: float = 5.0  # HIL_GPS
     vision_rate_hz: float = 1.0  # LANDING_TARGET (the target bearing)
     lockstep_timeout_s: float = 2.0  # wall time an OBC may take to answer a lockstep frame
-    home: tuple[float, float, float] = (47.397742, 8.545594, 488.0)  # lat, lon deg, alt m MSL
+    home: tuple[float, float, float] = (DEFAULT_HOME.lat_deg, DEFAULT_HOME.lon_deg,
+                                        DEFAULT_HOME.alt_m)  # lat, lon deg, alt m MSL
 
 
 @dataclass(frozen=True)
@@ -265,10 +267,10 @@ def _agents(sec: Section) -> Agents:
         schedule = Section(schedule_raw, sec.source, sec.where("range_schedule"))
         near = schedule.take_float("near", lo=0.0, lo_open=True, unit="m")
         schedule.finish()
-    altitude = sec.take_float("altitude", 100.0, lo=0.0, hi=10000.0, unit="m")
+    altitude = sec.take_float("altitude", Agents.altitude_m, lo=0.0, hi=10000.0, unit="m")
     from sim.airframe import available_airframes
 
-    airframe = sec.take_str("airframe", "zagi", choices=tuple(available_airframes()))
+    airframe = sec.take_str("airframe", Agents.airframe, choices=tuple(available_airframes()))
     sec.finish()
     return Agents(speed, k_value, tuple(rho), initial, sees, omega_max, near, altitude,
                   airframe)
@@ -322,20 +324,24 @@ def _sees(value: object, where: str, n: int, source: str) -> tuple[bool, ...]:
 
 
 def _sim(sec: Section) -> SimSettings:
-    step = sec.take_float("step", 0.002, lo=1e-4, hi=0.1, unit="s")
-    imu = sec.take_float("imu_rate_hz", 50.0, lo=1.0, hi=1000.0, unit="Hz")
+    d = SimSettings()
+    step = sec.take_float("step", d.step_s, lo=1e-4, hi=0.1, unit="s")
+    imu = sec.take_float("imu_rate_hz", d.imu_rate_hz, lo=1.0, hi=1000.0, unit="Hz")
     _check_divides(sec, "imu_rate_hz", imu, step, "sim.step")
     frame = 1.0 / imu
-    record = sec.take_float("record_rate_hz", 5.0, lo=0.0, hi=imu, lo_open=True, unit="Hz")
+    record = sec.take_float("record_rate_hz", d.record_rate_hz, lo=0.0, hi=imu, lo_open=True,
+                            unit="Hz")
     _check_divides(sec, "record_rate_hz", record, frame, "the IMU period 1/sim.imu_rate_hz")
-    gps = sec.take_float("gps_rate_hz", 5.0, lo=0.1, hi=imu, unit="Hz")
+    gps = sec.take_float("gps_rate_hz", d.gps_rate_hz, lo=0.1, hi=imu, unit="Hz")
     _check_divides(sec, "gps_rate_hz", gps, frame, "the IMU period 1/sim.imu_rate_hz")
-    vision = sec.take_float("vision_rate_hz", 1.0, lo=0.1, hi=imu, unit="Hz")
+    vision = sec.take_float("vision_rate_hz", d.vision_rate_hz, lo=0.1, hi=imu, unit="Hz")
     _check_divides(sec, "vision_rate_hz", vision, frame, "the IMU period 1/sim.imu_rate_hz")
-    vision_range = sec.take_float("vision_range", None, lo=0.0, lo_open=True, unit="m")
-    ranging = sec.take_bool("vision_ranging", False)
-    timeout = sec.take_float("lockstep_timeout", 2.0, lo=0.01, hi=60.0, unit="s")
-    home = sec.take_float_list("home", [47.397742, 8.545594, 488.0], length=3)
+    vision_range = sec.take_float("vision_range", d.vision_range_m, lo=0.0, lo_open=True,
+                                  unit="m")
+    ranging = sec.take_bool("vision_ranging", d.vision_ranging)
+    timeout = sec.take_float("lockstep_timeout", d.lockstep_timeout_s, lo=0.01, hi=60.0,
+                             unit="s")
+    home = sec.take_float_list("home", list(d.home), length=3)
     if not -89.0 <= home[0] <= 89.0:
         raise sec.error("home", home, "[lat_deg in [-89, 89], lon_deg, alt_m]")
     if not -180.0 <= home[1] <= 180.0:
@@ -381,26 +387,25 @@ def _ports(sec: Section, n: int) -> Ports:
 
 
 def _host_port(value: object, source: str, where: str) -> tuple[str, int]:
-    allowed = "'host:port' with a port in 1..65535"
-    if not isinstance(value, str) or ":" not in value:
-        raise ConfigError(source, where, value, allowed)
-    host, _, port = value.rpartition(":")
-    if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
-        raise ConfigError(source, where, value, allowed)
-    return host, int(port)
+    try:
+        return address.parse_host_port(value)
+    except address.AddressError:
+        raise ConfigError(source, where, value, address.ALLOWED) from None
 
 
 def _supervision(sec: Section) -> Supervision:
-    restart = sec.take_bool("restart", True)
-    max_restarts = sec.take_int("max_restarts", 3, lo=0, hi=100)
-    hang = sec.take_float("hang_timeout", 5.0, lo=0.5, hi=600.0, unit="s")
+    d = Supervision()
+    restart = sec.take_bool("restart", d.restart)
+    max_restarts = sec.take_int("max_restarts", d.max_restarts, lo=0, hi=100)
+    hang = sec.take_float("hang_timeout", d.hang_timeout_s, lo=0.5, hi=600.0, unit="s")
     sec.finish()
     return Supervision(restart, max_restarts, hang)
 
 
 def _signing(sec: Section, source: str) -> Signing:
-    key_file = sec.take_str("key_file", None)
-    link_id = sec.take_int("link_id", 1, lo=0, hi=255)
+    d = Signing()
+    key_file = sec.take_str("key_file", d.key_file)
+    link_id = sec.take_int("link_id", d.link_id, lo=0, hi=255)
     sec.finish()
     if key_file is not None:
         path = Path(key_file)
@@ -458,9 +463,10 @@ def _autopilot(sec: Section) -> dict[str, float]:
 def _wind(sec: Section) -> Wind:
     from sim.wind import DRYDEN_LEVELS
 
-    steady = sec.take_float_list("steady", [0.0, 0.0, 0.0], length=3, lo=-50.0, hi=50.0,
+    d = Wind()
+    steady = sec.take_float_list("steady", list(d.steady_ned_mps), length=3, lo=-50.0, hi=50.0,
                                  unit="m/s (north, east, down)")
-    turbulence = sec.take_str("turbulence", None, choices=tuple(DRYDEN_LEVELS))
+    turbulence = sec.take_str("turbulence", d.turbulence, choices=tuple(DRYDEN_LEVELS))
     sec.finish()
     return Wind((steady[0], steady[1], steady[2]), turbulence)
 

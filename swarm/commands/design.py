@@ -34,8 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speed", type=float, default=15.0, help="m/s (default 15)")
     p.add_argument("--k", type=float, help="1/s, fix the controller gain instead of rho_eq")
     p.add_argument("--rho-eq", type=float, help="fix rho_eq = 1 / sum(1/rho_i)")
-    p.add_argument("--rho-max", type=float, default=0.8,
-                   help="largest rho_i when rho_eq is free (default 0.8)")
+    p.add_argument("--rho-max", type=float, default=formation.DEFAULT_RHO_MAX,
+                   help=f"largest rho_i when rho_eq is free (default "
+                        f"{formation.DEFAULT_RHO_MAX:g})")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
