@@ -30,7 +30,6 @@ OBC -> sim (one datagram per frame, in answer to each HIL_SENSOR):
 
 from __future__ import annotations
 
-import struct
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -79,7 +78,6 @@ DEFAULT_OBC_GCS_BASE = 14540  # UAV i serves ground stations on base + i (as PX4
 DEFAULT_LINK_FEED_PORT = 14590  # the radio network's position/clock feed
 
 MAVLINK2_MAGIC = 0xFD
-_V2_HEADER = struct.Struct("<BBBBBBBHB")  # magic, len, incompat, compat, seq, sys, comp, id16, id8
 
 
 def new_mavlink(sysid: int, compid: int) -> Any:

@@ -66,10 +66,3 @@ class DeadReckoner:
     def state(self) -> NavState:
         return NavState(self._t, self._east, self._north, self._alt, self._course, self._speed,
                         self._rate, self._have_fix)
-
-
-def course_rate(p_radps: float, q_radps: float, r_radps: float, roll_rad: float,
-                pitch_rad: float) -> float:
-    """The paper's chi' = (q sin(phi) + r cos(phi)) / cos(theta), as CCW-positive (paper)."""
-    del p_radps  # the roll rate does not turn the course
-    return -(q_radps * math.sin(roll_rad) + r_radps * math.cos(roll_rad)) / math.cos(pitch_rad)

@@ -15,7 +15,6 @@ import numba
 import numpy as np
 
 EAST, NORTH, HEADING = 0, 1, 2
-STATE_SIZE = 3
 
 
 @numba.njit(cache=True)

@@ -7,7 +7,6 @@ RK4 unicycle kernel. Bearings come from true positions (ideal sensors).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Iterator
 
 import numpy as np
@@ -102,9 +101,3 @@ def simulate(scn: Scenario, duration_s: float | None = None,
     alt = np.full(cube.shape[:2], scn.agents.altitude_m)
     return Trajectory(np.asarray(times), cube[:, :, 0], cube[:, :, 1], alt, course,
                       np.broadcast_to(speed, cube.shape[:2]).copy())
-
-
-def heading_rate_bound(scn: Scenario) -> float:
-    """The largest turn rate the law can ask for (rad/s): k * 2 pi, or omega_max."""
-    top = scn.agents.k * 2.0 * math.pi
-    return top if scn.agents.omega_max_radps is None else min(top, scn.agents.omega_max_radps)

@@ -8,7 +8,6 @@ would have given it.
 from __future__ import annotations
 
 import dataclasses
-import math
 import random
 from dataclasses import dataclass
 from pathlib import Path
@@ -190,12 +189,3 @@ def radio_plan(scn: Scenario) -> RadioPlan:
 
 def link_config(scn: Scenario) -> LinkConfig:
     return dataclasses.replace(scn.link, feed_host=scn.ports.host, feed_port=scn.ports.link_feed)
-
-
-def frames_per_second(scn: Scenario) -> float:
-    return scn.sim.imu_rate_hz
-
-
-def analytic_radius(scn: Scenario) -> float:
-    """A scale for displays before anything settled: the target-only orbit V / (k pi / 2)."""
-    return scn.agents.speed_mps / (scn.agents.k * math.pi / 2)
