@@ -48,10 +48,12 @@ from link.node import MavlinkOverXBee, MavlinkPacket, TxStatus, XBeeStream
 from obc import ftp, guidance
 from obc.config import ObcConfig
 from obc.estimator import GpsFix
+from obc.flight import FlightControl
 from obc.guidance import Command, GuidanceParams, Sighting
 from obc.journal import Channel
 from obc.kinematic import KinematicFlight
 from obc.mavparams import ParamService
+from obc.navigation import NavState
 from obc.neighbours import Broadcast, NeighbourTable
 from obc.paramdefs import new_table
 from obc.pursuit import paper_to_compass, wrap_2pi
@@ -100,6 +102,8 @@ class _Every:
 
 
 class ObcCore:
+    flight: FlightControl  # the airframe's: kinematic (turn rate) or 6-DOF (autopilot)
+
     def __init__(self, config: ObcConfig, param_values: Mapping[str, float] | None = None,
                  signing_key: bytes | None = None) -> None:
         self.config = config
@@ -127,7 +131,7 @@ class ObcCore:
         if config.model == "sixdof":
             from obc.fixedwing import FixedWingFlight
 
-            self.flight: Any = FixedWingFlight(config, self.params, self._home)
+            self.flight = FixedWingFlight(config, self.params, self._home)
         else:
             self.flight = KinematicFlight(self._home)
         self.neighbours = NeighbourTable()
@@ -210,14 +214,14 @@ class ObcCore:
             self._drop("sim-garbage-bytes")
         return out
 
-    def _on_gps(self, msg: Any) -> None:
+    def _on_gps(self, msg: mavlink.MAVLink_hil_gps_message) -> None:
         if msg.fix_type < 3:
             return
         # time_usec is the fix's time of validity; the flight code propagates it to now.
         self.flight.on_gps(GpsFix(msg.time_usec * 1e-6, msg.lat * 1e-7, msg.lon * 1e-7,
                                   msg.alt * 1e-3, msg.vn * 0.01, msg.ve * 0.01, msg.vd * 0.01))
 
-    def _on_target(self, msg: Any) -> None:
+    def _on_target(self, msg: mavlink.MAVLink_landing_target_message) -> None:
         course = self.flight.nav().course_rad
         # angle_x is clockwise from the nose; the paper's bearing is counter-clockwise and from
         # the direction of motion, which differs from the nose by the crab (sideslip, wind).
@@ -233,7 +237,7 @@ class ObcCore:
             near_m=p["PUR_NEAR_M"] or None,
             target_timeout_s=p["PUR_TGT_TMO"])
 
-    def _frame(self, sensor: Any) -> list[Output]:
+    def _frame(self, sensor: fastmav.HilSensor) -> list[Output]:
         # The sim's clock is the one clock: if it jumps (a restarted sim), the core follows.
         self.time_us = int(sensor.time_usec)
         self.frames += 1
@@ -256,7 +260,7 @@ class ObcCore:
         return out
 
     # -- scheduled traffic -----------------------------------------------------------------------
-    def _own_position(self, nav: Any) -> Any:
+    def _own_position(self, nav: NavState) -> mavlink.MAVLink_global_position_int_message:
         lat, lon, alt = geo.ned_to_geodetic(self._home, nav.north_m, nav.east_m,
                                             -nav.alt_m)
         v_e = nav.ground_speed_mps * math.cos(nav.course_rad)
@@ -268,12 +272,12 @@ class ObcCore:
             int(round((alt - self.config.home_alt_m) * 1000)),
             int(round(v_n * 100)), int(round(v_e * 100)), 0, hdg)
 
-    def _heartbeat(self) -> Any:
+    def _heartbeat(self) -> mavlink.MAVLink_heartbeat_message:
         return mavlink.MAVLink_heartbeat_message(
             mavlink.MAV_TYPE_FIXED_WING, mavlink.MAV_AUTOPILOT_GENERIC, BASE_MODE,
             modes.CUSTOM_MODE[self.mode], mavlink.MAV_STATE_ACTIVE, 3)
 
-    def _telemetry(self, nav: Any) -> list[Any]:
+    def _telemetry(self, nav: NavState) -> list[mavlink.MAVLink_message]:
         roll, pitch = self.flight.attitude()
         yaw = paper_to_compass(nav.course_rad)
         yaw = yaw - 2 * math.pi if yaw > math.pi else yaw
@@ -292,9 +296,9 @@ class ObcCore:
                 cmd.rho_used if cmd else self.params["PUR_RHO"]),
         ]
 
-    def _scheduled(self, nav: Any) -> list[Output]:
+    def _scheduled(self, nav: NavState) -> list[Output]:
         out: list[Output] = []
-        udp_msgs: list[Any] = []
+        udp_msgs: list[mavlink.MAVLink_message] = []
         hb_due = self._hb_due.due(self.time_us, 1e6 / HEARTBEAT_PERIOD_US)
         if hb_due:
             udp_msgs.append(self._heartbeat())
@@ -307,7 +311,7 @@ class ObcCore:
         # broadcast period, so that the UAVs' transmissions do not overlap on air.
         self._radio_heartbeat_owed |= hb_due
         if self._bcast_due.due(self.time_us, self.params["RAD_BCAST_HZ"]):
-            radio_msgs: list[Any] = []
+            radio_msgs: list[mavlink.MAVLink_message] = []
             if self._radio_heartbeat_owed:
                 radio_msgs.append(self._heartbeat())
                 self._radio_heartbeat_owed = False
@@ -337,7 +341,8 @@ class ObcCore:
             self.dropped[f"radio-frame-{why}"] = count
         return out
 
-    def _on_radio_message(self, msg: Any, source64: int | None, rssi_dbm: float | None
+    def _on_radio_message(self, msg: mavlink.MAVLink_message, source64: int | None,
+                          rssi_dbm: float | None
                           ) -> list[Output]:
         kind = msg.get_type()
         src = msg.get_srcSystem()
@@ -366,7 +371,7 @@ class ObcCore:
         except mavlink.MAVError:
             self._drop("gcs-bad-packet")
             return []
-        replies: list[Any] = []
+        replies: list[mavlink.MAVLink_message] = []
         for msg in msgs:
             if msg.get_type() == "BAD_DATA":
                 self._drop("gcs-bad-packet")
@@ -376,7 +381,8 @@ class ObcCore:
             return []
         return [(Channel.GCS, b"".join(fastmav.pack(m, self._gcs_codec) for m in replies))]
 
-    def _handle_gcs_message(self, msg: Any, via: str) -> list[Any]:
+    def _handle_gcs_message(self, msg: mavlink.MAVLink_message, via: str
+                            ) -> list[mavlink.MAVLink_message]:
         kind = msg.get_type()
         if kind not in GCS_REQUESTS or not self._addressed_to_us(msg):
             return []
@@ -402,12 +408,12 @@ class ObcCore:
             self._event("param-refused", reason=reply.refused, via=via)
         return reply.messages
 
-    def _addressed_to_us(self, msg: Any) -> bool:
+    def _addressed_to_us(self, msg: mavlink.MAVLink_message) -> bool:
         system = getattr(msg, "target_system", 0)
         component = getattr(msg, "target_component", 0)
         return system in (0, self.config.sysid) and component in (0, hil.OBC_COMPID)
 
-    def _signature_refusal(self, msg: Any, kind: str) -> str | None:
+    def _signature_refusal(self, msg: mavlink.MAVLink_message, kind: str) -> str | None:
         """Why a packet must not be acted on under signing, or None.
 
         Signed packets are checked whatever they carry (a bad or replayed signature is never
@@ -421,7 +427,8 @@ class ObcCore:
             return self._signature_check.check(packet)
         return UNSIGNED if kind in AUTHENTICATED else None
 
-    def _refuse_unauthenticated(self, msg: Any, kind: str, reason: str, via: str) -> list[Any]:
+    def _refuse_unauthenticated(self, msg: mavlink.MAVLink_message, kind: str, reason: str,
+                                via: str) -> list[mavlink.MAVLink_message]:
         self._sign_refused += 1
         self._drop(f"sign-{reason}")
         self._event("sign-refused", reason=reason, message=kind, via=via,

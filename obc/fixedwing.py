@@ -9,11 +9,12 @@ chi' = (q sin(phi) + r cos(phi)) / cos(theta), as the paper does.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 from link import geo, hil
+from link.fastmav import HilSensor
 from obc.autopilot import Autopilot
 from obc.autopilot import Command as AutopilotCommand
+from obc.config import ObcConfig
 from obc.estimator import Estimate, Estimator, EstimatorConfig, GpsFix, SensorFrame
 from obc.guidance import Command
 from obc.navigation import NavState
@@ -22,14 +23,14 @@ from obc.pursuit import compass_to_paper, wrap_pi
 
 
 class FixedWingFlight:
-    def __init__(self, config: Any, params: ParamTable, home: geo.GeoOrigin) -> None:
+    def __init__(self, config: ObcConfig, params: ParamTable, home: geo.GeoOrigin) -> None:
         self._cruise_speed = config.cruise_speed_mps
         self._cruise_alt = config.cruise_alt_m
         self._estimator = Estimator(EstimatorConfig(home=home))
         self._autopilot = Autopilot(params)
         self._est: Estimate | None = None
 
-    def on_imu(self, time_s: float, s: Any) -> None:
+    def on_imu(self, time_s: float, s: HilSensor) -> None:
         self._est = self._estimator.update(SensorFrame(
             time_s, s.xacc, s.yacc, s.zacc, s.xgyro, s.ygyro, s.zgyro, s.xmag, s.ymag, s.zmag,
             s.abs_pressure, s.diff_pressure, s.pressure_alt, s.temperature))

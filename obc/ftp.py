@@ -19,7 +19,6 @@ number) gets the same NAK again, as the spec asks of a re-sent request.
 from __future__ import annotations
 
 import struct
-from typing import Any
 
 from link.hil import mavlink
 
@@ -28,7 +27,8 @@ _PAYLOAD_LEN = 251  # FILE_TRANSFER_PROTOCOL.payload
 _REPLIES = frozenset({mavlink.MAV_FTP_OPCODE_ACK, mavlink.MAV_FTP_OPCODE_NAK})
 
 
-def reply(request: Any) -> Any | None:
+def reply(request: mavlink.MAVLink_file_transfer_protocol_message
+          ) -> mavlink.MAVLink_file_transfer_protocol_message | None:
     """The NAK answering one FILE_TRANSFER_PROTOCOL request, or None for a reply (ACK/NAK)."""
     payload = bytes(request.payload)[:_HEADER.size].ljust(_HEADER.size, b"\0")
     seq, session, opcode, _size, _req, _burst, _pad, _offset = _HEADER.unpack(payload)

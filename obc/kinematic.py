@@ -8,9 +8,9 @@ GPS fixes and the yaw gyro, and sends omega = k * phi on the turn-rate channel (
 from __future__ import annotations
 
 import math
-from typing import Any
 
 from link import geo, hil
+from link.fastmav import HilSensor
 from obc.estimator import GpsFix
 from obc.guidance import Command
 from obc.navigation import DeadReckoner, NavState
@@ -25,7 +25,7 @@ class KinematicFlight:
         self._nav = DeadReckoner()
         self._airspeed_mps = 0.0
 
-    def on_imu(self, time_s: float, sensor: Any) -> None:
+    def on_imu(self, time_s: float, sensor: HilSensor) -> None:
         # Level flight: the course turns against the body yaw rate r (NED, clockwise positive).
         self._nav.on_gyro(time_s, -float(sensor.zgyro))
         if sensor.diff_pressure > 0:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import dataclass
-from typing import Any
 
 from link.hil import mavlink
 from obc.params import ParamRejected, ParamTable
@@ -30,7 +29,7 @@ class ParamChange:
 
 @dataclass
 class ParamReply:
-    messages: list[Any]  # pymavlink messages to send back
+    messages: list[mavlink.MAVLink_message]  # to send back
     change: ParamChange | None = None
     refused: str | None = None
 
@@ -53,15 +52,15 @@ class ParamService:
         self.compid = compid
         self._status_id = 0  # id of the last chunked STATUSTEXT
 
-    def value_message(self, name: str) -> Any:
+    def value_message(self, name: str) -> mavlink.MAVLink_param_value_message:
         return mavlink.MAVLink_param_value_message(
             name.encode("ascii"), _as_float32(self.table[name]), PARAM_TYPE, len(self.table),
             self.table.index(name))
 
-    def _for_us(self, msg: Any) -> bool:
+    def _for_us(self, msg: mavlink.MAVLink_message) -> bool:
         return msg.target_system in (self.sysid, 0) and msg.target_component in (self.compid, 0)
 
-    def handle(self, msg: Any) -> ParamReply | None:
+    def handle(self, msg: mavlink.MAVLink_message) -> ParamReply | None:
         """Reply to a parameter-protocol message, or None when it is not one for us."""
         kind = msg.get_type()
         if kind == "PARAM_REQUEST_LIST":
@@ -101,7 +100,7 @@ class ParamService:
             reply.change = ParamChange(name, old, new)
         return reply
 
-    def status_text(self, text: str) -> list[Any]:
+    def status_text(self, text: str) -> list[mavlink.MAVLink_message]:
         """A warning STATUSTEXT; longer than 50 characters, MAVLink 2 chunks of one id.
 
         The MAVLink spec's chunking: chunk_seq 0, 1, ... of one non-zero id; a chunk shorter
@@ -118,7 +117,7 @@ class ParamService:
                                                    self._status_id, i)
                 for i, c in enumerate(chunks)]
 
-    def refuse_set(self, msg: Any, text: str) -> list[Any]:
+    def refuse_set(self, msg: mavlink.MAVLink_message, text: str) -> list[mavlink.MAVLink_message]:
         """A PARAM_SET refused before it reached the table: the value in force and why."""
         name = _param_id(msg.param_id)
         messages = [self.value_message(name)] if name in self.table else []

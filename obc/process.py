@@ -22,7 +22,6 @@ import socket
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import serial
 
@@ -82,7 +81,7 @@ class ObcProcess:
         self.gcs.bind(ends.gcs_bind)
         self.gcs.setblocking(False)
         self.gcs_peers: dict[tuple[str, int], float] = {}
-        self.radio: Any = None
+        self.radio: serial.SerialBase | None = None
         self.radio_fd = -1
         self.radio_read = 0
         self.radio_written = 0
@@ -90,7 +89,7 @@ class ObcProcess:
         self._radio_rx_base: int | None = None  # set by the first RADIO_RX (see _sync_radio)
         # The sync counts are the wrapper's, not the core's: its own codec (own sequence).
         self._sync_codec = hil.new_mavlink(config.sysid, hil.OBC_COMPID)
-        self._poller: Any = None
+        self._poller: select.epoll | None = None
         self._radio_retry_at = 0.0
         if ends.radio:
             self._open_radio()
@@ -358,7 +357,7 @@ class ObcProcess:
             poller.close()
         self.close()
 
-    def stop(self, *_: Any) -> None:
+    def stop(self, *_: object) -> None:
         self._stop = True
 
     def close(self) -> None:
