@@ -93,13 +93,35 @@ class Scheduler:
         self._seq = 0
 
     def at(self, t_s: float, fn: Callable[[Any], None], arg: Any = None) -> None:
+        """Call ``fn(arg)`` at link time `t_s` (s; a time already past means now).
+
+        Parameters
+        ----------
+        t_s
+            When, s of link time.
+        fn, arg
+            The callback and its one argument (whatever the caller's event needs).
+        """
         self._seq += 1
         heapq.heappush(self._heap, (t_s if t_s > self.now else self.now, self._seq, fn, arg))
 
     def next_time(self) -> float | None:
+        """When the next callback is due.
+
+        Returns
+        -------
+        The link time of the earliest pending callback, s; None when there is none.
+        """
         return self._heap[0][0] if self._heap else None
 
     def run_until(self, t_s: float) -> None:
+        """Run every callback due up to link time `t_s` (s), in time order, then stand at it.
+
+        Parameters
+        ----------
+        t_s
+            Link time to advance to, s; callbacks scheduled meanwhile run too if due.
+        """
         heap = self._heap
         while heap and heap[0][0] <= t_s:
             t, _, fn, arg = heapq.heappop(heap)
@@ -243,13 +265,35 @@ class Channel:
 
     # -- configuration -------------------------------------------------------------------------
     def set_positions(self, positions_m: np.ndarray) -> None:
-        """East/north/up of every radio, shape (n, 3), metres."""
+        """Move the radios.
+
+        Parameters
+        ----------
+        positions_m
+            East, north, up of every radio, m, shape (n, 3); applied at most every
+            :data:`GEOMETRY_PERIOD_S` of link time.
+        """
         if not np.array_equal(positions_m, self._pos):
             self._pos = np.array(positions_m, dtype=float, copy=True)
             self._moved = True
 
     def set_node(self, i: int, *, tx_power_dbm: float, cca_threshold_dbm: float, min_be: int,
                  channel: int, pan: int) -> None:
+        """One radio's settings from its firmware (AT PL, CA, RN, CH, ID).
+
+        Parameters
+        ----------
+        i
+            Radio index, 0..n-1.
+        tx_power_dbm
+            Transmit power, dBm.
+        cca_threshold_dbm
+            Received power at or above which the channel counts as busy, dBm.
+        min_be
+            Initial CSMA backoff exponent (0..3).
+        channel, pan
+            RF channel and PAN id: radios hear each other only on the same channel.
+        """
         if (self._tx_power[i], self._cca_thr[i], self._ch[i], self._pan[i]) != (
                 tx_power_dbm, cca_threshold_dbm, channel, pan):
             self._tx_power[i] = tx_power_dbm
@@ -261,6 +305,17 @@ class Channel:
         self._min_be[i] = min_be
 
     def air_time_s(self, payload_len: int) -> float:
+        """Time on air of one packet, s.
+
+        Parameters
+        ----------
+        payload_len
+            RF payload, bytes (the firmware's overhead is added).
+
+        Returns
+        -------
+        (payload + overhead) * 8 bits / 250 kbps, s.
+        """
         return (payload_len + self.params.air_overhead_bytes) * 8 / RF_BITRATE_BPS
 
     def _refresh(self) -> None:
@@ -294,7 +349,14 @@ class Channel:
 
     # -- requests ------------------------------------------------------------------------------
     def submit(self, req: RfRequest) -> None:
-        """A request the radio's firmware accepted at the scheduler's current time."""
+        """A request the radio's firmware accepted at the scheduler's current time.
+
+        Parameters
+        ----------
+        req
+            The request; its outcome comes later through ``on_complete`` (DROPPED at once
+            when the serial buffer has no room and flow control cannot hold it).
+        """
         s = req.src
         if self._held[s] or self._queued_bytes[s] + req.frame_bytes > self.params.queue_limit_bytes:
             if self._held_bytes[s] + req.frame_bytes > self.params.held_limit_bytes:
@@ -343,7 +405,19 @@ class Channel:
         self.sched.at(t, self._start_attempt, req)
 
     def relay(self, heard: RfRequest, r: int, copies: int, slots: int) -> None:
-        """Radio r relays a broadcast it heard first from `heard` (one hop fewer left)."""
+        """Radio r relays a broadcast it heard first from `heard` (one hop fewer left).
+
+        Parameters
+        ----------
+        heard
+            The broadcast as radio r received it.
+        r
+            The relaying radio's index.
+        copies
+            Copies to send (MT + 1).
+        slots
+            Random delay slots per copy (NN).
+        """
         origin = heard.origin or heard
         req = RfRequest(r, None, ack=False, payload_len=heard.payload_len, frame_bytes=0,
                         copies=copies, handle=heard.handle, slots=slots, hops=heard.hops - 1)

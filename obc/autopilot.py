@@ -92,7 +92,18 @@ ZAGI_15MPS_DEFAULTS: dict[str, float] = {
 
 
 def autopilot_params(gains: Gains | None = None) -> list[ParamSpec]:
-    """The autopilot's parameters, with defaults from `gains` (None: the Zagi at 15 m/s)."""
+    """The autopilot's parameters, with defaults from `gains`.
+
+    Parameters
+    ----------
+    gains
+        A successive-loop-closure design (:mod:`obc.autopilot_design`); None: the Zagi at
+        15 m/s (:data:`ZAGI_15MPS_DEFAULTS`).
+
+    Returns
+    -------
+    One :class:`~obc.params.ParamSpec` per parameter (name, default, unit, range, doc).
+    """
     specs = []
     for name, attr, unit, lo, hi, doc in _SPEC_ROWS:
         if attr is None:
@@ -137,6 +148,19 @@ def bank_for_turn_rate(omega_rps: float, v_mps: float, theta_rad: float) -> floa
     side force gives ``omega = g sin(phi) cos(theta) / (V (cos(phi) cos(theta) cos(a) +
     sin(theta) sin(a)))``; level flight has a = theta. For theta = 0 this is the familiar
     ``atan(V omega / g)``, for small angles the paper's ``V omega / g``.
+
+    Parameters
+    ----------
+    omega_rps
+        Turn rate, rad/s (positive: to the right, NED).
+    v_mps
+        Speed, m/s.
+    theta_rad
+        Pitch angle, rad.
+
+    Returns
+    -------
+    Bank angle, rad (positive: right wing down).
     """
     a = omega_rps * v_mps / GRAVITY
     c = math.cos(theta_rad)
@@ -161,6 +185,7 @@ class Autopilot:
         self.reset()
 
     def reset(self) -> None:
+        """Forget the loops' integrators and filters (as at start)."""
         for loop in (self._roll, self._pitch, self._alt, self._spd):
             loop.reset()
         self._t_prev: float | None = None
@@ -171,6 +196,23 @@ class Autopilot:
         self.theta_c = 0.0  # last pitch command (rad), for logs
 
     def update(self, t_s: float, est: Estimate, cmd: Command) -> Controls:
+        """One frame of every loop; the gains are read from the parameter table now.
+
+        Parameters
+        ----------
+        t_s
+            Sim time of the estimate, s (the loops' dt is the step since the last call).
+        est
+            The estimator's state (angles rad, rates rad/s, speeds m/s, altitude m).
+        cmd
+            Airspeed (m/s), altitude (m above home) and the lateral demand (bearing or
+            course, rad; or roll and pitch directly).
+
+        Returns
+        -------
+        Controls
+            Aileron, elevator and rudder in [-1, 1] of their limits, throttle in [0, 1].
+        """
         tab = self._t
         dt = 0.0 if self._t_prev is None else t_s - self._t_prev
         self._t_prev = t_s

@@ -34,12 +34,36 @@ class FormationError(ValueError):
 
 
 def rho_eq(rho: Sequence[float]) -> float:
-    """Eq. (25): the harmonic combination of the pursuit gains."""
+    """Eq. (25): the harmonic combination of the pursuit gains.
+
+    Parameters
+    ----------
+    rho
+        The agents' pursuit gains, each in (0, 1].
+
+    Returns
+    -------
+    rho_eq = 1 / sum(1 / rho_i) (dimensionless).
+    """
     return 1.0 / sum(1.0 / r for r in rho)
 
 
 def phi_eq(rho_equiv: float, n: int, d: int) -> float:
-    """Eq. (27): the virtual-leader bearing at equilibrium (rad)."""
+    """Eq. (27): the virtual-leader bearing at equilibrium.
+
+    Parameters
+    ----------
+    rho_equiv
+        rho_eq of the gains (eq. 25).
+    n
+        Number of agents.
+    d
+        Winding number, 1..n-1.
+
+    Returns
+    -------
+    phi_eq, rad.
+    """
     return (1.0 - n * rho_equiv) * math.pi / 2.0 + rho_equiv * math.pi * d
 
 
@@ -66,7 +90,30 @@ class Equilibrium:
 
 
 def equilibrium(rho: Sequence[float], d: int, speed_mps: float, k: float) -> Equilibrium:
-    """The equilibrium of Theorem 1 for winding number `d`."""
+    """The equilibrium of Theorem 1 for winding number `d`.
+
+    Parameters
+    ----------
+    rho
+        Pursuit gains, one per agent, each in (0, 1].
+    d
+        Winding number, 1..n-1.
+    speed_mps
+        The agents' common speed V, m/s.
+    k
+        Controller gain, 1/s.
+
+    Returns
+    -------
+    Equilibrium
+        Separations (rad), phi_eq (rad), radius (m), chords (m) and rotation rate (rad/s);
+        its ``feasible`` says whether the formation exists.
+
+    Raises
+    ------
+    FormationError
+        Fewer than 2 agents, `d` out of range or a gain outside (0, 1].
+    """
     n = len(rho)
     if n < 2:
         raise FormationError(f"need at least 2 agents, got {n}")
@@ -84,7 +131,17 @@ def equilibrium(rho: Sequence[float], d: int, speed_mps: float, k: float) -> Equ
 
 
 def feasible_windings(rho: Sequence[float]) -> list[int]:
-    """The winding numbers whose equilibrium exists for these gains."""
+    """The winding numbers whose equilibrium exists for these gains.
+
+    Parameters
+    ----------
+    rho
+        Pursuit gains, one per agent, each in (0, 1].
+
+    Returns
+    -------
+    The feasible d in 1..n-1, ascending (feasibility depends on the gains only).
+    """
     n = len(rho)
     return [d for d in range(1, n) if equilibrium(rho, d, 1.0, 1.0).feasible]
 
@@ -101,12 +158,33 @@ class Design:
     speed_mps: float
 
     def as_dict(self) -> dict[str, object]:
+        """The design as JSON-ready numbers (``swarm design --json``).
+
+        Returns
+        -------
+        rho (list), k (1/s), d, radius_m (m), rho_eq and speed_mps (m/s).
+        """
         return {"rho": list(self.rho), "k": self.k, "d": self.d, "radius_m": self.radius_m,
                 "rho_eq": self.rho_eq, "speed_mps": self.speed_mps}
 
 
 def winding_of(separations_rad: Sequence[float]) -> int:
-    """d for a list of separations that must add up to a whole number of turns."""
+    """d for a list of separations that must add up to a whole number of turns.
+
+    Parameters
+    ----------
+    separations_rad
+        Angular separations f_i seen from the target, rad.
+
+    Returns
+    -------
+    The winding number d = sum(f_i) / 2 pi (>= 1).
+
+    Raises
+    ------
+    FormationError
+        The sum is not a positive multiple of 2 pi (within 1e-3 rad).
+    """
     total = float(sum(separations_rad))
     d = round(total / TWO_PI)
     if d < 1 or abs(total - d * TWO_PI) > _SUM_TOL_RAD:
@@ -117,7 +195,22 @@ def winding_of(separations_rad: Sequence[float]) -> int:
 
 
 def max_rho_eq(separations_rad: Sequence[float]) -> float:
-    """The largest rho_eq for which every rho_i stays <= 1 (checks the sign rules too)."""
+    """The largest rho_eq for which every rho_i stays <= 1 (checks the sign rules too).
+
+    Parameters
+    ----------
+    separations_rad
+        Requested separations f_i, rad, each in (0, 2 pi).
+
+    Returns
+    -------
+    The bound on rho_eq (dimensionless).
+
+    Raises
+    ------
+    FormationError
+        No gains give these separations (and the message says which rule they break).
+    """
     n = len(separations_rad)
     if n < 2:
         raise FormationError(f"need at least 2 separations, got {n}")
@@ -157,6 +250,31 @@ def design(
 
     Give any two of `radius_m`, `k` and `rho_eq_value`; with only `radius_m`, rho_eq is chosen
     so that the largest rho_i equals `rho_max` (default :data:`DEFAULT_RHO_MAX`).
+
+    Parameters
+    ----------
+    separations_rad
+        Separations f_i from agent i to i+1, rad, summing to d * 2 pi.
+    speed_mps
+        The agents' speed V, m/s.
+    radius_m
+        Radius of the circle, m.
+    k
+        Controller gain, 1/s.
+    rho_eq_value
+        rho_eq to keep (eq. 25).
+    rho_max
+        Largest rho_i when rho_eq is free, in (0, 1].
+
+    Returns
+    -------
+    Design
+        The gains rho_i and k, d, rho_eq, the radius (m) and the speed (m/s).
+
+    Raises
+    ------
+    FormationError
+        An impossible or under- or over-determined request; the message says why.
     """
     if speed_mps <= 0:
         raise FormationError(f"speed {speed_mps} m/s must be positive")
@@ -215,7 +333,20 @@ class Measured:
 
 
 def measure(east_m: np.ndarray, north_m: np.ndarray, target_en: Sequence[float]) -> Measured:
-    """Separations (seen from the target) and radii; works on (n,) or (T, n) arrays."""
+    """Separations (seen from the target) and radii of a formation as it is.
+
+    Parameters
+    ----------
+    east_m, north_m
+        Agent positions, m: (n,) for one instant or (T, n) for a time series.
+    target_en
+        (east, north) of the target, m.
+
+    Returns
+    -------
+    Measured
+        Separations agent i -> i+1 (rad, [0, 2 pi)), radii (m) and winding number d.
+    """
     de = np.asarray(east_m, dtype=float) - target_en[0]
     dn = np.asarray(north_m, dtype=float) - target_en[1]
     theta = np.arctan2(dn, de)

@@ -69,7 +69,18 @@ NOBS = 9
 
 
 def inertia_gammas(af: Airframe) -> tuple[float, ...]:
-    """Beard & McLain eq. 3.13: Gamma, Gamma1..Gamma8 from the inertia tensor."""
+    """Beard & McLain eq. 3.13: Gamma, Gamma1..Gamma8 from the inertia tensor.
+
+    Parameters
+    ----------
+    af
+        The airframe (inertias in kg m^2).
+
+    Returns
+    -------
+    (Gamma, Gamma1..Gamma8): Gamma in kg^2 m^4, Gamma5 and Gamma6 dimensionless, the
+    others in 1/(kg m^2).
+    """
     jx, jy, jz, jxz = af.Jx_kgm2, af.Jy_kgm2, af.Jz_kgm2, af.Jxz_kgm2
     g = jx * jz - jxz**2
     return (
@@ -86,7 +97,26 @@ def inertia_gammas(af: Airframe) -> tuple[float, ...]:
 
 
 def pack_params(af: Airframe, rho_kgm3: float, n: int = 1) -> np.ndarray:
-    """The (n, NPARAM) parameter array of `n` UAVs of airframe `af` in air of density rho."""
+    """The parameter rows of `n` UAVs of one airframe.
+
+    Parameters
+    ----------
+    af
+        The airframe.
+    rho_kgm3
+        Air density, kg/m^3 (0.1..2).
+    n
+        Number of UAVs (identical rows).
+
+    Returns
+    -------
+    (n, NPARAM) array in the ``PARAM_LAYOUT`` order.
+
+    Raises
+    ------
+    ValueError
+        An implausible air density.
+    """
     if not (0.1 < rho_kgm3 < 2.0):
         raise ValueError(f"air density {rho_kgm3} kg/m^3 is not plausible")
     g = inertia_gammas(af)
@@ -262,7 +292,23 @@ def _derivative(x, ctl, wind, prm, out):
 
 @numba.njit(cache=True)
 def step(state, controls, wind, params, dt, nsteps):
-    """Advance every UAV by `nsteps` RK4 steps of `dt` seconds, controls and wind held."""
+    """Advance every UAV by `nsteps` RK4 steps of `dt` seconds, controls and wind held.
+
+    Parameters
+    ----------
+    state
+        (N, 13) states (module docstring), advanced in place.
+    controls
+        (N, 4) deflections (rad) and throttle (0..1).
+    wind
+        (N, 6) steady wind NED then body gust, m/s.
+    params
+        (N, NPARAM) from :func:`pack_params`.
+    dt
+        RK4 step, s.
+    nsteps
+        Number of steps.
+    """
     k1 = np.empty(NSTATE)
     k2 = np.empty(NSTATE)
     k3 = np.empty(NSTATE)
@@ -318,7 +364,19 @@ def _observe(state, controls, wind, params, out):
 def observe(state, controls, wind, params, out: np.ndarray | None = None) -> np.ndarray:
     """(N, NOBS): specific force in body axes (what an accelerometer measures: aerodynamic and
     propulsive force over mass, no gravity; m/s^2), airspeed (m/s), alpha, beta (rad) and the
-    NED ground velocity (m/s) of every UAV; columns ``OBS_*``."""
+    NED ground velocity (m/s) of every UAV; columns ``OBS_*``.
+
+    Parameters
+    ----------
+    state, controls, wind, params
+        As for :func:`step`.
+    out
+        (N, NOBS) array to fill; None: a new one.
+
+    Returns
+    -------
+    The (N, NOBS) observations.
+    """
     if out is None:
         out = np.empty((state.shape[0], NOBS))
     _observe(state, controls, wind, params, out)
@@ -340,7 +398,17 @@ def _loads_with_gravity(x, ctl, wind, prm, out):
 
 
 def forces_moments(x, ctl, wind, prm) -> np.ndarray:
-    """Total body-axis force (N, gravity included) and moments (N m) of one UAV (6,)."""
+    """Total body-axis force and moments of one UAV.
+
+    Parameters
+    ----------
+    x, ctl, wind, prm
+        One row of state (13,), controls (4,), wind (6,) and params (NPARAM,).
+
+    Returns
+    -------
+    (6,) fx, fy, fz (N, gravity included), ell, m, n (N m).
+    """
     out = np.empty(6)
     _loads_with_gravity(np.asarray(x, float), np.asarray(ctl, float), np.asarray(wind, float),
                         np.asarray(prm, float), out)
@@ -348,7 +416,17 @@ def forces_moments(x, ctl, wind, prm) -> np.ndarray:
 
 
 def derivative(x, ctl, wind, prm) -> np.ndarray:
-    """State derivative (13,) of one UAV: the function RK4 integrates."""
+    """State derivative of one UAV: the function RK4 integrates.
+
+    Parameters
+    ----------
+    x, ctl, wind, prm
+        One row of state (13,), controls (4,), wind (6,) and params (NPARAM,).
+
+    Returns
+    -------
+    (13,) d(state)/dt in the state's units per second.
+    """
     out = np.empty(NSTATE)
     _derivative(np.asarray(x, float), np.asarray(ctl, float), np.asarray(wind, float),
                 np.asarray(prm, float), out)
@@ -356,7 +434,21 @@ def derivative(x, ctl, wind, prm) -> np.ndarray:
 
 
 def thrust_torque(va: float, delta_t: float, prm: np.ndarray) -> tuple[float, float]:
-    """Propeller thrust (N) and torque (N m) at airspeed `va` and throttle `delta_t`."""
+    """Propeller thrust and torque.
+
+    Parameters
+    ----------
+    va
+        Airspeed, m/s.
+    delta_t
+        Throttle, 0..1.
+    prm
+        One parameter row (NPARAM,).
+
+    Returns
+    -------
+    (thrust in N along body x, torque in N m).
+    """
     return _propulsion(float(va), float(delta_t), np.asarray(prm, float))
 
 
@@ -364,7 +456,17 @@ def thrust_torque(va: float, delta_t: float, prm: np.ndarray) -> tuple[float, fl
 
 
 def quaternion_from_euler(phi, theta, psi) -> np.ndarray:
-    """(..., 4) unit quaternions e0..e3 of 3-2-1 Euler angles (rad)."""
+    """Unit quaternions of 3-2-1 Euler angles.
+
+    Parameters
+    ----------
+    phi, theta, psi
+        Roll, pitch, yaw, rad (scalars or arrays of one shape).
+
+    Returns
+    -------
+    (..., 4) quaternions e0..e3 (e0 the scalar part).
+    """
     cp, sp = np.cos(0.5 * np.asarray(phi)), np.sin(0.5 * np.asarray(phi))
     ct, st = np.cos(0.5 * np.asarray(theta)), np.sin(0.5 * np.asarray(theta))
     cs, ss = np.cos(0.5 * np.asarray(psi)), np.sin(0.5 * np.asarray(psi))
@@ -380,7 +482,17 @@ def quaternion_from_euler(phi, theta, psi) -> np.ndarray:
 
 
 def euler_from_quaternion(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(phi, theta, psi) in rad of (..., 4) quaternions."""
+    """3-2-1 Euler angles of unit quaternions.
+
+    Parameters
+    ----------
+    e
+        (..., 4) quaternions e0..e3.
+
+    Returns
+    -------
+    (phi, theta, psi), rad: roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2].
+    """
     e0, e1, e2, e3 = (e[..., k] for k in range(4))
     phi = np.arctan2(2.0 * (e0 * e1 + e2 * e3), e0**2 + e3**2 - e1**2 - e2**2)
     theta = np.arcsin(np.clip(2.0 * (e0 * e2 - e1 * e3), -1.0, 1.0))
@@ -389,7 +501,17 @@ def euler_from_quaternion(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 def rotation_matrices(e: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) body-to-NED rotation matrices of (N, 4) quaternions."""
+    """Body-to-NED rotation matrices.
+
+    Parameters
+    ----------
+    e
+        (N, 4) unit quaternions.
+
+    Returns
+    -------
+    (N, 3, 3) matrices R with v_ned = R v_body.
+    """
     e0, e1, e2, e3 = (e[:, k] for k in range(4))
     r = np.empty((e.shape[0], 3, 3))
     r[:, 0, 0] = e1 * e1 + e0 * e0 - e2 * e2 - e3 * e3
@@ -415,22 +537,54 @@ def _ned_to_body(state, v_ned, out):
 
 
 def ned_to_body(state: np.ndarray, v_ned: np.ndarray) -> np.ndarray:
-    """(N, 3) body-axes components R^T v of one NED vector `v_ned` (3,), for each UAV's
-    attitude in `state` (N, 13)."""
+    """One NED vector in each UAV's body axes.
+
+    Parameters
+    ----------
+    state
+        (N, 13) states (their attitude is used).
+    v_ned
+        (3,) vector in NED, any unit.
+
+    Returns
+    -------
+    (N, 3) body-axes components R^T v, in the vector's unit.
+    """
     return _ned_to_body(state, np.asarray(v_ned, dtype=float), np.empty((state.shape[0], 3)))
 
 
 def deflection_limits(af: Airframe) -> np.ndarray:
-    """What :func:`deflect_rows` needs of an airframe: elevator, aileron, rudder and elevon
-    throws (rad; elevon 0 when the airframe has separate surfaces)."""
+    """What :func:`deflect_rows` needs of an airframe.
+
+    Parameters
+    ----------
+    af
+        The airframe.
+
+    Returns
+    -------
+    (4,) elevator, aileron, rudder and elevon throws, rad (elevon 0 when the airframe has
+    separate surfaces).
+    """
     return np.array([af.elevator_max_rad, af.aileron_max_rad, af.rudder_max_rad,
                      af.elevon_max_rad])
 
 
 @numba.njit(cache=True)
 def deflect_rows(normalised, rows, limits, out):
-    """Rows `rows` (bool, N) of `out` (N, 4 kernel controls) from the normalised commands;
-    see :func:`deflections`."""
+    """Rows `rows` of `out` from the normalised commands; see :func:`deflections`.
+
+    Parameters
+    ----------
+    normalised
+        (N, 4) commands: surfaces in -1..1, throttle 0..1 (saturated).
+    rows
+        (N,) bool: which rows to fill.
+    limits
+        (4,) from :func:`deflection_limits`, rad.
+    out
+        (N, 4) kernel controls (rad, rad, rad, 0..1), filled in place.
+    """
     de_max, da_max, dr_max, elevon = limits[0], limits[1], limits[2], limits[3]
     for i in range(normalised.shape[0]):
         if not rows[i]:
@@ -452,7 +606,19 @@ def deflections(af: Airframe, normalised: np.ndarray) -> np.ndarray:
     """(N, 4) kernel controls from normalised commands (N, 4) ``elevator aileron rudder
     throttle``: surfaces in -1..1 (1 = the airframe's maximum deflection, same sign as the
     deflection), throttle 0..1; out-of-range commands saturate. Elevons: each surface
-    ``delta_e +- delta_a`` is then limited to the elevon throw."""
+    ``delta_e +- delta_a`` is then limited to the elevon throw.
+
+    Parameters
+    ----------
+    af
+        The airframe (its throws, rad).
+    normalised
+        (N, 4) normalised commands.
+
+    Returns
+    -------
+    (N, 4) deflections (rad) and throttle (0..1).
+    """
     cmd = np.asarray(normalised, dtype=float)
     out = np.empty_like(cmd)
     deflect_rows(cmd, np.ones(cmd.shape[0], dtype=np.bool_), deflection_limits(af), out)
@@ -469,8 +635,27 @@ def initial_state(
     psi_rad=0.0,
     theta_rad: float | None = None,
 ) -> np.ndarray:
-    """(n, 13) wings-level states flying at `airspeed_mps` (no wind) with angle of attack
-    `alpha_rad` and pitch `theta_rad` (default: alpha, i.e. level flight)."""
+    """Wings-level states flying at `airspeed_mps` (no wind).
+
+    Parameters
+    ----------
+    n
+        Number of UAVs.
+    airspeed_mps
+        Airspeed, m/s.
+    alpha_rad
+        Angle of attack, rad.
+    north_m, east_m, altitude_m
+        Position, m (scalars or (n,) arrays; altitude up).
+    psi_rad
+        Yaw (compass heading), rad.
+    theta_rad
+        Pitch, rad; None: alpha (level flight).
+
+    Returns
+    -------
+    (n, 13) states.
+    """
     theta = alpha_rad if theta_rad is None else theta_rad
     x = np.zeros((n, NSTATE))
     x[:, X_PN] = north_m
