@@ -149,6 +149,7 @@ class TerminalApp:
             udp_rate = self._udp_rate(udp, now)
         height = shutil.get_terminal_size().lines - 1 if self._tty else None
         return screen(st.state, now, load=load, udp_bytes_per_s=udp_rate,
+                      udp_send_errors=0 if udp is None else udp.send_errors,
                       messages=list(self.messages), title=self.title,
                       prompt=self._typed if self._tty else None, height=height)
 

@@ -19,7 +19,6 @@ ground station sends is numbered and, with a key, signed in one sequence.
 
 from __future__ import annotations
 
-import contextlib
 import socket
 from collections import deque
 from dataclasses import dataclass
@@ -58,6 +57,7 @@ class UdpLink:
         self.bytes_in = 0
         self.bytes_out = 0
         self.errors = 0
+        self.send_errors = 0  # datagrams the system refused (an OBC not listening, yet or now)
 
     def fileno(self) -> int:
         return self._sock.fileno()
@@ -90,9 +90,14 @@ class UdpLink:
         data = self.codec.pack(msg)
         targets = [self._by_sysid[sysid]] if sysid in self._by_sysid else self.addresses
         for addr in targets:
-            with contextlib.suppress(OSError):  # an OBC not listening (yet)
+            try:
                 self._sock.sendto(data, addr)
-                self.bytes_out += len(data)
+            except OSError:
+                # An OBC that is not listening (yet) refuses; the next send tries again, and
+                # the screen shows the count (a UAV that never comes up is seen there).
+                self.send_errors += 1
+                continue
+            self.bytes_out += len(data)
 
     def flush(self, now_s: float) -> None:
         """Nothing waits on UDP."""

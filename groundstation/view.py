@@ -122,18 +122,21 @@ def formation_table(state: SwarmState, predicted: formation.Equilibrium | None) 
     return lines
 
 
-def load_line(load: LinkLoad | None, now_s: float, udp_bytes_per_s: float | None) -> str:
+def load_line(load: LinkLoad | None, now_s: float, udp_bytes_per_s: float | None,
+              udp_send_errors: int = 0) -> str:
     parts = []
     if load is not None:
         parts.append(f"radio: {load.bytes_per_s(now_s):6.0f} B/s in, channel busy "
                      f"~{100 * load.occupancy(now_s):4.1f} % of 250 kbps (frames heard + sent)")
     if udp_bytes_per_s is not None:
-        parts.append(f"udp: {udp_bytes_per_s:6.0f} B/s in")
+        parts.append(f"udp: {udp_bytes_per_s:6.0f} B/s in"
+                     + (f", {udp_send_errors} sends refused" if udp_send_errors else ""))
     return "   ".join(parts)
 
 
 def screen(state: SwarmState, now_s: float, *, load: LinkLoad | None = None,
-           udp_bytes_per_s: float | None = None, messages: Sequence[str] = (),
+           udp_bytes_per_s: float | None = None, udp_send_errors: int = 0,
+           messages: Sequence[str] = (),
            title: str = "swarm gcs", prompt: str | None = "", height: int | None = None,
            message_lines: int = MESSAGE_LINES) -> list[str]:
     """The whole screen, top to bottom; with a `height` the picture shrinks to fit it."""
@@ -143,7 +146,7 @@ def screen(state: SwarmState, now_s: float, *, load: LinkLoad | None = None,
     head += table(state, now_s)
     head.append("")
     tail = [""] + formation_table(state, predicted)
-    line = load_line(load, now_s, udp_bytes_per_s)
+    line = load_line(load, now_s, udp_bytes_per_s, udp_send_errors)
     if line:
         tail.append(line)
     tail.append("")

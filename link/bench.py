@@ -96,13 +96,15 @@ def bench_link(n_radios: int = 100, rate_hz: float = 2.0, payload_bytes: int = 6
                     t, k = due.pop(0)
                     data = frames[k][counts[k] % 255]
                     counts[k] += 1
+                    # A full pty is a UART overrun: the frame is lost and not counted as
+                    # written, which is what the benchmark measures.
                     with contextlib.suppress(BlockingIOError):
                         written += os.write(fds[k], data)
                     due.append((t + period, k))
                     due.sort()
                 wait = max(0.0, min(due[0][0], t_end) - time.monotonic())
                 for fd, _ in poller.poll(wait * 1000.0):
-                    with contextlib.suppress(BlockingIOError):
+                    with contextlib.suppress(BlockingIOError):  # woken, nothing left to read
                         received += len(os.read(fd, 65536))
             wall = time.monotonic() - wall0
             cpu = _cpu_seconds(proc.pid) - cpu0
@@ -110,7 +112,7 @@ def bench_link(n_radios: int = 100, rate_hz: float = 2.0, payload_bytes: int = 6
             proc.join(30)
         finally:
             for fd in fds:
-                with contextlib.suppress(OSError):
+                with contextlib.suppress(OSError):  # measured already: a failure changes no number
                     os.close(fd)
             if proc.is_alive():
                 proc.kill()

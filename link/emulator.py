@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import logging
 import os
 import resource
 import select
@@ -35,6 +36,8 @@ from link.config import LinkConfig
 from link.firmware import address64
 from link.network import Network
 from link.stats import write_json
+
+log = logging.getLogger(__name__)
 
 PORT_BUFFER_BYTES = 4096  # what the emulator holds for a port whose OS buffer is full
 READ_CHUNK = 65536
@@ -198,7 +201,7 @@ class Emulator:
         self._wake()
 
     def _wake(self) -> None:
-        with contextlib.suppress(OSError):
+        with contextlib.suppress(OSError):  # the pair is full: a wake-up is already pending
             self._wake_w.send(b"\0")
 
     # -- clock -----------------------------------------------------------------------------------
@@ -262,7 +265,7 @@ class Emulator:
         for key, mask in events:
             data = key.data
             if data is None:
-                with contextlib.suppress(OSError):
+                with contextlib.suppress(OSError):  # drained already: awake is all it meant
                     self._wake_r.recv(4096)
             elif data == "feed":
                 self._on_feed_readable()
@@ -347,6 +350,7 @@ class Emulator:
     def _drop_tcp(self, ep: _Endpoint) -> None:
         if ep.sock is None or ep.fd < 0:
             return
+        # A connection dropped before it was registered everywhere: nothing to undo there.
         with contextlib.suppress(KeyError, ValueError):
             self._sel.unregister(ep.sock)
         with contextlib.suppress(KeyError):
@@ -488,8 +492,12 @@ class Emulator:
                 self._cap_s = 1.0
             self._write_outputs(self.network.advance(now_link))
             self.network.set_positions(positions)
-            with contextlib.suppress(OSError):
+            try:
                 self._feed_sock.sendto(self._ack(feed), addr)  # type: ignore[union-attr]
+            except OSError:
+                # The sim is gone or not listening: the next feed is acknowledged again (the
+                # acks carry totals), and the statistics count what was not sent.
+                self.network.netstats.feed_ack_errors += 1
         self._have_feed = True
 
     def _lockstep_step(self, feed: feedmod.Feed, t_link: float,
@@ -585,7 +593,7 @@ class Emulator:
                     return
         finally:
             for fd in muted:
-                with contextlib.suppress(OSError, ValueError):
+                with contextlib.suppress(OSError, ValueError):  # dropped meanwhile: not watched
                     poller.modify(fd, select.POLLIN)
 
     def _ack(self, feed: feedmod.Feed) -> bytes:
@@ -612,15 +620,19 @@ class Emulator:
             return
         self._closed = True
         if write_stats and self._started:
-            with contextlib.suppress(OSError):
+            try:
                 self.write_stats()
+            except OSError as exc:  # shutting down goes on; the user learns the file is missing
+                log.warning("link statistics not written to %s: %s", self.stats_path, exc)
         for info in self.radios:
+            # A link already removed (the directory's owner cleaned up): nothing left to do.
             with contextlib.suppress(OSError):
                 if info.path.is_symlink() and os.readlink(info.path) == info.tty:
                     info.path.unlink()
         for ep in self._tcp:
             if ep is not None and ep.sock is not None:
                 ep.sock.close()
+        # Descriptors closed when their peer hung up: closing again fails, harmlessly.
         for ep in self._ptys:
             with contextlib.suppress(OSError):
                 os.close(ep.fd)

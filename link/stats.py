@@ -83,6 +83,7 @@ class NetworkStats:
     feed_errors: int = 0  # undecodable feed datagrams
     feed_unknown_nodes: int = 0
     feed_time_backwards: int = 0
+    feed_ack_errors: int = 0  # realtime feed acknowledgements the system refused to send
     # realtime: how late the loop ran events that were due (worst case, and how often > 10 ms)
     max_lag_s: float = 0.0
     late_steps: int = 0

@@ -97,7 +97,7 @@ class ObcProcess:
         self.write_failed: str | None = None  # the first file that could not be written
         self.stats = {"sim_datagrams": 0, "gcs_datagrams": 0, "radio_bytes_in": 0,
                       "radio_sync_timeouts": 0, "radio_write_errors": 0, "radio_sync_bad": 0,
-                      "radio_reopens": 0}
+                      "radio_reopens": 0, "gcs_send_errors": 0}
 
     # -- journaling wrappers ---------------------------------------------------------------------
     def _feed(self, channel: Channel, data: bytes) -> None:
@@ -180,12 +180,21 @@ class ObcProcess:
             if now - seen > GCS_PEER_TTL_S:
                 del self.gcs_peers[peer]
                 continue
-            with contextlib.suppress(OSError):  # a peer that went away
-                self.gcs.sendto(payload, peer)
+            self._gcs_send_to(payload, peer)
         for peer in self.ends.gcs_out:
             if peer not in self.gcs_peers:
-                with contextlib.suppress(OSError):
-                    self.gcs.sendto(payload, peer)
+                self._gcs_send_to(payload, peer)
+
+    def _gcs_send_to(self, payload: bytes, peer: tuple[str, int]) -> None:
+        try:
+            self.gcs.sendto(payload, peer)
+        except OSError as exc:
+            # A ground station that went away (or is not up yet) refuses: the next period
+            # sends again; the first refusal is logged, the exit event's stats count them all.
+            self.stats["gcs_send_errors"] += 1
+            if self.stats["gcs_send_errors"] == 1:
+                log.warning("ground station %s:%d refused telemetry (%s); counting "
+                            "gcs_send_errors", peer[0], peer[1], exc)
 
     # -- the radio port ----------------------------------------------------------------------------
     def _open_radio(self) -> None:
@@ -216,6 +225,8 @@ class ObcProcess:
         """The radio went away (the radio network stopped): close it, retry the path later."""
         log.warning("radio lost (%s); retrying %s", why, self.ends.radio)
         self.stats["radio_reopens"] += 1
+        # The port is already broken (logged and counted above): closing it may fail too, and
+        # there is nothing more to tell.
         if self._poller is not None:
             with contextlib.suppress(OSError, ValueError):
                 self._poller.unregister(self.radio_fd)

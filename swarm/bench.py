@@ -117,6 +117,8 @@ def make_plan(quick: bool, ns: Iterable[int] | None = None,
 def machine() -> dict[str, Any]:
     """What the numbers were measured on."""
     model = ""
+    # Each of these describes the machine as well as it can be learnt; what cannot be (no
+    # /proc, a package not installed, not a git checkout) is left empty in the record.
     with contextlib.suppress(OSError), open("/proc/cpuinfo", encoding="utf-8") as f:
         for line in f:
             if line.startswith("model name"):

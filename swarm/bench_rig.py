@@ -38,6 +38,8 @@ _PR_SET_PDEATHSIG = 1
 
 def _term_with_parent() -> None:
     """The launcher is told SIGTERM if the benchmark dies, and then stops its processes."""
+    # Before exec nothing can be reported; without it (no glibc) only a benchmark killed
+    # outright leaves its launcher running: _stop ends it otherwise.
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
@@ -300,7 +302,7 @@ def _stop(proc: subprocess.Popen[bytes]) -> None:
     order; its children die with it if it has to be killed."""
     if proc.poll() is not None:
         return
-    with contextlib.suppress(ProcessLookupError):
+    with contextlib.suppress(ProcessLookupError):  # it ended since poll(): nothing to stop
         proc.send_signal(signal.SIGTERM)
     try:
         proc.wait(60.0)

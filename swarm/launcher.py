@@ -56,7 +56,7 @@ _SCHED_ATTR_SIZE = 56
 def die_with_parent() -> None:
     """In a child before exec: a session of its own, and SIGTERM when its parent dies."""
     os.setsid()
-    with contextlib.suppress(OSError, AttributeError):
+    with contextlib.suppress(OSError, AttributeError):  # before exec: no one to tell (no glibc)
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
@@ -78,6 +78,7 @@ def _die_with_parent_batch(group_nice: bool) -> None:
     pairs: the sim preempts the OBCs for each answer), so not there.
     """
     die_with_parent()
+    # Scheduling hints only (the run is correct without them), set before exec: not told.
     with contextlib.suppress(OSError, AttributeError):
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
     with contextlib.suppress(OSError):
@@ -95,7 +96,7 @@ def _die_with_parent_short_slice() -> None:
     die_with_parent()
     attr = struct.pack("<IIQiIQQQII", _SCHED_ATTR_SIZE, os.SCHED_OTHER, 0, 0, 0,
                        SIM_SLICE_NS, 0, 0, 0, 0)
-    with contextlib.suppress(OSError, AttributeError):
+    with contextlib.suppress(OSError, AttributeError):  # a hint, as in _die_with_parent_batch
         ctypes.CDLL("libc.so.6", use_errno=True).syscall(
             _SYS_SCHED_SETATTR, 0, ctypes.create_string_buffer(attr, len(attr)), 0)
 
@@ -108,7 +109,7 @@ def _write_atomically(path: Path, text: str) -> None:
         tmp.write_text(text + "\n", encoding="utf-8")
         os.replace(tmp, path)
     except OSError:
-        with contextlib.suppress(OSError):
+        with contextlib.suppress(OSError):  # never written, or as gone: the error is raised
             tmp.unlink()
         raise
 
@@ -165,7 +166,7 @@ class Child:
 
     def signal(self, sig: int) -> None:
         if self.alive():
-            with contextlib.suppress(ProcessLookupError):
+            with contextlib.suppress(ProcessLookupError):  # it ended since alive()
                 os.kill(self.proc.pid, sig)  # type: ignore[union-attr]
 
     def wait(self, timeout: float) -> int | None:

@@ -63,7 +63,7 @@ def _atomically(path: Path, write: Callable[[str], None]) -> None:
         write(str(tmp))
         os.replace(tmp, path)
     except OSError:
-        with contextlib.suppress(OSError):
+        with contextlib.suppress(OSError):  # never written, or as gone: the error is raised
             tmp.unlink()
         raise
 

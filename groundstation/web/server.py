@@ -20,6 +20,7 @@ import asyncio
 import contextlib
 import itertools
 import json
+import logging
 import threading
 from collections import deque
 from collections.abc import Callable
@@ -31,6 +32,8 @@ from urllib.parse import urlsplit
 from aiohttp import WSMsgType, web
 
 from groundstation.web import protocol
+
+log = logging.getLogger(__name__)
 
 STATIC_DIR = Path(__file__).resolve().parent / "static"
 CONTENT_TYPES = {".html": "text/html", ".js": "text/javascript", ".css": "text/css",
@@ -73,6 +76,7 @@ class WebServer:
         self.address: tuple[str, int] | None = None
         self.pages_served = 0
         self.errors_sent = 0
+        self.sender_failures = 0  # pages whose sender task failed (each also logged)
         self._files = {p.name: p for p in STATIC_DIR.iterdir() if p.suffix in CONTENT_TYPES}
 
     # -- life cycle ------------------------------------------------------------------------
@@ -124,6 +128,8 @@ class WebServer:
 
     async def _shutdown(self) -> None:
         for page in list(self._pages.values()):
+            # A page whose connection already broke cannot be closed cleanly, and nobody is
+            # left to tell: shutting down goes on with the others.
             with contextlib.suppress(Exception):
                 await page.ws.close()
         if self._runner is not None:
@@ -212,8 +218,14 @@ class WebServer:
         finally:
             del self._pages[page_id]
             sender.cancel()
-            with contextlib.suppress(asyncio.CancelledError, Exception):
+            try:
                 await sender
+            except asyncio.CancelledError:
+                pass  # cancelled just above: the page went away
+            except Exception as exc:  # a failed sender must not take the server down: told
+                self.sender_failures += 1
+                log.warning("web page %d: sending stopped: %s: %s", page_id,
+                            type(exc).__name__, exc)
         return ws
 
     def _error(self, page_id: int, text: str) -> None:

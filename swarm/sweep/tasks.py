@@ -34,7 +34,7 @@ PORT_TRIES = 3
 
 def worker_name() -> str:
     """The Dask worker's address, else host:pid."""
-    with contextlib.suppress(ImportError, ValueError):
+    with contextlib.suppress(ImportError, ValueError):  # not in a Dask worker: host:pid
         from distributed import get_worker
 
         return str(get_worker().address)
