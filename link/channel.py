@@ -46,6 +46,7 @@ import heapq
 import random
 from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -92,13 +93,35 @@ class Scheduler:
         self._seq = 0
 
     def at(self, t_s: float, fn: Callable[[Any], None], arg: Any = None) -> None:
+        """Call ``fn(arg)`` at link time `t_s` (s; a time already past means now).
+
+        Parameters
+        ----------
+        t_s
+            When, s of link time.
+        fn, arg
+            The callback and its one argument (whatever the caller's event needs).
+        """
         self._seq += 1
         heapq.heappush(self._heap, (t_s if t_s > self.now else self.now, self._seq, fn, arg))
 
     def next_time(self) -> float | None:
+        """When the next callback is due.
+
+        Returns
+        -------
+        The link time of the earliest pending callback, s; None when there is none.
+        """
         return self._heap[0][0] if self._heap else None
 
     def run_until(self, t_s: float) -> None:
+        """Run every callback due up to link time `t_s` (s), in time order, then stand at it.
+
+        Parameters
+        ----------
+        t_s
+            Link time to advance to, s; callbacks scheduled meanwhile run too if due.
+        """
         heap = self._heap
         while heap and heap[0][0] <= t_s:
             t, _, fn, arg = heapq.heappop(heap)
@@ -186,56 +209,46 @@ ReceiveFn = Callable[[RfRequest, list[int], list[float]], None]
 CompleteFn = Callable[[RfRequest, int, int, bool], None]
 
 
+@dataclass(frozen=True)
+class ChannelParams:
+    """What the medium model needs to know: the firmware's constants and the scenario's radio
+    settings (:mod:`link.config` documents each; :class:`~link.network.Network` fills them)."""
+
+    air_overhead_bytes: int  # PHY + MAC/NWK/APP headers + FCS around each payload on the air
+    range_m: float  # nobody hears a frame from farther away
+    sensitivity_dbm: float  # weakest received power a radio decodes
+    path_loss_exponent: float  # n of the log-distance path loss
+    reference_loss_db: float  # PL0, the path loss at reference_distance_m
+    reference_distance_m: float  # d0
+    loss_probability: float  # independent loss of each (frame, receiver), 0..1
+    mac_retries: int  # unicast retries after a missing MAC acknowledgement (RR / MR)
+    queue_limit_bytes: int  # a radio's serial receive buffer: requests waiting for the air
+    held_limit_bytes: int  # with CTS flow control, bytes that may wait for room; 0: drop
+    tx_power_dbm: float  # every radio's power at start (AT PL changes one with set_node)
+    cca_threshold_dbm: float  # every radio's CCA threshold at start (AT CA)
+    csma_min_be: int  # every radio's initial backoff exponent at start (AT RN)
+    processing_s: float = 0.0  # the firmware's own work before each packet it sends
+
+
 class Channel:
     """The radios' shared medium. Node indices are 0..n-1."""
 
-    def __init__(
-        self,
-        n: int,
-        sched: Scheduler,
-        rng: random.Random,
-        stats: list[RadioStats],
-        on_receive: ReceiveFn,
-        on_complete: CompleteFn,
-        *,
-        air_overhead_bytes: int,
-        range_m: float,
-        sensitivity_dbm: float,
-        path_loss_exponent: float,
-        reference_loss_db: float,
-        reference_distance_m: float,
-        loss_probability: float,
-        mac_retries: int,
-        queue_limit_bytes: int,
-        held_limit_bytes: int,
-        tx_power_dbm: float,
-        cca_threshold_dbm: float,
-        csma_min_be: int,
-        processing_s: float = 0.0,
-    ) -> None:
+    def __init__(self, n: int, params: ChannelParams, sched: Scheduler, rng: random.Random,
+                 stats: list[RadioStats], on_receive: ReceiveFn, on_complete: CompleteFn
+                 ) -> None:
         self.n = n
-        self.processing_s = processing_s
+        self.params = params
         self.sched = sched
         self.rng = rng
         self.stats = stats
         self.on_receive = on_receive
         self.on_complete = on_complete
-        self.air_overhead_bytes = air_overhead_bytes
-        self.range_m = range_m
-        self.sensitivity_dbm = sensitivity_dbm
-        self.path_loss_exponent = path_loss_exponent
-        self.reference_loss_db = reference_loss_db
-        self.reference_distance_m = reference_distance_m
-        self.loss_probability = loss_probability
-        self.mac_retries = mac_retries
-        self.queue_limit_bytes = queue_limit_bytes
-        self.held_limit_bytes = held_limit_bytes
         self._pos = np.zeros((n, 3))
-        self._tx_power = np.full(n, float(tx_power_dbm))
-        self._cca_thr = np.full(n, float(cca_threshold_dbm))
+        self._tx_power = np.full(n, float(params.tx_power_dbm))
+        self._cca_thr = np.full(n, float(params.cca_threshold_dbm))
         self._ch = np.zeros(n, dtype=np.int64)
         self._pan = np.zeros(n, dtype=np.int64)
-        self._min_be = [csma_min_be] * n
+        self._min_be = [params.csma_min_be] * n
         self._queue: list[deque[RfRequest]] = [deque() for _ in range(n)]
         self._queued_bytes = [0] * n
         self._held: list[deque[RfRequest]] = [deque() for _ in range(n)]
@@ -252,13 +265,35 @@ class Channel:
 
     # -- configuration -------------------------------------------------------------------------
     def set_positions(self, positions_m: np.ndarray) -> None:
-        """East/north/up of every radio, shape (n, 3), metres."""
+        """Move the radios.
+
+        Parameters
+        ----------
+        positions_m
+            East, north, up of every radio, m, shape (n, 3); applied at most every
+            :data:`GEOMETRY_PERIOD_S` of link time.
+        """
         if not np.array_equal(positions_m, self._pos):
             self._pos = np.array(positions_m, dtype=float, copy=True)
             self._moved = True
 
     def set_node(self, i: int, *, tx_power_dbm: float, cca_threshold_dbm: float, min_be: int,
                  channel: int, pan: int) -> None:
+        """One radio's settings from its firmware (AT PL, CA, RN, CH, ID).
+
+        Parameters
+        ----------
+        i
+            Radio index, 0..n-1.
+        tx_power_dbm
+            Transmit power, dBm.
+        cca_threshold_dbm
+            Received power at or above which the channel counts as busy, dBm.
+        min_be
+            Initial CSMA backoff exponent (0..3).
+        channel, pan
+            RF channel and PAN id: radios hear each other only on the same channel.
+        """
         if (self._tx_power[i], self._cca_thr[i], self._ch[i], self._pan[i]) != (
                 tx_power_dbm, cca_threshold_dbm, channel, pan):
             self._tx_power[i] = tx_power_dbm
@@ -270,7 +305,18 @@ class Channel:
         self._min_be[i] = min_be
 
     def air_time_s(self, payload_len: int) -> float:
-        return (payload_len + self.air_overhead_bytes) * 8 / RF_BITRATE_BPS
+        """Time on air of one packet, s.
+
+        Parameters
+        ----------
+        payload_len
+            RF payload, bytes (the firmware's overhead is added).
+
+        Returns
+        -------
+        (payload + overhead) * 8 bits / 250 kbps, s.
+        """
+        return (payload_len + self.params.air_overhead_bytes) * 8 / RF_BITRATE_BPS
 
     def _refresh(self) -> None:
         if not self._settings_dirty and not (
@@ -288,14 +334,14 @@ class Channel:
         if row is None:
             p = self._geo_pos
             d = np.sqrt(((p[s][None, :] - p) ** 2).sum(axis=-1))
-            d0 = self.reference_distance_m
-            loss = self.reference_loss_db + 10.0 * self.path_loss_exponent * np.log10(
+            d0 = self.params.reference_distance_m
+            loss = self.params.reference_loss_db + 10.0 * self.params.path_loss_exponent * np.log10(
                 np.maximum(d, d0) / d0)
             rssi = self._tx_power[s] - loss
             same_ch = self._ch == self._ch[s]
             same_ch[s] = False
-            in_range = (d <= self.range_m) & same_ch
-            reach = in_range & (rssi >= self.sensitivity_dbm)
+            in_range = (d <= self.params.range_m) & same_ch
+            reach = in_range & (rssi >= self.params.sensitivity_dbm)
             cca = in_range & (rssi >= self._cca_thr)
             member = same_ch & (self._pan == self._pan[s])
             row = self._rows[s] = _Row(rssi, reach, cca, member, same_ch)
@@ -303,10 +349,17 @@ class Channel:
 
     # -- requests ------------------------------------------------------------------------------
     def submit(self, req: RfRequest) -> None:
-        """A request the radio's firmware accepted at the scheduler's current time."""
+        """A request the radio's firmware accepted at the scheduler's current time.
+
+        Parameters
+        ----------
+        req
+            The request; its outcome comes later through ``on_complete`` (DROPPED at once
+            when the serial buffer has no room and flow control cannot hold it).
+        """
         s = req.src
-        if self._held[s] or self._queued_bytes[s] + req.frame_bytes > self.queue_limit_bytes:
-            if self._held_bytes[s] + req.frame_bytes > self.held_limit_bytes:
+        if self._held[s] or self._queued_bytes[s] + req.frame_bytes > self.params.queue_limit_bytes:
+            if self._held_bytes[s] + req.frame_bytes > self.params.held_limit_bytes:
                 self.on_complete(req, DROPPED, 0, False)
                 return
             self._held[s].append(req)  # CTS de-asserted: the frame waits in the host
@@ -326,14 +379,14 @@ class Channel:
         req = q.popleft()
         self._queued_bytes[s] -= req.frame_bytes
         held = self._held[s]
-        while held and self._queued_bytes[s] + held[0].frame_bytes <= self.queue_limit_bytes:
+        while held and self._queued_bytes[s] + held[0].frame_bytes <= self.params.queue_limit_bytes:
             h = held.popleft()
             self._held_bytes[s] -= h.frame_bytes
             q.append(h)
             self._queued_bytes[s] += h.frame_bytes
         self._current[s] = req
-        if self.processing_s:
-            self.sched.at(self.sched.now + self.processing_s, self._begin, req)
+        if self.params.processing_s:
+            self.sched.at(self.sched.now + self.params.processing_s, self._begin, req)
         else:
             self._begin(req)
 
@@ -352,7 +405,19 @@ class Channel:
         self.sched.at(t, self._start_attempt, req)
 
     def relay(self, heard: RfRequest, r: int, copies: int, slots: int) -> None:
-        """Radio r relays a broadcast it heard first from `heard` (one hop fewer left)."""
+        """Radio r relays a broadcast it heard first from `heard` (one hop fewer left).
+
+        Parameters
+        ----------
+        heard
+            The broadcast as radio r received it.
+        r
+            The relaying radio's index.
+        copies
+            Copies to send (MT + 1).
+        slots
+            Random delay slots per copy (NN).
+        """
         origin = heard.origin or heard
         req = RfRequest(r, None, ack=False, payload_len=heard.payload_len, frame_bytes=0,
                         copies=copies, handle=heard.handle, slots=slots, hops=heard.hops - 1)
@@ -422,7 +487,7 @@ class Channel:
             for o in tx.overlaps:
                 if o.src == r or self._row(o.src).reach[r]:
                     return 1
-        p = self.loss_probability
+        p = self.params.loss_probability
         if p and self.rng.random() < p:
             return 2
         return 0
@@ -550,7 +615,7 @@ class Channel:
         req, attempt = arg
         if req.done or req.acked or attempt != req.attempts:
             return
-        if req.tries <= self.mac_retries:
+        if req.tries <= self.params.mac_retries:
             self._start_attempt(req)
         elif req.round + 1 < req.rounds:
             req.round += 1

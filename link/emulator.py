@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import logging
 import os
 import resource
 import select
@@ -29,11 +30,14 @@ import tty
 from dataclasses import dataclass
 from pathlib import Path
 
+from link import bytecount
 from link import feed as feedmod
 from link.config import LinkConfig
 from link.firmware import address64
 from link.network import Network
 from link.stats import write_json
+
+log = logging.getLogger(__name__)
 
 PORT_BUFFER_BYTES = 4096  # what the emulator holds for a port whose OS buffer is full
 READ_CHUNK = 65536
@@ -197,7 +201,7 @@ class Emulator:
         self._wake()
 
     def _wake(self) -> None:
-        with contextlib.suppress(OSError):
+        with contextlib.suppress(OSError):  # the pair is full: a wake-up is already pending
             self._wake_w.send(b"\0")
 
     # -- clock -----------------------------------------------------------------------------------
@@ -261,7 +265,7 @@ class Emulator:
         for key, mask in events:
             data = key.data
             if data is None:
-                with contextlib.suppress(OSError):
+                with contextlib.suppress(OSError):  # drained already: awake is all it meant
                     self._wake_r.recv(4096)
             elif data == "feed":
                 self._on_feed_readable()
@@ -318,7 +322,7 @@ class Emulator:
                 self._drop_tcp(ep)
             return 0
         i = ep.node
-        self._read[i] = (self._read[i] + len(data)) % feedmod.U32
+        self._read[i] = bytecount.add(self._read[i], len(data))
         self.network.host_write(i, t_link, data, ep.kind, frame)
         return len(data)
 
@@ -346,6 +350,7 @@ class Emulator:
     def _drop_tcp(self, ep: _Endpoint) -> None:
         if ep.sock is None or ep.fd < 0:
             return
+        # A connection dropped before it was registered everywhere: nothing to undo there.
         with contextlib.suppress(KeyError, ValueError):
             self._sel.unregister(ep.sock)
         with contextlib.suppress(KeyError):
@@ -383,7 +388,7 @@ class Emulator:
                     ep.pending += rest
                     self._want_write(ep, True)
                     data = data[: k + len(rest)]
-            self._written[i] = (self._written[i] + len(data)) % feedmod.U32
+            self._written[i] = bytecount.add(self._written[i], len(data))
             self.network.stats[i].bytes_written += len(data)
 
     def _want_write(self, ep: _Endpoint, on: bool) -> None:
@@ -487,8 +492,12 @@ class Emulator:
                 self._cap_s = 1.0
             self._write_outputs(self.network.advance(now_link))
             self.network.set_positions(positions)
-            with contextlib.suppress(OSError):
+            try:
                 self._feed_sock.sendto(self._ack(feed), addr)  # type: ignore[union-attr]
+            except OSError:
+                # The sim is gone or not listening: the next feed is acknowledged again (the
+                # acks carry totals), and the statistics count what was not sent.
+                self.network.netstats.feed_ack_errors += 1
         self._have_feed = True
 
     def _lockstep_step(self, feed: feedmod.Feed, t_link: float,
@@ -529,7 +538,7 @@ class Emulator:
                 continue
             i = s.node - 1
             last = self._last_target[i]
-            if last is not None and not feedmod.count_reached(s.tx_bytes, last):
+            if last is not None and not bytecount.reached(s.tx_bytes, last):
                 self._draining.add(i)
             self._last_target[i] = s.tx_bytes
             if i not in self._draining:
@@ -546,8 +555,9 @@ class Emulator:
         are drained.
         """
         deadline = time.monotonic() + self.config.sync_timeout_s
-        remaining = {i: (target - self._read[i]) % feedmod.U32 for i, target in targets.items()
-                     if not feedmod.count_reached(self._read[i], target)}
+        remaining = {i: bytecount.remaining(self._read[i], target)
+                     for i, target in targets.items()
+                     if not bytecount.reached(self._read[i], target)}
         poller = self._poller
         muted: list[int] = []  # ports whose frame is complete: not polled until we are done
         try:
@@ -583,7 +593,7 @@ class Emulator:
                     return
         finally:
             for fd in muted:
-                with contextlib.suppress(OSError, ValueError):
+                with contextlib.suppress(OSError, ValueError):  # dropped meanwhile: not watched
                     poller.modify(fd, select.POLLIN)
 
     def _ack(self, feed: feedmod.Feed) -> bytes:
@@ -610,15 +620,19 @@ class Emulator:
             return
         self._closed = True
         if write_stats and self._started:
-            with contextlib.suppress(OSError):
+            try:
                 self.write_stats()
+            except OSError as exc:  # shutting down goes on; the user learns the file is missing
+                log.warning("link statistics not written to %s: %s", self.stats_path, exc)
         for info in self.radios:
+            # A link already removed (the directory's owner cleaned up): nothing left to do.
             with contextlib.suppress(OSError):
                 if info.path.is_symlink() and os.readlink(info.path) == info.tty:
                     info.path.unlink()
         for ep in self._tcp:
             if ep is not None and ep.sock is not None:
                 ep.sock.close()
+        # Descriptors closed when their peer hung up: closing again fails, harmlessly.
         for ep in self._ptys:
             with contextlib.suppress(OSError):
                 os.close(ep.fd)

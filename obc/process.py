@@ -21,11 +21,10 @@ import signal
 import socket
 import time
 from pathlib import Path
-from typing import Any
 
 import serial
 
-from link import fastmav, hil
+from link import bytecount, fastmav, hil
 from obc.config import ObcConfig, ObcEndpoints
 from obc.core import ObcCore
 from obc.journal import HEADER_FORMAT, Channel, JournalWriter, Kind
@@ -71,7 +70,7 @@ class ObcProcess:
         self.gcs.bind(ends.gcs_bind)
         self.gcs.setblocking(False)
         self.gcs_peers: dict[tuple[str, int], float] = {}
-        self.radio: Any = None
+        self.radio: serial.SerialBase | None = None
         self.radio_fd = -1
         self.radio_read = 0
         self.radio_written = 0
@@ -79,7 +78,7 @@ class ObcProcess:
         self._radio_rx_base: int | None = None  # set by the first RADIO_RX (see _sync_radio)
         # The sync counts are the wrapper's, not the core's: its own codec (own sequence).
         self._sync_codec = hil.new_mavlink(config.sysid, hil.OBC_COMPID)
-        self._poller: Any = None
+        self._poller: select.epoll | None = None
         self._radio_retry_at = 0.0
         if ends.radio:
             self._open_radio()
@@ -87,18 +86,13 @@ class ObcProcess:
         self.write_failed: str | None = None  # the first file that could not be written
         self.stats = {"sim_datagrams": 0, "gcs_datagrams": 0, "radio_bytes_in": 0,
                       "radio_sync_timeouts": 0, "radio_write_errors": 0, "radio_sync_bad": 0,
-                      "radio_reopens": 0}
+                      "radio_reopens": 0, "gcs_send_errors": 0}
 
     # -- journaling wrappers ---------------------------------------------------------------------
     def _feed(self, channel: Channel, data: bytes) -> None:
         if self.journal is not None:
             self.journal.add(Kind.INPUT, channel, self.core.time_us, data)
-        if channel == Channel.SIM:
-            outputs = self.core.on_sim(data)
-        elif channel == Channel.RADIO:
-            outputs = self.core.on_radio(data)
-        else:
-            outputs = self.core.on_gcs(data)
+        outputs = self.core.on_input(channel, data)
         sim_out = []
         for out_channel, payload in outputs:
             if self.journal is not None:
@@ -175,12 +169,21 @@ class ObcProcess:
             if now - seen > GCS_PEER_TTL_S:
                 del self.gcs_peers[peer]
                 continue
-            with contextlib.suppress(OSError):  # a peer that went away
-                self.gcs.sendto(payload, peer)
+            self._gcs_send_to(payload, peer)
         for peer in self.ends.gcs_out:
             if peer not in self.gcs_peers:
-                with contextlib.suppress(OSError):
-                    self.gcs.sendto(payload, peer)
+                self._gcs_send_to(payload, peer)
+
+    def _gcs_send_to(self, payload: bytes, peer: tuple[str, int]) -> None:
+        try:
+            self.gcs.sendto(payload, peer)
+        except OSError as exc:
+            # A ground station that went away (or is not up yet) refuses: the next period
+            # sends again; the first refusal is logged, the exit event's stats count them all.
+            self.stats["gcs_send_errors"] += 1
+            if self.stats["gcs_send_errors"] == 1:
+                log.warning("ground station %s:%d refused telemetry (%s); counting "
+                            "gcs_send_errors", peer[0], peer[1], exc)
 
     # -- the radio port ----------------------------------------------------------------------------
     def _open_radio(self) -> None:
@@ -211,6 +214,8 @@ class ObcProcess:
         """The radio went away (the radio network stopped): close it, retry the path later."""
         log.warning("radio lost (%s); retrying %s", why, self.ends.radio)
         self.stats["radio_reopens"] += 1
+        # The port is already broken (logged and counted above): closing it may fail too, and
+        # there is nothing more to tell.
         if self._poller is not None:
             with contextlib.suppress(OSError, ValueError):
                 self._poller.unregister(self.radio_fd)
@@ -261,11 +266,11 @@ class ObcProcess:
         behind (exactness is lost after such a fault, and only then).
         """
         if self._radio_rx_base is None:
-            self._radio_rx_base = (expected - self.radio_read) % (1 << 32)
+            self._radio_rx_base = bytecount.remaining(self.radio_read, expected)
             self._radio_exact = expected == 0 and self.stats["radio_reopens"] == 0
-        target = (expected - self._radio_rx_base) % (1 << 32)
+        target = bytecount.remaining(self._radio_rx_base, expected)
         deadline = time.monotonic() + RADIO_SYNC_TIMEOUT_S
-        while (self.radio_read - target) % (1 << 32) >= (1 << 31):
+        while not bytecount.reached(self.radio_read, target):
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 self.stats["radio_sync_timeouts"] += 1
@@ -276,7 +281,7 @@ class ObcProcess:
                 return
             readable, _, _ = select.select([self.radio_fd], [], [], remaining)
             # no more than the count: later bytes belong to a later frame (determinism)
-            if readable and self._read_radio((target - self.radio_read) % (1 << 32)) == 0:
+            if readable and self._read_radio(bytecount.remaining(self.radio_read, target)) == 0:
                 return  # end of file: the radio network went away
         # A tty in raw mode (VMIN = VTIME = 0) reads 0 bytes when it is empty, like an end of
         # file: drain only what select calls readable (a hang-up is readable, then reads 0).
@@ -305,7 +310,7 @@ class ObcProcess:
         """The RADIO_RX count at the head of a sim datagram (see :mod:`link.hil`)."""
         named = fastmav.unpack_named_int(datagram[:hil.first_packet_length(datagram)])
         if named is not None and named[0] == hil.RADIO_RX_NAME:
-            return named[1] & 0xFFFFFFFF
+            return bytecount.from_int32(named[1])
         return None
 
     def _read_gcs(self) -> None:
@@ -352,7 +357,7 @@ class ObcProcess:
             poller.close()
         self.close()
 
-    def stop(self, *_: Any) -> None:
+    def stop(self, *_: object) -> None:
         self._stop = True
 
     def close(self) -> None:

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from link import configfile, hil
+from link.geo import DEFAULT_HOME
 from sim.sensor_config import SensorConfig
 
 KIND = "sim"  # the `process` of its configuration file
@@ -44,9 +45,9 @@ class SimConfig:
     truth_rate_hz: float = 5.0
     vision_range_m: float | None = None
     vision_ranging: bool = False
-    home_lat_deg: float = 47.397742
-    home_lon_deg: float = 8.545594
-    home_alt_m: float = 488.0
+    home_lat_deg: float = DEFAULT_HOME.lat_deg
+    home_lon_deg: float = DEFAULT_HOME.lon_deg
+    home_alt_m: float = DEFAULT_HOME.alt_m
     seed: int = 0
     lockstep: bool = True
     speed_factor: float = 1.0  # realtime pacing: sim seconds per wall second
