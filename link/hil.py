@@ -38,6 +38,7 @@ SIM_SYSID = 250
 # UAV i is system i, so one MAVLink network holds UAVs 1..249: 250 is the sim, ids are one byte
 # and 255 is the ground stations' (MAVProxy's, QGroundControl's, ours).
 MAX_UAVS = SIM_SYSID - 1
+MODELS = ("unicycle", "sixdof")  # the airframe models the rig flies (a scenario's `model:`)
 SIM_COMPID = mavlink.MAV_COMP_ID_SYSTEM_CONTROL
 OBC_COMPID = mavlink.MAV_COMP_ID_AUTOPILOT1
 

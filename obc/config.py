@@ -11,7 +11,6 @@ Nothing secret goes in either (the signing key is read from its file and never j
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,7 +19,6 @@ from link import configfile, hil
 from link.geo import DEFAULT_HOME
 
 KIND = "obc"  # the `process` of its configuration file
-MODELS = ("unicycle", "sixdof")
 
 
 @dataclass(frozen=True)
@@ -53,9 +51,6 @@ class ObcConfig:
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2, sort_keys=True)
-
     @classmethod
     def from_dict(cls, data: Any, source: str = "<OBC config>", where: str = "") -> ObcConfig:
         """The configuration in `data` (JSON values, e.g. a journal header's ``config``);
@@ -68,9 +63,9 @@ class ObcConfig:
         if not 1 <= cfg.sysid <= cfg.n_uavs:
             raise configfile.bad_value(source, f"{at}sysid", cfg.sysid, f"1..{cfg.n_uavs} "
                                        "(n_uavs)")
-        if cfg.model not in MODELS:
+        if cfg.model not in hil.MODELS:
             raise configfile.bad_value(source, f"{at}model", cfg.model, " or ".join(
-                repr(m) for m in MODELS))
+                repr(m) for m in hil.MODELS))
         return cfg
 
 

@@ -17,7 +17,6 @@ from link.geo import DEFAULT_HOME
 from sim.sensor_config import SensorConfig
 
 KIND = "sim"  # the `process` of its configuration file
-MODELS = ("unicycle", "sixdof")
 
 
 @dataclass(frozen=True)
@@ -82,8 +81,8 @@ class SimConfig:
         """The configuration in `data` (JSON values); ConfigFileError naming the bad field."""
         cfg = configfile.decode(cls, data, source, where)
         at = f"{where}." if where else ""
-        if cfg.model not in MODELS:
-            raise configfile.bad_value(source, f"{at}model", cfg.model, " or ".join(MODELS))
+        if cfg.model not in hil.MODELS:
+            raise configfile.bad_value(source, f"{at}model", cfg.model, " or ".join(hil.MODELS))
         if not 1 <= cfg.n <= hil.MAX_UAVS:  # UAV i is system i; the sim is SIM_SYSID
             raise configfile.bad_value(source, f"{at}n", cfg.n,
                                        f"1..{hil.MAX_UAVS} UAVs (the rig's MAVLink system ids)")

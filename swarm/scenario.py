@@ -26,8 +26,6 @@ from swarm.link_section import parse_link_section
 from swarm.ports import PortError, Ports, layout
 from swarm.schema import ConfigError, Section, check_float_list, load_yaml
 
-MODELS = ("unicycle", "sixdof")
-
 
 @dataclass(frozen=True)
 class RandomStarts:
@@ -210,7 +208,7 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 def from_mapping(data: object, source: str = "<memory>") -> Scenario:
     top = Section(data, source)
     name = top.take_str("name")
-    model = top.take_str("model", "unicycle", choices=MODELS)
+    model = top.take_str("model", "unicycle", choices=hil.MODELS)
     duration = top.take_float("duration", lo=0.0, lo_open=True, unit="s")
     seed = top.take_int("seed", 0, lo=0)
     target = top.take_float_list("target", [0.0, 0.0], length=2, unit="m")
