@@ -34,12 +34,15 @@ SMALL = {
     "vary": {"agents.initial": {"random": {"half_width": 300}}, "agents.k": [0.2, 0.25]},
 }
 # Long enough to interrupt: 2 x 30 Table I runs of 1500 s, two runs per task.
+LONG_RUNS = 120  # runs x the two values of agents.k
 LONG = {
     "name": "table1-long",
     "base": str(ROOT / "scenarios" / "paper-table1-d3.yaml"),
     "level": "unicycle",
     "seed": 9,
-    "runs": 30,
+    # enough runs that the sweep cannot finish between the test's look at runs.csv and its
+    # signal, even on a loaded machine where finished batches arrive together
+    "runs": 60,
     "vary": {"agents.initial": {"random": {"half_width": 300}}, "agents.k": [0.1, 0.12]},
 }
 
@@ -152,7 +155,7 @@ def test_ctrl_c_then_resume_gives_the_rows_of_an_uninterrupted_sweep(tmp_path, u
     assert proc.returncode == 130, err
     assert "--resume" in err and "Traceback" not in err, err
     partial = read_rows(out)
-    assert 6 <= len(partial) < 60
+    assert 6 <= len(partial) < LONG_RUNS
     assert intrinsic(partial) == {k: v for k, v in intrinsic(uninterrupted).items()
                                   if k in partial}
     # Without --resume the directory is refused; with it only the missing runs fly.
@@ -204,7 +207,7 @@ def test_a_worker_killed_mid_sweep_loses_and_doubles_nothing(tmp_path, uninterru
         final = read_rows(out)
         assert intrinsic(final) == intrinsic(uninterrupted)
         ids = [line.split(",", 1)[0] for line in (out / "runs.csv").read_text().splitlines()[1:]]
-        assert len(ids) == len(set(ids)) == 60
+        assert len(ids) == len(set(ids)) == LONG_RUNS
         workers = {r["worker"] for r in final.values()}
         assert len(workers) == 2  # both flew runs before one was killed
     finally:
