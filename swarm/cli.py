@@ -11,6 +11,7 @@ import argparse
 import importlib
 import importlib.util
 import pkgutil
+import signal
 import sys
 
 from swarm import commands
@@ -55,6 +56,11 @@ def build_parser(selected: str | None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # A shell without job control starts background jobs with SIGINT ignored, and Python then
+    # never raises KeyboardInterrupt: Ctrl-C (SIGINT) must stop every command, exit 130, however
+    # it was started (by a script, a test, a supervisor).
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     argv = list(sys.argv[1:] if argv is None else argv)
     selected = next((a for a in argv if not a.startswith("-")), None)
     if selected not in _command_names():

@@ -373,3 +373,28 @@ def test_listening_beyond_this_machine_warns() -> None:
     with web_gcs(str(GOLDEN)) as g:
         assert g.url.startswith("http://127.0.0.1:")  # the default: this machine only
     assert "warning" not in g.output and g.proc.returncode == 0
+
+
+def test_ctrl_c_stops_the_page_also_when_started_with_sigint_ignored() -> None:
+    """A shell without job control starts background jobs with SIGINT ignored (and a CI
+    runner may too); Ctrl-C must still stop the ground station, as it stops `swarm run`."""
+    import signal
+    import subprocess
+    import sys
+
+    from web_browser import URL_LINE
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "swarm.cli", "gcs", str(GOLDEN), "--web", "--port", "0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    try:
+        assert proc.stdout is not None
+        assert URL_LINE.search(proc.stdout.readline())
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0 and "swarm gcs: stopped" in err, (proc.returncode, err)
