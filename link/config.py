@@ -179,6 +179,7 @@ class NetworkConfig:
     nodes: int  # radios: the UAVs' (1..N), then the ground station's
     radio_dir: str  # where the radio-<n> serial ports appear
     stats_path: str | None = None  # statistics JSON; None = radio_dir/link-stats.json
+    lockstep: bool = False  # the sim's feed is lockstep: no port is read before its first FEED
 
     @classmethod
     def from_dict(cls, data: object, source: str = "<link config>", where: str = ""

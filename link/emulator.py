@@ -72,8 +72,13 @@ class Emulator:
     """Create with the network's settings, :meth:`start`, then :meth:`run` until :meth:`stop`."""
 
     def __init__(self, config: LinkConfig, n: int, directory: str | Path, *,
-                 stats_path: str | Path | None = None, tick_s: float = 0.001) -> None:
+                 stats_path: str | Path | None = None, tick_s: float = 0.001,
+                 lockstep: bool = False) -> None:
+        """`lockstep`: the sim's feed will be lockstep, so no port is read before the first
+        FEED asks (an OBC that answered the sim's first frame before this process saw that
+        FEED would otherwise have its bytes stamped with the wall clock)."""
         self.config = config
+        self._await_lockstep = lockstep
         self.n = n
         self.directory = Path(directory)
         self.stats_path = Path(stats_path) if stats_path else self.directory / "link-stats.json"
@@ -335,9 +340,18 @@ class Emulator:
             self._drop_tcp(old)
         ep = _Endpoint(TCP, i, conn.fileno(), conn)
         self._tcp[i] = ep
-        self._sel.register(conn, selectors.EVENT_READ, ep)
+        self._apply_interest(ep)
         self._poll_add(ep)
         self.network.reset_endpoint(i, TCP)
+
+    def _accept_waiting(self) -> None:
+        """Accept every connection the listeners hold: at the first FEED, so that a host that
+        connected before the sim started (an OBC on another host says READY once connected)
+        gets its radio's output from the first frame on, whatever this loop saw first."""
+        for i, lsock in enumerate(self._listeners):
+            ready, _, _ = select.select([lsock], [], [], 0)
+            if ready:
+                self._accept(i)
 
     def _poll_add(self, ep: _Endpoint) -> None:
         self._poller.register(ep.fd, select.POLLIN)
@@ -395,13 +409,14 @@ class Emulator:
     def _apply_interest(self, ep: _Endpoint) -> None:
         """Watch an endpoint for what it needs now.
 
-        In lockstep a radio's serial port is read only when a FEED asks for its bytes
-        (:meth:`_sync_reads`): watching it in between would wake this process for every write
-        an OBC makes, for nothing the next FEED would not read anyway.
+        In lockstep a radio's serial port (pty or TCP) is read only when a FEED asks for its
+        bytes (:meth:`_sync_reads`): watching it in between would wake this process for every
+        write an OBC makes, and reading it then would stamp bytes of the next frame with the
+        link time of this one (runs would differ by the OBCs' scheduling).
         """
         key = ep.sock if ep.sock is not None else ep.fd
         events = 0
-        if not (self._mode == _LOCKSTEP and ep.kind == PTY):
+        if self._mode != _LOCKSTEP and not self._await_lockstep:
             events |= selectors.EVENT_READ
         if ep.writing:
             events |= selectors.EVENT_WRITE
@@ -451,6 +466,7 @@ class Emulator:
         wall = time.monotonic()
         t_sim = feed.time_s
         if not self._have_feed:
+            self._accept_waiting()
             self._offset = self.link_now() - t_sim
             self._feed_link_t = self.link_now()
             self._feed_wall = wall
@@ -465,6 +481,10 @@ class Emulator:
                 positions[s.node] = (s.east_m, s.north_m, s.up_m)
             else:
                 ns.feed_unknown_nodes += 1
+        if self._await_lockstep and not feed.lockstep:  # a realtime feed after all
+            self._await_lockstep = False
+            for ep in list(self._by_fd.values()):
+                self._apply_interest(ep)
         if feed.lockstep:
             self._lockstep_step(feed, t_link, positions)
             self._feed_sock.sendto(self._ack(feed), addr)  # type: ignore[union-attr]
@@ -499,7 +519,7 @@ class Emulator:
         if self._mode != _LOCKSTEP:
             self._mode = _LOCKSTEP
             for ep in list(self._by_fd.values()):
-                if ep.kind == PTY and ep.fd >= 0:
+                if ep.fd >= 0:
                     self._apply_interest(ep)
         self._feed_link_t = t_prev
         if ns.lockstep_steps == 1 and feed.seq > 0:
@@ -521,13 +541,20 @@ class Emulator:
         """The byte count each radio's OBC has written by this FEED, for the radios read exactly.
 
         An OBC counts from when it opened its port, so a count that goes backwards means a new
-        OBC (or a reopened port) behind it: from then on that port is drained instead.
+        OBC (or a reopened port) behind it: from then on that port is drained instead. A radio
+        whose OBC has not reported a count yet (the first frame) is held at what was read:
+        what it wrote in answer to the first frame is read at the next FEED, which counts it,
+        however fast that answer came.
         """
         targets: dict[int, int] = {}
         for s in feed.nodes:
-            if not 1 <= s.node <= self.n or s.tx_bytes == feedmod.TX_BYTES_UNKNOWN:
+            if not 1 <= s.node <= self.n:
                 continue
             i = s.node - 1
+            if s.tx_bytes == feedmod.TX_BYTES_UNKNOWN:
+                if self._last_target[i] is None and i not in self._draining:
+                    targets[i] = self._read[i]
+                continue
             last = self._last_target[i]
             if last is not None and not feedmod.count_reached(s.tx_bytes, last):
                 self._draining.add(i)

@@ -194,6 +194,11 @@ class ObcProcess:
                                            timeout=0)
         self.radio_fd = self.radio.fileno()
         os.set_blocking(self.radio_fd, False)
+        if self.ends.radio.startswith("socket://"):
+            # A radio over TCP (the radio network on another host): each write goes out at
+            # once, as the serial bytes would, instead of waiting for the previous one's ACK.
+            with socket.socket(fileno=os.dup(self.radio_fd)) as sock:
+                sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.radio_read = 0
         self.radio_written = 0
         self._radio_tx_told = -1  # report the new count at the next frame

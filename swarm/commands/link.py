@@ -60,9 +60,11 @@ def run(args: argparse.Namespace) -> int:
                              "(the file holds every setting)")
         config, nodes = network.link, network.nodes
         directory, stats = network.radio_dir, network.stats_path
+        lockstep = network.lockstep
     else:
         config, nodes, directory, stats = _from_options(args)
-    emu = Emulator(config, nodes, directory, stats_path=stats)
+        lockstep = False
+    emu = Emulator(config, nodes, directory, stats_path=stats, lockstep=lockstep)
     try:
         try:
             radios = emu.start()
