@@ -56,6 +56,8 @@ class SimConfig:
     sim_port: int = 14560
     obc_host: str = "127.0.0.1"
     obc_hil_base: int = 14600
+    # per UAV, where its OBC runs (a swarm spread over hosts); empty: every OBC at obc_host
+    obc_hosts: tuple[str, ...] = ()
     link_feed: tuple[str, int] | None = None  # the radio network's feed; None = no radio
     link_nodes: int = 0  # radios in the network (UAVs first, then the ground station)
     run_dir: str | None = None  # truth.csv (and live tlogs) go here
@@ -73,6 +75,11 @@ class SimConfig:
     def steps_per_frame(self) -> int:
         return int(round(1.0 / (self.imu_rate_hz * self.step_s)))
 
+    def obc_address(self, uav: int) -> tuple[str, int]:
+        """Where UAV `uav` (1-based) receives its sensor frames."""
+        host = self.obc_hosts[uav - 1] if self.obc_hosts else self.obc_host
+        return host, self.obc_hil_base + uav
+
     def frames_per(self, rate_hz: float) -> int:
         return max(1, int(round(self.imu_rate_hz / rate_hz)))
 
@@ -86,6 +93,9 @@ class SimConfig:
         if not 1 <= cfg.n <= hil.MAX_UAVS:  # UAV i is system i; the sim is SIM_SYSID
             raise configfile.bad_value(source, f"{at}n", cfg.n,
                                        f"1..{hil.MAX_UAVS} UAVs (the rig's MAVLink system ids)")
+        if cfg.obc_hosts and len(cfg.obc_hosts) != cfg.n:
+            raise configfile.bad_value(source, f"{at}obc_hosts", list(cfg.obc_hosts),
+                                       f"one host per UAV ({cfg.n}), or none")
         for name in ("initial", "sees_target"):
             if len(getattr(cfg, name)) != cfg.n:
                 raise configfile.bad_value(source, f"{at}{name}", getattr(cfg, name),

@@ -65,7 +65,7 @@ class SimProcess:
                                  struct.pack("ll", 0, RECV_SLICE_US))
         else:
             self.sock.setblocking(False)
-        self.obc_addr = [(cfg.obc_host, cfg.obc_hil_base + i + 1) for i in range(cfg.n)]
+        self.obc_addr = [cfg.obc_address(uav) for uav in range(1, cfg.n + 1)]
         self.link_addr = cfg.link_feed
         run_dir = Path(cfg.run_dir) if cfg.run_dir else None
         self.tlogs: list[TlogWriter] = []
