@@ -42,6 +42,19 @@ class RunOptions:
     sim_host: str | None = None  # where the OBCs find the sim (None: ports.host)
     obc_host: str | None = None  # where the sim finds the OBCs (None: ports.host)
     quiet: bool = False  # swarm run: no progress line
+    scheduler: str | None = None  # swarm run: the Dask scheduler whose workers run the rig
+
+
+@dataclass(frozen=True)
+class HostAddresses:
+    """Where the processes of a swarm spread over hosts run: each binds its own host's
+    address, and the others reach it there."""
+
+    rig: str  # the sim's and the radio network's host
+    obcs: tuple[str, ...]  # UAV 1..N
+
+    def obc(self, uav: int) -> str:
+        return self.obcs[uav - 1]
 
 
 @dataclass(frozen=True)
@@ -52,29 +65,59 @@ class Resolved:
     sim: SimConfig
     obcs: tuple[ObcProcessConfig, ...]  # UAV 1..N
     link: NetworkConfig
+    hosts: HostAddresses | None = None  # spread over hosts; None: every process on ports.host
+
+    def radio_url(self, node: int) -> str:
+        """Where radio `node` is opened: its serial port, or ``socket://`` from another host."""
+        if self.hosts is None:
+            return str(Path(self.link.radio_dir) / f"radio-{node}")
+        return f"socket://{self.hosts.rig}:{radio_tcp_port(self.scenario, node)}"
 
 
-def resolve(scn: Scenario, opts: RunOptions, run_dir: Path | None) -> Resolved:
+def resolve(scn: Scenario, opts: RunOptions, run_dir: Path | None,
+            hosts: HostAddresses | None = None) -> Resolved:
     """The configuration of every process of a run of `scn` that writes into `run_dir`
-    (None: no run directory; the sim then writes no truth.csv and the OBCs no journal)."""
+    (None: no run directory; the sim then writes no truth.csv and the OBCs no journal).
+
+    With `hosts` the processes run on several hosts: each binds its host's address, the sim
+    sends to each OBC at its host, and each OBC opens its radio over TCP from the radio
+    network's host (radio n on TCP port :func:`radio_tcp_port`).
+    """
     scn.require_system_ids()
     scn = with_port_offset(with_designed_autopilot(scn), opts.port_offset)
+    if hosts is not None and len(hosts.obcs) != scn.n:
+        raise ValueError(f"{len(hosts.obcs)} OBC hosts for {scn.n} UAVs")
     layout = None if run_dir is None else RunLayout(run_dir)
     radio_dir = Path("radio") if layout is None else layout.radio_dir
     sim = sim_config(scn, lockstep=opts.lockstep, speed_factor=opts.speed_factor,
                      duration_s=opts.duration_s, run_dir=run_dir, radio=True,
                      obc_host=opts.obc_host, tlog=opts.tlog)
+    link = NetworkConfig(link_config(scn), scn.n + 1, str(radio_dir),
+                         None if layout is None else str(layout.link_stats),
+                         lockstep=opts.lockstep)
+    if hosts is not None:
+        sim = dataclasses.replace(sim, host=hosts.rig, obc_hosts=hosts.obcs,
+                                  link_feed=(hosts.rig, scn.ports.link_feed))
+        link = dataclasses.replace(link, link=dataclasses.replace(
+            link.link, feed_host=hosts.rig, tcp_host=hosts.rig,
+            tcp_base_port=radio_tcp_port(scn, 1)))
+    unplaced = Resolved(scn, sim, (), link, hosts)
     obcs = tuple(
         ObcProcessConfig(
             config=obc_config(scn, uav, lockstep=opts.lockstep),
-            endpoints=obc_endpoints(scn, uav, radio=str(radio_dir / f"radio-{uav}"),
-                                    sim_host=opts.sim_host),
+            endpoints=obc_endpoints(scn, uav, radio=unplaced.radio_url(uav),
+                                    sim_host=opts.sim_host if hosts is None else hosts.rig,
+                                    host=None if hosts is None else hosts.obc(uav)),
             signing_key_file=scn.signing.key_file,
             run_dir=None if run_dir is None else str(run_dir))
         for uav in range(1, scn.n + 1))
-    link = NetworkConfig(link_config(scn), scn.n + 1, str(radio_dir),
-                         None if layout is None else str(layout.link_stats))
-    return Resolved(scn, sim, obcs, link)
+    return dataclasses.replace(unplaced, obcs=obcs)
+
+
+def radio_tcp_port(scn: Scenario, node: int) -> int:
+    """TCP port of radio `node` on the radio network's host when the swarm is spread over
+    hosts: the number of UAV `node`'s HIL port (UDP), so ``--port-offset`` moves both."""
+    return scn.ports.obc_hil_base + node
 
 
 def write_configs(resolved: Resolved, directory: Path) -> dict[str, Path]:
@@ -198,12 +241,14 @@ def clock_drift_ppm(scn: Scenario, uav: int) -> float:
 
 
 def obc_endpoints(scn: Scenario, uav: int, *, radio: str | None,
-                  sim_host: str | None = None) -> ObcEndpoints:
+                  sim_host: str | None = None, host: str | None = None) -> ObcEndpoints:
+    """UAV `uav`'s addresses; `host`: the address it binds (None: ``ports.host``)."""
     p = scn.ports
+    own = host or p.host
     return ObcEndpoints(
         sim=(sim_host or p.host, p.sim),
-        hil_bind=(p.host, p.obc_hil_base + uav),
-        gcs_bind=(p.host, p.obc_gcs_base + uav),
+        hil_bind=(own, p.obc_hil_base + uav),
+        gcs_bind=(own, p.obc_gcs_base + uav),
         gcs_out=[p.gcs_out] if p.gcs_out else [],
         radio=radio, radio_baud=scn.link.baud,
     )
