@@ -32,7 +32,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -44,7 +44,10 @@ from swarm.progress import ProgressLine
 from swarm.runlayout import RunLayout, config_files
 from swarm.scenario import Scenario
 from swarm.syscalls import sched_setattr_number
-from swarm.wiring import RunOptions, gcs_node
+from swarm.wiring import Resolved, RunOptions, gcs_node
+
+if TYPE_CHECKING:
+    from swarm.remote import RemoteRig
 
 START_TIMEOUT_S = 30.0
 STOP_GRACE_S = 5.0
@@ -106,6 +109,13 @@ def _die_with_parent_short_slice() -> None:
             _SYS_SCHED_SETATTR, 0, ctypes.create_string_buffer(attr, len(attr)), 0)
 
 
+def preexec_for(batch: bool, group_nice: bool, short_slice: bool) -> Callable[[], None]:
+    """What a child runs before exec (see :class:`Child`'s fields)."""
+    if batch:
+        return functools.partial(_die_with_parent_batch, group_nice)
+    return _die_with_parent_short_slice if short_slice else die_with_parent
+
+
 def _write_atomically(path: Path, text: str) -> None:
     """A file readers never see half-written (they see the old one or the new one); OSError
     when it cannot be written (the old one stays)."""
@@ -158,13 +168,20 @@ class Child:
         self.started_wall = time.monotonic()
 
     def _preexec(self) -> Callable[[], None]:
-        if self.batch:
-            return functools.partial(_die_with_parent_batch, self.group_nice)
-        return _die_with_parent_short_slice if self.short_slice else die_with_parent
+        return preexec_for(self.batch, self.group_nice, self.short_slice)
 
     @property
     def pid(self) -> int | None:
         return None if self.proc is None else self.proc.pid
+
+    @property
+    def started(self) -> bool:
+        return self.proc is not None
+
+    @property
+    def returncode(self) -> int | None:
+        """The exit status once :meth:`alive` or :meth:`wait` saw it end; None before."""
+        return None if self.proc is None else self.proc.returncode
 
     def alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
@@ -269,6 +286,8 @@ class Supervisor:
     write_failed: str | None = None  # the first file of the run that could not be written
     missed_reported: int = 0  # realtime frames sent late, as far as events.json says
     missed_reported_at: float = -math.inf  # monotonic s
+    resolved: Resolved | None = None  # what the processes were started with
+    remote: RemoteRig | None = None  # spread over a Dask cluster's workers (swarm.remote)
 
     def _write(self, path: Path, text: str) -> None:
         """Write one of the launcher's files; a failure (a full disk) stops the run."""
@@ -285,15 +304,25 @@ class Supervisor:
     def _swarm(self, *args: str) -> list[str]:
         return [sys.executable, "-m", "swarm.cli", *args]
 
-    def _config(self, name: str) -> str:
-        """The resolved configuration file of process `name` (see swarm.wiring)."""
-        return str(config_files(self.layout.config_dir, self.scn.n)[name])
+    def _child(self, name: str, command: str, *extra: str, batch: bool = False,
+               group_nice: bool = False, short_slice: bool = False) -> Child:
+        """Process `name`: ``swarm COMMAND --config FILE EXTRA...`` with its resolved
+        configuration file (see swarm.wiring), here or, spread over hosts, on its worker."""
+        config = config_files(self.layout.config_dir, self.scn.n)[name]
+        log = self.layout.log(name)
+        if self.remote is not None:
+            return self.remote.child(name, command, config, extra, log, batch=batch,
+                                     group_nice=group_nice, short_slice=short_slice)
+        return Child(name, self._swarm(command, "--config", str(config), *extra), log,
+                     batch=batch, group_nice=group_nice, short_slice=short_slice)
 
     def _obc_child(self, uav: int) -> Child:
-        argv = self._swarm("obc", "--config", self._config(f"obc-{uav}"),
-                           "--restart", str(self.restarts.get(f"obc-{uav}", 0)))
-        return Child(f"obc-{uav}", argv, self.layout.log(f"obc-{uav}"), batch=True,
-                     group_nice=not self.opts.lockstep)
+        name = f"obc-{uav}"
+        params = self.layout.params(uav)
+        if self.remote is not None and params.exists():  # tuned live: restored on its host
+            self.remote.carry(name, params.relative_to(self.layout.root), params.read_bytes())
+        return self._child(name, "obc", "--restart", str(self.restarts.get(name, 0)),
+                           batch=True, group_nice=not self.opts.lockstep)
 
     def _event(self, what: str, **fields: Any) -> None:
         ev = {"wall_s": round(time.time(), 3), "sim_t": self.last_status.get("t"),
@@ -304,7 +333,6 @@ class Supervisor:
     # -- start ---------------------------------------------------------------------------------
     def start(self) -> None:
         scn = self.scn
-        lay = self.layout
         self._start_link()
         for uav in range(1, scn.n + 1):
             child = self._obc_child(uav)
@@ -312,23 +340,21 @@ class Supervisor:
             child.start()
         for uav in range(1, scn.n + 1):
             self._await_ready(self.children[f"obc-{uav}"])
-        argv = self._swarm("sim", "--config", self._config("sim"))
         # In realtime the sim must wake on time at each frame's deadline; in lockstep it would
         # only preempt the OBCs for each answer.
-        sim = Child("sim", argv, lay.log("sim"), short_slice=not self.opts.lockstep)
+        sim = self._child("sim", "sim", short_slice=not self.opts.lockstep)
         self.children["sim"] = sim
         sim.start()
         self._event("started", process="sim", pid=sim.pid)
         self.write_endpoints()
 
     def _start_link(self) -> None:
-        scn, lay = self.scn, self.layout
+        scn = self.scn
         # In realtime the radio network dates what each OBC writes by when it reads it: run
         # as the sim does (niced, it reads the ports in bunches, and the writes it read
         # together collide on air).
-        link = Child("link", self._swarm("link", "--config", self._config("link")),
-                     lay.log("link"), batch=self.opts.lockstep,
-                     short_slice=not self.opts.lockstep)
+        link = self._child("link", "link", batch=self.opts.lockstep,
+                           short_slice=not self.opts.lockstep)
         self.children["link"] = link
         link.start()
         deadline = time.monotonic() + START_TIMEOUT_S
@@ -340,8 +366,11 @@ class Supervisor:
             parts = line.split()
             if len(parts) >= 4 and parts[0] == "radio":
                 radios[int(parts[1])] = parts[3]
+        if self.resolved is not None and self.resolved.hosts is not None:
+            # the ports it printed are on its host; other hosts open them over TCP
+            radios = {node: self.resolved.radio_url(node) for node in radios}
         self.radios = radios
-        self._event("started", process="link", pid=link.pid)
+        self._event("started", process="link", pid=link.pid, **self._where(link))
 
     def _restart_link(self, why: str) -> None:
         old = self.children["link"]
@@ -364,19 +393,28 @@ class Supervisor:
         line = _read_line(child, START_TIMEOUT_S)
         if line is None or line.strip() != "READY":
             raise UsageError(f"{child.name} did not start (see {child.log_path})")
-        self._event("started", process=child.name, pid=child.pid)
+        self._event("started", process=child.name, pid=child.pid, **self._where(child))
+
+    def _where(self, child: Child) -> dict[str, str]:
+        """The worker a process runs on, for its events (nothing when all run here)."""
+        return {} if self.remote is None else {"worker": self.remote.worker_of(child.name)}
 
     def write_endpoints(self) -> None:
         p = self.scn.ports
-        doc = {
+        hosts = None if self.resolved is None else self.resolved.hosts
+        rig = p.host if hosts is None else hosts.rig
+        doc: dict[str, Any] = {
             "uavs": [{"uav": i, "sysid": i, "compid": 1,
-                      "gcs_udp": f"{p.host}:{p.obc_gcs_base + i}",
+                      "gcs_udp": f"{p.host if hosts is None else hosts.obc(i)}:"
+                                 f"{p.obc_gcs_base + i}",
                       "radio": self.radios.get(i)} for i in range(1, self.scn.n + 1)],
             "ground_station_radio": self.radios.get(gcs_node(self.scn)),
-            "sim_udp": f"{p.host}:{p.sim}",
-            "link_feed_udp": f"{p.host}:{p.link_feed}",
+            "sim_udp": f"{rig}:{p.sim}",
+            "link_feed_udp": f"{rig}:{p.link_feed}",
             "pids": {name: c.pid for name, c in self.children.items()},
         }
+        if self.remote is not None:  # the pids are on these workers
+            doc["workers"] = {name: self.remote.worker_of(name) for name in self.children}
         self._write(self.layout.root / "endpoints.json", json.dumps(doc, indent=2))
 
     # -- supervise -----------------------------------------------------------------------------
@@ -400,7 +438,8 @@ class Supervisor:
         except UsageError as exc:
             self._event("restart-failed", process=name, reason=str(exc))
             return
-        self._event("restarted", process=name, reason=why, restart=count + 1, pid=child.pid)
+        self._event("restarted", process=name, reason=why, restart=count + 1, pid=child.pid,
+                    **self._where(child))
         self.absent_since.pop(uav, None)
         self.write_endpoints()
 
@@ -478,7 +517,7 @@ class Supervisor:
             if not sim.alive():
                 for line in sim.drain_lines():
                     self._on_sim_line(line)
-                code = sim.proc.returncode if sim.proc else None
+                code = sim.returncode
                 if self.sim_result is None or code != 0:
                     self._event("exited", process="sim", code=code)
                 return
@@ -489,8 +528,7 @@ class Supervisor:
                               if line.startswith(WRITE_FAILED + " ")]
                     if failed:  # a full disk: a restarted OBC could not journal either
                         self._failed(failed[0])
-                    self._event("exited", process=child.name, code=child.proc.returncode
-                                if child.proc else None)
+                    self._event("exited", process=child.name, code=child.returncode)
                     if not failed:
                         self._restart_obc(uav, "exited")
                 elif uav in self.absent_since and time.monotonic() - self.absent_since[uav] \
@@ -501,8 +539,7 @@ class Supervisor:
                 return
             link = self.children["link"]
             if not link.alive() and "link" not in self._given_up_names():
-                self._event("exited", process="link", code=link.proc.returncode
-                            if link.proc else None)
+                self._event("exited", process="link", code=link.returncode)
                 self._restart_link("exited")
             st = self.last_status
             absent = st.get("absent") or []
@@ -533,7 +570,7 @@ class Supervisor:
                 if child.wait(max(0.0, deadline - time.monotonic())) is None:
                     child.signal(signal.SIGKILL)
                     child.wait(2.0)
-                if child.name == "sim" and self.sim_result is None and child.proc is not None:
+                if child.name == "sim" and self.sim_result is None and child.started:
                     for line in child.drain_lines():
                         self._on_sim_line(line)
                 child.close()
@@ -541,15 +578,25 @@ class Supervisor:
 
 def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
     """Run the whole rig; returns summary.json's content."""
-    from swarm.wiring import radio_plan, resolve, with_designed_autopilot, write_configs
+    from swarm.wiring import radio_plan, resolve, with_designed_autopilot
 
     scn.require_system_ids()
     warning = radio_plan(scn).warning()
     if warning:  # said before anything starts: the run goes on, its report will show it
         print(f"swarm run: warning: {warning}", file=sys.stderr, flush=True)
     scn = with_designed_autopilot(scn)
+    if opts.scheduler is not None:
+        return _run_on_cluster(scn, out, opts)
     resolved = resolve(scn, opts, out)  # the one place ports, gains and paths are decided
     check_ports_free(resolved.scenario)
+    layout = _prepare(out, scn, resolved)
+    return _supervised(Supervisor(resolved.scenario, layout, opts, resolved=resolved))
+
+
+def _prepare(out: Path, scn: Scenario, resolved: Resolved) -> RunLayout:
+    """The run directory, with every process's configuration file in it."""
+    from swarm.wiring import write_configs
+
     try:
         out = rundir.prepare(out, scn)
         layout = RunLayout(out)
@@ -557,7 +604,49 @@ def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
         write_configs(resolved, layout.config_dir)
     except OSError as exc:
         raise UserError(f"cannot write {exc.filename or out}: {exc.strerror}") from None
-    sup = Supervisor(resolved.scenario, layout, opts)
+    return layout
+
+
+def _run_on_cluster(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
+    """The rig on the workers of the Dask cluster at ``opts.scheduler`` (swarm.remote):
+    placed by swarm.placement, each process binding its worker's address; every process
+    writes in a directory of its own host, shipped into `out` as it goes."""
+    from swarm import remote
+    from swarm.placement import host_of, place
+    from swarm.wiring import HostAddresses, resolve
+
+    assert opts.scheduler is not None
+    if scn.signing.key_file is None:
+        print("swarm run: warning: a swarm spread over hosts without a signing key: any host "
+              "that reaches the OBCs can change their parameters (signing: in the scenario)",
+              file=sys.stderr, flush=True)
+    client = remote.connect(opts.scheduler)
+    rig = None
+    try:
+        workers = remote.workers_of(client)
+        if not workers:
+            raise UserError(f"--scheduler {opts.scheduler}: the cluster has no workers")
+        placement = place(scn.n, workers)
+        hosts = HostAddresses(host_of(placement.rig),
+                              tuple(host_of(w) for w in placement.obcs))
+        # every path relative: each process writes in its own directory on its host
+        resolved = resolve(scn, opts, Path("."), hosts)
+        layout = _prepare(out, scn, resolved)
+        rig = remote.RemoteRig(client, placement, layout.root)
+        sup = Supervisor(resolved.scenario, layout, opts, resolved=resolved, remote=rig)
+        summary = _supervised(sup, after_stop=rig.close)
+    finally:
+        if rig is None:
+            client.close()
+    if rig.problem is not None:
+        print(f"swarm run: warning: {rig.problem}", file=sys.stderr, flush=True)
+    return summary
+
+
+def _supervised(sup: Supervisor, after_stop: Callable[[], None] | None = None
+                ) -> dict[str, Any]:
+    """Start, supervise and stop the rig (Ctrl-C and SIGTERM stop it in order); summary."""
+    opts = sup.opts
     progress = ProgressLine(enabled=False if opts.quiet else None)
     previous = signal.getsignal(signal.SIGINT)
 
@@ -577,6 +666,8 @@ def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
         progress.done()
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         sup.stop_all()
+        if after_stop is not None:
+            after_stop()
         signal.signal(signal.SIGINT, previous)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
     wall = time.monotonic() - wall0
@@ -588,8 +679,9 @@ def finish(sup: Supervisor, wall_s: float) -> dict[str, Any]:
     run_info = {
         "mode": "lockstep" if sup.opts.lockstep else f"realtime x{sup.opts.speed_factor:g}",
         "wall_time_s": wall_s,
-        "processes": {name: {"pid": c.pid, "exit_code": None if c.proc is None
-                             else c.proc.returncode} for name, c in sup.children.items()},
+        "processes": {name: {"pid": c.pid, "exit_code": c.returncode}
+                      | ({} if sup.remote is None else {"worker": sup.remote.worker_of(name)})
+                      for name, c in sup.children.items()},
         "restarts": dict(sup.restarts),
         "interrupted": sup.interrupted,
     }

@@ -29,6 +29,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port-offset", type=int, default=0,
                    help="move every UDP port of the scenario by N (two swarms side by side)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--scheduler", metavar="tcp://HOST:8786",
+                   help="run the processes on the workers of this Dask cluster: the sim and "
+                   "the radio network on one, the OBCs spread over the others "
+                   "(docs/multihost.md)")
     p.add_argument("--tlog", action="store_true",
                    help="the sim also writes tlog/uav-N.tlog live (twice the volume; "
                    "`swarm tlog RUN_DIR` writes them from the journals afterwards)")
@@ -49,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or rundir.default_dir(scn, "run")
     opts = launcher.RunOptions(lockstep=not args.realtime, speed_factor=speed,
                                duration_s=args.duration, quiet=args.quiet,
-                               port_offset=args.port_offset, tlog=args.tlog)
+                               port_offset=args.port_offset, tlog=args.tlog,
+                               scheduler=args.scheduler)
     summary = launcher.run(scn, out, opts)
     print(comparison_table(summary))
     sim = summary.get("sim", {})

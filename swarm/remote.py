@@ -1,0 +1,506 @@
+"""The rig's processes on the workers of a Dask cluster (``swarm run --scheduler``).
+
+The cluster only places and supervises; between the processes the rig's own protocol is
+unchanged. Each process is started by a long-running task pinned to its worker
+(:func:`serve`): it writes the process's configuration file into a directory of its own on
+that host, starts ``python -m swarm.cli COMMAND --config FILE`` there, and streams back,
+through one ``distributed.Queue`` of the run, what the process prints on stdout (READY, the
+sim's status lines) and every file it writes (journals, logs, ground truth, statistics,
+tuned parameters), in chunks of what is new every :data:`SHIP_EVERY_S`. The launcher's side
+(:class:`RemoteRig`, :class:`RemoteChild`) writes the chunks into the run directory and
+hands the lines to the same supervisor that runs processes on this host. Signals go to a
+task through a control queue of its own; a task whose launcher fell silent for
+:data:`LEASE_S` stops its process, so nothing outlives a lost launcher.
+
+A task secedes from its worker's thread pool (``distributed.secede``): it waits on I/O, and
+a worker runs any number of them whatever its ``--nthreads``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import select
+import shutil
+import signal
+import stat
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+from swarm.errors import UserError
+from swarm.launcher import Child, preexec_for
+from swarm.placement import Placement
+
+SHIP_EVERY_S = 0.5  # wall time between two shipments of a process's files
+MESSAGE_BYTES = 4 << 20  # file bytes in one message, at most
+READ_S = 0.05  # how long a task waits for its process's stdout at a time
+LEASE_S = 20.0  # a task stops its process when the launcher said nothing for this long
+BEAT_EVERY_S = 2.0  # the launcher tells every task it is there this often
+SKIP_DIRS = frozenset({"config", "radio"})  # the launcher's own copies; serial ports
+_END = "end"
+
+
+@dataclass(frozen=True)
+class FileChunk:
+    """New bytes of one file a process wrote: `data` at `offset` of `path` (relative,
+    POSIX); `whole`: the file was replaced or rewritten, it starts again at `offset` 0."""
+
+    path: str
+    offset: int
+    data: bytes
+    whole: bool
+
+    def to_wire(self) -> list[Any]:
+        return [self.path, self.offset, self.data, self.whole]
+
+    @classmethod
+    def from_wire(cls, item: list[Any]) -> FileChunk:
+        path, offset, data, whole = item
+        return cls(str(path), int(offset), bytes(data), bool(whole))
+
+
+class FileShipper:
+    """What is new under a process's directory since the last :meth:`scan`.
+
+    Files are shipped as appended to (journals, logs, truth.csv: what is new since the last
+    scan), except JSON documents, which their writers replace whole (parameters, statistics):
+    those are shipped whole when they changed. A file replaced by another (a new inode) or
+    shorter than what was shipped starts again from 0. Temporary files (``*.tmp``), serial
+    ports and the configuration directory are not shipped.
+    """
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self._state: dict[str, tuple[int, int, int]] = {}  # path: (inode, mtime ns, shipped)
+
+    def scan(self, limit_bytes: int = MESSAGE_BYTES) -> list[FileChunk]:
+        chunks: list[FileChunk] = []
+        budget = limit_bytes
+        for path in sorted(self._files()):
+            rel = path.relative_to(self.root).as_posix()
+            try:
+                st = os.lstat(path)
+            except FileNotFoundError:
+                continue
+            prev = self._state.get(rel)
+            if rel.endswith(".json"):
+                if prev is not None and prev == (st.st_ino, st.st_mtime_ns, st.st_size):
+                    continue
+                data = _read(path, 0, None)
+                if data is None:
+                    continue
+                chunks.append(FileChunk(rel, 0, data, True))
+                self._state[rel] = (st.st_ino, st.st_mtime_ns, len(data))
+                continue
+            whole = prev is None or prev[0] != st.st_ino or st.st_size < prev[2]
+            shipped = 0 if whole else prev[2]  # type: ignore[index]
+            if budget <= 0 or (st.st_size == shipped and not whole):
+                continue
+            data = _read(path, shipped, budget)
+            if data is None:
+                continue
+            budget -= len(data)
+            chunks.append(FileChunk(rel, shipped, data, whole))
+            self._state[rel] = (st.st_ino, st.st_mtime_ns, shipped + len(data))
+        return chunks
+
+    def _files(self) -> list[Path]:
+        found = []
+        for top, dirs, names in os.walk(self.root):
+            if Path(top) == self.root:
+                dirs[:] = [d for d in dirs if d not in SKIP_DIRS]
+            for name in names:
+                path = Path(top) / name
+                if not name.endswith(".tmp") and stat.S_ISREG(os.lstat(path).st_mode):
+                    found.append(path)
+        return found
+
+
+def _read(path: Path, offset: int, limit: int | None) -> bytes | None:
+    try:
+        with open(path, "rb") as f:
+            f.seek(offset)
+            return f.read() if limit is None else f.read(limit)
+    except FileNotFoundError:
+        return None
+
+
+class FileSink:
+    """Writes shipped chunks into the run directory, refusing paths that leave it."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+
+    def write(self, chunk: FileChunk, base: int = 0) -> None:
+        """Apply `chunk`, `base` bytes into the local file (a log that earlier runs of the
+        same process wrote the start of)."""
+        rel = PurePosixPath(chunk.path)
+        if rel.is_absolute() or ".." in rel.parts:
+            raise ValueError(f"a shipped file outside the run directory: {chunk.path!r}")
+        path = self.root / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if chunk.whole and chunk.offset == 0 and path.suffix == ".json":
+            tmp = path.with_name(f".{path.name}.ship.tmp")
+            tmp.write_bytes(chunk.data)
+            os.replace(tmp, path)  # readers see the old document or the new one
+            return
+        with open(path, "r+b" if path.exists() else "wb") as f:
+            if chunk.whole:
+                f.truncate(base + chunk.offset)
+            f.seek(base + chunk.offset)
+            f.write(chunk.data)
+
+
+# -- the worker's side --------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    """One process to start on a worker: ``python -m swarm.cli ARGS`` in a new directory
+    holding `files` (its configuration, restored parameters), stderr to `log`."""
+
+    run_id: str
+    name: str
+    incarnation: int  # 0, then one more per restart
+    args: tuple[str, ...]
+    files: tuple[tuple[str, bytes], ...]
+    log: str
+    batch: bool = False
+    group_nice: bool = False
+    short_slice: bool = False
+
+    @property
+    def out_queue(self) -> str:
+        return f"swarm-run-{self.run_id}-out"
+
+    @property
+    def control_queue(self) -> str:
+        return f"swarm-run-{self.run_id}-{self.name}-{self.incarnation}-ctl"
+
+
+def serve(spec: ProcessSpec) -> int:
+    """A Dask task: run `spec`'s process on this worker until it exits; its exit status."""
+    from distributed import Queue, secede
+
+    out = Queue(spec.out_queue)
+    control = Queue(spec.control_queue)
+    secede()
+    work = Path(tempfile.mkdtemp(prefix=f"swarm-{spec.name}.{spec.incarnation}-"))
+    who = {"name": spec.name, "inc": spec.incarnation}
+    try:
+        for rel, data in spec.files:
+            (work / rel).parent.mkdir(parents=True, exist_ok=True)
+            (work / rel).write_bytes(data)
+        (work / spec.log).parent.mkdir(parents=True, exist_ok=True)
+        with open(work / spec.log, "ab") as log:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "swarm.cli", *spec.args], cwd=work,
+                stdout=subprocess.PIPE, stderr=log, stdin=subprocess.DEVNULL, bufsize=0,
+                preexec_fn=preexec_for(spec.batch, spec.group_nice, spec.short_slice),
+                env=dict(os.environ, PYTHONUNBUFFERED="1"))
+        out.put(who | {"pid": proc.pid})
+        threading.Thread(target=_obey, args=(control, proc), daemon=True).start()
+        try:
+            code = _pump(proc, FileShipper(work), out, who)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+            with contextlib.suppress(Exception):
+                control.put(_END)
+        return code
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _pump(proc: subprocess.Popen[bytes], shipper: FileShipper, out: Any,
+          who: dict[str, Any]) -> int:
+    """Ship stdout as it comes and the files every SHIP_EVERY_S, until the process ended and
+    everything it wrote is shipped; then its exit status, last."""
+    assert proc.stdout is not None
+    fd = proc.stdout.fileno()
+    os.set_blocking(fd, False)
+    eof = False
+    next_ship = time.monotonic() + SHIP_EVERY_S
+    while True:
+        stdout = b""
+        if not eof and select.select([fd], [], [], READ_S)[0]:
+            with contextlib.suppress(BlockingIOError):
+                stdout = os.read(fd, 65536)
+                eof = not stdout
+        elif eof:
+            time.sleep(READ_S)
+        ended = eof and proc.poll() is not None
+        files: list[FileChunk] = []
+        if ended or time.monotonic() >= next_ship:
+            files = shipper.scan()
+            next_ship = time.monotonic() + SHIP_EVERY_S
+        if stdout or files:
+            out.put(who | {"stdout": stdout, "files": [c.to_wire() for c in files]})
+        if ended and not files:  # the last scan found nothing new: all of it is shipped
+            code = proc.returncode
+            out.put(who | {"exit": code})
+            return code
+
+
+def _obey(control: Any, proc: subprocess.Popen[bytes]) -> None:
+    """Apply the launcher's signals to the process; stop it when the launcher is gone
+    (SIGTERM after one silent lease, SIGKILL after the next)."""
+    silent = 0
+    while True:
+        try:
+            msg = control.get(timeout=LEASE_S)
+            silent = 0
+        except Exception:  # no word within the lease (TimeoutError), or no scheduler
+            silent += 1
+            msg = int(signal.SIGTERM if silent == 1 else signal.SIGKILL)
+        if proc.poll() is not None and msg != _END:
+            continue  # ended: wait for the task's own end message
+        if msg == _END:
+            return
+        if isinstance(msg, int) and proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(proc.pid, msg)
+
+
+# -- the launcher's side ------------------------------------------------------------------------
+
+@dataclass
+class RemoteChild(Child):
+    """A :class:`~swarm.launcher.Child` whose process runs on a worker: its stdout arrives
+    through the run's queue, signals leave through its own."""
+
+    rig: RemoteRig | None = None
+    worker: str = ""
+    spec: ProcessSpec | None = None
+    log_base: int = 0  # bytes of the local log before this run of the process
+    remote_pid: int | None = None
+    code: int | None = None
+    future: Any = None
+    control: Any = None  # its task's control queue
+    _inbox: bytearray = field(default_factory=bytearray)
+    _ended: threading.Event = field(default_factory=threading.Event)
+    _cond: threading.Condition = field(default_factory=threading.Condition)
+
+    def start(self) -> None:
+        assert self.rig is not None and self.spec is not None
+        self.log_base = self.log_path.stat().st_size if self.log_path.exists() else 0
+        self.started_wall = time.monotonic()
+        self.rig.submit(self)
+
+    @property
+    def pid(self) -> int | None:
+        return self.remote_pid
+
+    @property
+    def started(self) -> bool:
+        return self.future is not None
+
+    @property
+    def returncode(self) -> int | None:
+        return self.code
+
+    def alive(self) -> bool:
+        return self.future is not None and not self._ended.is_set()
+
+    def signal(self, sig: int) -> None:
+        if self.alive() and self.rig is not None:
+            self.rig.signal(self, sig)
+
+    def wait(self, timeout: float) -> int | None:
+        if self.future is None:
+            return None
+        self._ended.wait(timeout)
+        return self.code
+
+    def fileno(self) -> int:
+        raise OSError("the process runs on another host; its output comes through a queue")
+
+    def wait_readable(self, timeout_s: float) -> bool:
+        with self._cond:
+            return self._cond.wait_for(lambda: self._inbox or self._ended.is_set(), timeout_s)
+
+    def read_some(self) -> bool:
+        with self._cond:
+            if self._inbox:
+                self.buf += self._inbox
+                self._inbox.clear()
+                return True
+            self.eof = self._ended.is_set()
+            return not self.eof
+
+    def close(self) -> None:
+        """Nothing here holds the process's resources (its task does)."""
+
+    # called by the rig's pump thread
+    def delivered(self, stdout: bytes) -> None:
+        with self._cond:
+            self._inbox += stdout
+            self._cond.notify_all()
+
+    def ended(self, code: int | None) -> None:
+        with self._cond:
+            self.code = code
+            self._ended.set()
+            self._cond.notify_all()
+
+
+class RemoteRig:
+    """A run's processes on the workers of a Dask cluster: placement, start, signals, and the
+    pump that writes what they ship into the run directory."""
+
+    def __init__(self, client: Any, placement: Placement, root: Path) -> None:
+        from distributed import Queue
+
+        self.client = client
+        self.placement = placement
+        self.run_id = uuid.uuid4().hex[:12]
+        self.sink = FileSink(root)
+        self.root = root
+        self._out = Queue(f"swarm-run-{self.run_id}-out", client=client)
+        self._children: dict[tuple[str, int], RemoteChild] = {}
+        self._incarnations: dict[str, int] = {}
+        self._carried: dict[str, list[tuple[str, bytes]]] = {}
+        self._lock = threading.Lock()
+        self._done_seen: dict[str, float] = {}  # by process: when its task was seen done
+        self._stop = threading.Event()
+        self.problem: str | None = None  # what stopped the pump, if anything did
+        self._thread = threading.Thread(target=self._pump, name="swarm-remote", daemon=True)
+        self._thread.start()
+
+    def worker_of(self, name: str) -> str:
+        if name in ("sim", "link"):
+            return self.placement.rig
+        return self.placement.obc(int(name.split("-")[1]))
+
+    def carry(self, name: str, rel: Path, data: bytes) -> None:
+        """A file the next start of process `name` finds in its directory."""
+        self._carried.setdefault(name, []).append((rel.as_posix(), data))
+
+    def child(self, name: str, command: str, config: Path, extra: tuple[str, ...],
+              log: Path, *, batch: bool, group_nice: bool, short_slice: bool) -> RemoteChild:
+        inc = self._incarnations.get(name, -1) + 1
+        self._incarnations[name] = inc
+        rel_config = f"config/{config.name}"
+        files = ((rel_config, config.read_bytes()), *self._carried.pop(name, []))
+        spec = ProcessSpec(self.run_id, name, inc, (command, "--config", rel_config, *extra),
+                           files, f"logs/{log.name}", batch, group_nice, short_slice)
+        return RemoteChild(name, [command, *extra], log, batch=batch, group_nice=group_nice,
+                           short_slice=short_slice, rig=self, worker=self.worker_of(name),
+                           spec=spec)
+
+    def submit(self, child: RemoteChild) -> None:
+        from distributed import Queue
+
+        spec = child.spec
+        assert spec is not None
+        child.control = Queue(spec.control_queue, client=self.client)
+        with self._lock:
+            self._children[(spec.name, spec.incarnation)] = child
+            self._done_seen.pop(spec.name, None)
+        child.future = self.client.submit(
+            serve, spec, workers=[child.worker], allow_other_workers=False, pure=False,
+            key=f"swarm-run-{self.run_id}-{spec.name}-{spec.incarnation}")
+
+    def signal(self, child: RemoteChild, sig: int) -> None:
+        with contextlib.suppress(Exception):  # a lost scheduler: the lease stops it
+            child.control.put(int(sig))
+
+    def _pump(self) -> None:
+        next_beat = 0.0
+        while not self._stop.is_set():
+            try:
+                try:
+                    messages = [self._out.get(timeout=0.2)]
+                except TimeoutError:
+                    messages = []
+                if messages:  # and whatever else is waiting, in one round trip
+                    messages += self._out.get(batch=True)
+            except Exception as exc:  # the scheduler went away
+                self.problem = f"lost the Dask scheduler: {exc}"
+                self._end_all(None)
+                return
+            for msg in messages:
+                self._on_message(msg)
+            if time.monotonic() >= next_beat:
+                self._beat()
+                next_beat = time.monotonic() + BEAT_EVERY_S
+
+    def _on_message(self, msg: dict[str, Any]) -> None:
+        with self._lock:
+            child = self._children.get((msg["name"], msg["inc"]))
+        if child is None:
+            return
+        if "pid" in msg:
+            child.remote_pid = int(msg["pid"])
+        own_log = child.spec.log if child.spec is not None else None
+        for item in msg.get("files") or []:
+            chunk = FileChunk.from_wire(item)
+            try:
+                self.sink.write(chunk, child.log_base if chunk.path == own_log else 0)
+            except (OSError, ValueError) as exc:
+                self.problem = f"cannot write {chunk.path} shipped by {child.name}: {exc}"
+        if msg.get("stdout"):
+            child.delivered(bytes(msg["stdout"]))
+        if "exit" in msg:
+            child.ended(msg["exit"])
+
+    def _beat(self) -> None:
+        """Tell every running task the launcher is there. A process whose task ended without
+        its exit message (it raised before the process started) or whose worker left the
+        cluster counts as exited, with no status."""
+        with self._lock:
+            running = [c for c in self._children.values() if c.alive()]
+        if not running:
+            return
+        try:
+            workers = set(self.client.nthreads())
+        except Exception:  # the scheduler is going: the pump's next get says so
+            return
+        now = time.monotonic()
+        for child in running:
+            fut = child.future
+            if fut is not None and fut.done():
+                # its exit message, put before the task returned, is given time to arrive
+                if now - self._done_seen.setdefault(child.name, now) > 2 * BEAT_EVERY_S:
+                    child.ended(None)
+                continue
+            if child.worker not in workers:
+                child.ended(None)
+                continue
+            self.signal(child, 0)  # signal 0: nothing, the lease renewed
+
+    def _end_all(self, code: int | None) -> None:
+        with self._lock:
+            children = list(self._children.values())
+        for child in children:
+            if child.alive():
+                child.ended(code)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+        with contextlib.suppress(Exception):
+            self.client.close()
+
+
+def connect(scheduler: str) -> Any:
+    """A ``distributed.Client`` of the cluster at `scheduler`; UserError when unreachable."""
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout="20s")
+    except OSError as exc:
+        raise UserError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
+                        f"({exc})") from None
+
+
+def workers_of(client: Any) -> list[str]:
+    """The addresses of the cluster's workers."""
+    return sorted(client.nthreads())

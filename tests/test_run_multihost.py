@@ -1,0 +1,189 @@
+"""One swarm spread over the hosts of a Dask cluster (`swarm run --scheduler`).
+
+The placement rule and the file shipping are checked directly; then a scheduler and two workers,
+each in a network namespace of its own on a bridge, fly the paper's Table I swarm (7 UAVs) in
+lockstep with its OBCs on both workers, and its journals and ground truth equal those of the
+same run on this host, byte for byte. About 40 to 50 s (the two 60 s-of-sim-time runs, the
+cluster's start-up and the namespaces).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from netns import Hosts, NamespacesUnavailable
+from sitl_util import produced, scenario_copy, swarm
+
+from obc import journal
+from obc.journal import Channel, Kind
+from swarm.placement import host_of, place
+from swarm.remote import FileShipper, FileSink
+
+ROOT = Path(__file__).resolve().parents[1]
+PORT = 8786
+DURATION_S = 60.0
+N_UAVS = 7  # the paper's Table I
+
+
+# -- placement -----------------------------------------------------------------------------
+
+def test_the_sim_and_radio_network_share_a_worker_and_the_obcs_alternate() -> None:
+    a, b = "tcp://10.9.0.2:40001", "tcp://10.9.0.3:40002"
+    p = place(N_UAVS, [b, a])
+    assert p.rig == a  # the first by address, whatever order the scheduler listed them in
+    assert p.obcs == (b, a, b, a, b, a, b)  # neighbours i, i + 1 on different hosts
+    assert p.workers() == [a, b]
+    three = place(5, ["tcp://h1:1", "tcp://h2:1", "tcp://h3:1"])
+    assert [three.obcs.count(w) for w in ("tcp://h1:1", "tcp://h2:1", "tcp://h3:1")] == [1, 2, 2]
+    alone = place(3, [a])
+    assert alone.rig == a and alone.obcs == (a, a, a)
+    assert host_of(a) == "10.9.0.2" and host_of("10.9.0.7:8786") == "10.9.0.7"
+    with pytest.raises(ValueError, match="no workers"):
+        place(3, [])
+
+
+# -- shipping a process's files --------------------------------------------------------------
+
+def _ship(shipper: FileShipper, sink: FileSink, base: dict[str, int] | None = None) -> int:
+    chunks = shipper.scan(limit_bytes=1000)
+    for c in chunks:
+        sink.write(c, (base or {}).get(c.path, 0))
+    return len(chunks)
+
+
+def test_shipped_chunks_rebuild_what_a_process_wrote(tmp_path: Path) -> None:
+    src, dst = tmp_path / "worker", tmp_path / "run"
+    (src / "journal").mkdir(parents=True)
+    (src / "config").mkdir()
+    (src / "radio").mkdir()
+    (src / "config" / "obc-1.json").write_text("{}")  # the launcher has its own copy
+    os.symlink("/dev/null", src / "radio" / "radio-1")  # a serial port is never read
+    dst.mkdir()
+    (dst / "logs").mkdir()
+    (dst / "logs" / "obc-1.log").write_bytes(b"first start\n")  # an earlier run's log
+    shipper, sink = FileShipper(src), FileSink(dst)
+    journal_bytes = bytes(range(256)) * 10
+    with open(src / "journal" / "uav-1.journal", "wb") as f:
+        f.write(journal_bytes[:700])
+        f.flush()
+        (src / "logs").mkdir()
+        (src / "logs" / "obc-1.log").write_bytes(b"second start\n")
+        base = {"logs/obc-1.log": len(b"first start\n")}
+        _ship(shipper, sink, base)
+        f.write(journal_bytes[700:])  # appended after a shipment: only the new bytes go
+    (src / "params").mkdir()
+    (src / "params" / "uav-1.json").write_text('{"values": {"PUR_RHO": 0.1}}')
+    (src / "params" / "uav-1.json.tmp").write_text("half a docu")
+    while _ship(shipper, sink, base):  # 1000 bytes a scan: the journal takes several
+        pass
+    assert (dst / "journal" / "uav-1.journal").read_bytes() == journal_bytes
+    # a JSON document replaced whole, shorter than before, arrives whole
+    tmp = src / "params" / "new.tmp"
+    tmp.write_text('{"values": {}}')
+    os.replace(tmp, src / "params" / "uav-1.json")
+    time.sleep(0.01)
+    assert _ship(shipper, sink, base) == 1
+    assert (dst / "params" / "uav-1.json").read_text() == '{"values": {}}'
+    assert (dst / "logs" / "obc-1.log").read_bytes() == b"first start\nsecond start\n"
+    assert not (dst / "config").exists() and not (dst / "radio").exists()
+    assert not list(dst.rglob("*.tmp"))
+    assert _ship(shipper, sink, base) == 0  # nothing new, nothing sent
+    with pytest.raises(ValueError, match="outside the run directory"):
+        from swarm.remote import FileChunk
+        sink.write(FileChunk("../escape", 0, b"x", True))
+
+
+# -- three hosts -----------------------------------------------------------------------------
+
+def _start_cluster(hosts: Hosts, tmp: Path, env: dict[str, str]) -> str:
+    dask = str(Path(sys.executable).parent / "dask")
+    sched = hosts.address("sched")
+    hosts.popen("sched", [dask, "scheduler", "--host", sched, "--port", str(PORT),
+                          "--no-dashboard"], log=tmp / "scheduler.log", env=env)
+    for name in ("hostA", "hostB"):
+        # one thread each: the rig's tasks secede from the pool, any number run at once
+        hosts.popen(name, [dask, "worker", f"tcp://{sched}:{PORT}", "--host",
+                           hosts.address(name), "--nworkers", "1", "--nthreads", "1",
+                           "--no-dashboard", "--name", name],
+                    log=tmp / f"{name}.log", env=env, cwd=ROOT)
+    _wait_for_workers(hosts, sched, 2)
+    return f"tcp://{sched}:{PORT}"
+
+
+def _wait_for_workers(hosts: Hosts, sched: str, count: int, timeout_s: float = 120) -> None:
+    probe = ("import sys, distributed; c = distributed.Client(sys.argv[1], timeout=10); "
+             "print(len(c.nthreads())); c.close()")
+    deadline = time.monotonic() + timeout_s
+    seen = ""
+    while time.monotonic() < deadline:
+        proc = hosts.run("sched", [sys.executable, "-c", probe, f"tcp://{sched}:{PORT}"],
+                         timeout=60)
+        seen = proc.stdout.strip() or proc.stderr.strip()[-300:]
+        if proc.returncode == 0 and int(seen.splitlines()[-1]) >= count:
+            return
+        time.sleep(0.5)
+    raise AssertionError(f"the workers never joined the scheduler: {seen}")
+
+
+def _radio_bytes(j: journal.Journal) -> bytes:
+    return b"".join(r.payload for r in j.records
+                    if r.kind == Kind.INPUT and r.channel == Channel.RADIO)
+
+
+@pytest.mark.slow
+def test_the_table1_swarm_over_three_hosts_equals_the_run_on_one(tmp_path: Path) -> None:
+    scenario = scenario_copy(tmp_path, "paper-table1-d3")
+    env = dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
+    try:
+        hosts = Hosts(["sched", "hostA", "hostB"]).__enter__()
+    except NamespacesUnavailable as exc:
+        pytest.skip(f"cannot create network namespaces: {exc}")
+    spread = tmp_path / "spread"
+    try:
+        scheduler = _start_cluster(hosts, tmp_path, env)
+        t0 = time.monotonic()
+        proc = hosts.run("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
+                                   "--lockstep", "--duration", str(DURATION_S), "--out",
+                                   str(spread), "--quiet", "--scheduler", scheduler],
+                         timeout=300, cwd=ROOT, env=env)
+        spread_wall_s = time.monotonic() - t0
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert "without a signing key" in proc.stderr  # said, the run goes on
+    finally:
+        hosts.__exit__(None, None, None)
+    a, b = hosts.address("hostA"), hosts.address("hostB")
+    run = json.loads((spread / "run.json").read_text())
+    workers = {name: host_of(p["worker"]) for name, p in run["processes"].items()}
+    assert workers["sim"] == workers["link"] == a
+    assert {workers[f"obc-{i}"] for i in range(1, N_UAVS + 1)} == {a, b}  # both ran OBCs
+    assert all(p["exit_code"] == 0 for p in run["processes"].values()), run["processes"]
+    ends = json.loads((spread / "endpoints.json").read_text())
+    assert ends["sim_udp"].startswith(f"{a}:") and ends["link_feed_udp"].startswith(f"{a}:")
+    for uav in ends["uavs"]:
+        assert uav["gcs_udp"].startswith(f"{workers['obc-' + str(uav['uav'])]}:")
+        assert uav["radio"].startswith(f"socket://{a}:")
+    counters = json.loads((spread / "sim-result.json").read_text())["counters"]
+    assert counters["frames"] == DURATION_S * 50 and counters["timeouts"] == 0, counters
+    for name in ("sim", "link", *(f"obc-{i}" for i in range(1, N_UAVS + 1))):
+        assert (spread / "logs" / f"{name}.log").exists()  # shipped from its host
+    assert json.loads((spread / "link-stats.json").read_text())["nodes"] == N_UAVS + 1
+
+    t0 = time.monotonic()
+    local = tmp_path / "local"
+    proc = swarm("run", str(scenario), "--lockstep", "--duration", str(DURATION_S), "--out",
+                 str(local), "--quiet", timeout=300)
+    local_wall_s = time.monotonic() - t0
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert (spread / "truth.csv").read_bytes() == (local / "truth.csv").read_bytes()
+    for uav in range(1, N_UAVS + 1):
+        js, jl = (journal.read(r / "journal" / f"uav-{uav}.journal") for r in (spread, local))
+        assert js.header == jl.header
+        assert produced(js) == produced(jl), f"UAV {uav}: outputs or events differ"
+        radio = _radio_bytes(js)
+        assert len(radio) > 1000 and radio == _radio_bytes(jl)  # the radios, over TCP
+    print(f"spread over two workers: {spread_wall_s:.1f} s; on one host: {local_wall_s:.1f} s")
