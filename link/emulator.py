@@ -157,7 +157,7 @@ class Emulator:
             self._slaves.append(slave)
             ep = _Endpoint(PTY, i, master)
             self._ptys.append(ep)
-            self._sel.register(master, selectors.EVENT_READ, ep)
+            self._apply_interest(ep)
             self._poll_add(ep)
             path = self.directory / f"radio-{node}"
             if path.is_symlink():

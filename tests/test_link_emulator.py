@@ -295,3 +295,43 @@ def test_tcp_endpoint_for_a_node_on_another_host(tmp_path: Path) -> None:
             time.sleep(0.02)
         doc = json.loads(emu.stats_path.read_text())
         assert doc["radios"]["1"]["rx_frames"] == 1 and doc["radios"]["2"]["rx_frames"] == 1
+
+
+def _first_frames_over_tcp(tmp_path: Path, *, early: bool) -> list[tuple[tuple[int, int], ...]]:
+    """The ACKs of a lockstep radio network whose radio 1 is on another host (TCP) and writes
+    a packet in answer to the first frame: before the network saw the first FEED (`early`, as
+    an OBC on another host can) or after."""
+    port, base = free_port(socket.SOCK_DGRAM), free_port()
+    emu = Emulator(LinkConfig(feed_port=port, tcp_base_port=base), 2, tmp_path, lockstep=True)
+    emu.start()
+    thread = threading.Thread(target=emu.run, daemon=True)
+    thread.start()
+    try:
+        with XBeeRadio(f"socket://127.0.0.1:{base}") as far, \
+                XBeeRadio(str(tmp_path / "radio-2")) as near:
+            sim = Sim(port)
+            if early:
+                far.send(b"first frame")
+                time.sleep(0.2)  # in the network's socket long before the first FEED
+            acks = [sim.step(0, {1: fd.TX_BYTES_UNKNOWN, 2: fd.TX_BYTES_UNKNOWN})]
+            if not early:
+                far.send(b"first frame")
+            for k in range(1, 12):
+                acks.append(sim.step(k * 1000, {1: far.bytes_written, 2: near.bytes_written}))
+            events = wait_events(near, 1)
+            assert [e.data for e in events if isinstance(e, RxPacket)] == [b"first frame"]
+    finally:
+        emu.stop()
+        thread.join(5)
+        emu.close()
+    return [a.rx_bytes for a in acks]
+
+
+def test_lockstep_over_tcp_does_not_depend_on_when_the_first_answer_came(tmp_path: Path) -> None:
+    """What a radio writes before its OBC reported a count is read at the FEED that counts it,
+    whether it reached the network before the first FEED or after (swarm run --scheduler:
+    docs/multihost.md), so lockstep runs over hosts are the runs on one host."""
+    late = _first_frames_over_tcp(tmp_path / "late", early=False)
+    early = _first_frames_over_tcp(tmp_path / "early", early=True)
+    assert early == late
+    assert dict(late[-1])[2] > 0 and dict(late[0]) == {1: 0, 2: 0}  # delivered, not at once
