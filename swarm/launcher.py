@@ -432,8 +432,8 @@ class Supervisor:
         self.restarts[name] = count + 1
         child = self._obc_child(uav)
         self.children[name] = child
-        child.start()
         try:
+            child.start()
             self._await_ready(child)
         except UsageError as exc:
             self._event("restart-failed", process=name, reason=str(exc))

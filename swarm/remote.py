@@ -34,11 +34,11 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-from swarm.errors import UserError
+from swarm.errors import UsageError, UserError
 from swarm.launcher import Child, preexec_for
 from swarm.placement import Placement
 
-SHIP_EVERY_S = 0.5  # wall time between two shipments of a process's files
+SHIP_EVERY_S = 0.2  # wall time between two shipments of a process's files
 MESSAGE_BYTES = 4 << 20  # file bytes in one message, at most
 READ_S = 0.05  # how long a task waits for its process's stdout at a time
 LEASE_S = 20.0  # a task stops its process when the launcher said nothing for this long
@@ -400,6 +400,9 @@ class RemoteRig:
 
         spec = child.spec
         assert spec is not None
+        if child.worker not in set(self.client.nthreads()):
+            raise UsageError(f"{spec.name}: its worker {child.worker} left the cluster (an OBC "
+                             "is restarted on the worker it was placed on)")
         child.control = Queue(spec.control_queue, client=self.client)
         with self._lock:
             self._children[(spec.name, spec.incarnation)] = child
@@ -486,7 +489,12 @@ class RemoteRig:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=5)
+        with self._lock:
+            queues = [self._out, *(c.control for c in self._children.values()
+                                   if c.control is not None)]
         with contextlib.suppress(Exception):
+            for queue in queues:  # released on the scheduler
+                queue.close()
             self.client.close()
 
 

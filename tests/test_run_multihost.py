@@ -3,14 +3,18 @@
 The placement rule and the file shipping are checked directly; then a scheduler and two workers,
 each in a network namespace of its own on a bridge, fly the paper's Table I swarm (7 UAVs) in
 lockstep with its OBCs on both workers, and its journals and ground truth equal those of the
-same run on this host, byte for byte. About 40 to 50 s (the two 60 s-of-sim-time runs, the
-cluster's start-up and the namespaces).
+same run on this host, byte for byte (40 to 80 s on this loaded 2-core machine: the two 60 s
+of sim time runs, the cluster's start-up and the namespaces); and when one worker and its
+processes are killed mid-run, the run completes and its run directory holds what the dead
+host's OBCs had journaled (20 to 60 s). Both are marked slow.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -100,19 +104,25 @@ def test_shipped_chunks_rebuild_what_a_process_wrote(tmp_path: Path) -> None:
 
 # -- three hosts -----------------------------------------------------------------------------
 
-def _start_cluster(hosts: Hosts, tmp: Path, env: dict[str, str]) -> str:
+def _start_cluster(hosts: Hosts, tmp: Path, env: dict[str, str]
+                   ) -> tuple[str, dict[str, subprocess.Popen[bytes]]]:
+    """The scheduler's address and each worker's process (its own process group)."""
     dask = str(Path(sys.executable).parent / "dask")
     sched = hosts.address("sched")
     hosts.popen("sched", [dask, "scheduler", "--host", sched, "--port", str(PORT),
                           "--no-dashboard"], log=tmp / "scheduler.log", env=env)
+    workers = {}
     for name in ("hostA", "hostB"):
+        # each host's own temporary directory, where its processes write
+        (tmp / f"{name}-tmp").mkdir()
+        host_env = dict(env, TMPDIR=str(tmp / f"{name}-tmp"))
         # one thread each: the rig's tasks secede from the pool, any number run at once
-        hosts.popen(name, [dask, "worker", f"tcp://{sched}:{PORT}", "--host",
-                           hosts.address(name), "--nworkers", "1", "--nthreads", "1",
-                           "--no-dashboard", "--name", name],
-                    log=tmp / f"{name}.log", env=env, cwd=ROOT)
+        workers[name] = hosts.popen(name, [dask, "worker", f"tcp://{sched}:{PORT}", "--host",
+                                           hosts.address(name), "--nworkers", "1",
+                                           "--nthreads", "1", "--no-dashboard", "--name", name],
+                                    log=tmp / f"{name}.log", env=host_env, cwd=ROOT)
     _wait_for_workers(hosts, sched, 2)
-    return f"tcp://{sched}:{PORT}"
+    return f"tcp://{sched}:{PORT}", workers
 
 
 def _wait_for_workers(hosts: Hosts, sched: str, count: int, timeout_s: float = 120) -> None:
@@ -145,7 +155,7 @@ def test_the_table1_swarm_over_three_hosts_equals_the_run_on_one(tmp_path: Path)
         pytest.skip(f"cannot create network namespaces: {exc}")
     spread = tmp_path / "spread"
     try:
-        scheduler = _start_cluster(hosts, tmp_path, env)
+        scheduler, _ = _start_cluster(hosts, tmp_path, env)
         t0 = time.monotonic()
         proc = hosts.run("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
                                    "--lockstep", "--duration", str(DURATION_S), "--out",
@@ -187,3 +197,63 @@ def test_the_table1_swarm_over_three_hosts_equals_the_run_on_one(tmp_path: Path)
         radio = _radio_bytes(js)
         assert len(radio) > 1000 and radio == _radio_bytes(jl)  # the radios, over TCP
     print(f"spread over two workers: {spread_wall_s:.1f} s; on one host: {local_wall_s:.1f} s")
+
+
+@pytest.mark.slow
+def test_a_killed_worker_loses_at_most_the_last_shipment(tmp_path: Path) -> None:
+    """SIGKILL of hostB's worker and of its OBCs (UAVs 1, 3, 5, 7) mid-run: the sim goes on
+    without them, their restarts fail at once (their worker is gone) and the run completes;
+    their journals, shipped while they ran, hold their records up to shortly before the kill
+    and read as intact or cut short, and `swarm report` works on the run directory."""
+    scenario = scenario_copy(tmp_path, "paper-table1-d3")
+    env = dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
+    try:
+        hosts = Hosts(["sched", "hostA", "hostB"]).__enter__()
+    except NamespacesUnavailable as exc:
+        pytest.skip(f"cannot create network namespaces: {exc}")
+    out = tmp_path / "run"
+    killed = (1, 3, 5, 7)
+    try:
+        scheduler, workers = _start_cluster(hosts, tmp_path, env)
+        launcher = hosts.popen("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
+                                         "--lockstep", "--duration", str(DURATION_S), "--out",
+                                         str(out), "--quiet", "--scheduler", scheduler],
+                               log=tmp_path / "launcher.log", env=env, cwd=ROOT)
+        first = out / "journal" / "uav-1.journal"
+        deadline = time.monotonic() + 120
+        while not (first.exists() and first.stat().st_size > 60_000):  # ~10 s of sim time
+            assert launcher.poll() is None and time.monotonic() < deadline, \
+                (tmp_path / "launcher.log").read_text()
+            time.sleep(0.2)
+        pids = json.loads((out / "endpoints.json").read_text())["pids"]
+        shipped = {uav: (out / "journal" / f"uav-{uav}.journal").stat().st_size
+                   for uav in killed}
+        for uav in killed:
+            os.kill(pids[f"obc-{uav}"], signal.SIGKILL)  # the same pid space: netns only
+        os.killpg(workers["hostB"].pid, signal.SIGKILL)
+        assert launcher.wait(timeout=300) == 0, (tmp_path / "launcher.log").read_text()
+    finally:
+        hosts.__exit__(None, None, None)
+    events = json.loads((out / "events.json").read_text())
+    gave_up = {e["process"] for e in events if e["event"] == "given-up"}
+    assert gave_up == {f"obc-{uav}" for uav in killed}, events
+    assert any("left the cluster" in e.get("reason", "") for e in events
+               if e["event"] == "restart-failed")
+    result = json.loads((out / "sim-result.json").read_text())
+    assert result["done"] and result["counters"]["frames"] == DURATION_S * 50
+    for uav in killed:
+        path = out / "journal" / f"uav-{uav}.journal"
+        assert path.stat().st_size >= shipped[uav]  # nothing shipped before the kill is lost
+        j = journal.read(path)
+        assert j.status in ("intact", "cut short"), j.integrity()  # never damaged
+        last_s = max(r.time_us for r in j.records) * 1e-6
+        absent_s = min(e["sim_t"] for e in events
+                       if e["event"] == "absent" and e["process"] == f"obc-{uav}")
+        # journaled until shortly before the sim found it gone (2 s lockstep timeout, at most
+        # 0.5 s of shipping and 50 ms of journal flush lost, at this machine's speed)
+        assert absent_s - 20.0 < last_s <= absent_s, (uav, last_s, absent_s)
+        print(f"UAV {uav}: journal shipped to sim time {last_s:.2f} s, absent at {absent_s:.2f} s")
+    for uav in set(range(1, N_UAVS + 1)) - set(killed):
+        assert journal.read(out / "journal" / f"uav-{uav}.journal").status == "intact"
+    report = swarm("report", str(out), timeout=300)
+    assert report.returncode == 0, report.stdout + report.stderr
