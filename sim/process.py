@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import json
+import os
 import select
 import signal
 import socket
@@ -45,8 +46,12 @@ RECV_SLICE_US = 20_000  # lockstep: the kernel returns from a receive at least t
 
 
 class SimProcess:
-    def __init__(self, cfg: SimConfig) -> None:
+    def __init__(self, cfg: SimConfig, control_fd: int | None = None) -> None:
+        """`control_fd`: where the launcher writes ``obc UAV HOST PORT`` lines, to send UAV's
+        frames to an OBC restarted on another host (None: the addresses stay)."""
         self.cfg = cfg
+        self.control_fd = control_fd
+        self._control_buf = b""
         # One generator per source of randomness, all from the scenario's seed, so a change in
         # one model (say, turbulence on) does not change another's draws.
         seeds = np.random.SeedSequence(cfg.seed).spawn(2)
@@ -195,6 +200,7 @@ class SimProcess:
         now = time.monotonic()
         if force or now - self._last_truth_flush >= 0.2:
             self._last_truth_flush = now
+            self._read_control()
             if self.truth_file is not None:
                 try:
                     self.truth_file.flush()
@@ -205,6 +211,28 @@ class SimProcess:
                     t.flush()
                 except OSError as exc:
                     self._write_failed(str(t.path), exc)
+
+    def _read_control(self) -> None:
+        """Apply the launcher's ``obc UAV HOST PORT`` lines (an OBC moved to another host)."""
+        fd = self.control_fd
+        if fd is None or not select.select([fd], [], [], 0)[0]:
+            return
+        try:
+            data = os.read(fd, 4096)
+        except OSError:
+            data = b""
+        if not data:
+            self.control_fd = None  # the launcher closed it: nothing more will come
+            return
+        *lines, self._control_buf = (self._control_buf + data).split(b"\n")
+        for line in lines:
+            moved = parse_move(line.decode(errors="replace"), self.cfg.n)
+            if moved is None:
+                print(f"swarm sim: ignored control line {line!r}", file=sys.stderr)
+                continue
+            uav, host, port = moved
+            self.obc_addr[uav - 1] = (host, port)
+            print(f"swarm sim: UAV {uav}'s OBC now at {host}:{port}", file=sys.stderr)
 
     def _write_failed(self, path: str, exc: OSError) -> None:
         """A log that cannot be written (a full disk) stops the run: what was written stays
@@ -236,8 +264,19 @@ class SimProcess:
         self.sock.close()
 
 
-def main(cfg: SimConfig) -> int:
-    proc = SimProcess(cfg)
+def parse_move(line: str, n: int) -> tuple[int, str, int] | None:
+    """``obc UAV HOST PORT`` as (uav, host, port); None when it is not one."""
+    parts = line.split()
+    if len(parts) != 4 or parts[0] != "obc" or not parts[1].isdigit() or not parts[3].isdigit():
+        return None
+    uav, port = int(parts[1]), int(parts[3])
+    if not 1 <= uav <= n or not 1 <= port <= 65535:
+        return None
+    return uav, parts[2], port
+
+
+def main(cfg: SimConfig, control_fd: int | None = None) -> int:
+    proc = SimProcess(cfg, control_fd)
     signal.signal(signal.SIGTERM, proc.stop)
     signal.signal(signal.SIGINT, proc.stop)
     # The start-up objects (numpy, pymavlink, the fleet) never die: out of the collector's

@@ -11,6 +11,7 @@ OBC in tlog/). Status lines (JSON) go to standard output.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -37,6 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-radio", action="store_true", help="do not feed a radio network")
     p.add_argument("--obc-host", help="host the OBCs run on (default: ports.host)")
     p.add_argument("--port-offset", type=int, default=0, help="move every UDP port by N")
+    p.add_argument("--control-stdin", action="store_true",
+                   help="read `obc UAV HOST PORT` lines on stdin: UAV's OBC now listens there "
+                   "(swarm run --scheduler moves a restarted OBC this way)")
 
 
 _SCENARIO_OPTIONS = ("lockstep", "realtime", "duration", "out", "tlog", "no_radio", "obc_host")
@@ -63,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         with maybe_profile("sim"):
-            return process.main(cfg)
+            return process.main(cfg, control_fd=sys.stdin.fileno() if args.control_stdin
+                                else None)
     except OSError as exc:
         raise UsageError(f"cannot start the sim: {exc}") from None
 
