@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import dataclasses
 import functools
 import json
 import math
@@ -430,6 +431,8 @@ class Supervisor:
             self._event("given-up", process=name, reason=why, restarts=count)
             return
         self.restarts[name] = count + 1
+        if self.remote is not None:
+            self._follow_worker(uav)
         child = self._obc_child(uav)
         self.children[name] = child
         try:
@@ -442,6 +445,41 @@ class Supervisor:
                     **self._where(child))
         self.absent_since.pop(uav, None)
         self.write_endpoints()
+
+    def _follow_worker(self, uav: int) -> None:
+        """Spread over hosts: an OBC whose worker left the cluster restarts on another worker
+        (swarm.remote.RemoteRig.relocate); its configuration then binds that host and the sim
+        is told where it listens."""
+        from link import configfile
+        from obc.config import KIND as OBC_KIND
+        from swarm.placement import host_of
+        from swarm.remote import RemoteChild
+
+        assert self.remote is not None and self.resolved is not None
+        hosts = self.resolved.hosts
+        worker = self.remote.relocate(uav)
+        if worker is None or hosts is None:
+            return
+        host = host_of(worker)
+        old = self.resolved.obcs[uav - 1]
+        ends = dataclasses.replace(old.endpoints, hil_bind=(host, old.endpoints.hil_bind[1]),
+                                   gcs_bind=(host, old.endpoints.gcs_bind[1]))
+        new = dataclasses.replace(old, endpoints=ends)
+        self.resolved = dataclasses.replace(
+            self.resolved,
+            obcs=tuple(new if i == uav else c for i, c in enumerate(self.resolved.obcs, 1)),
+            hosts=dataclasses.replace(hosts, obcs=tuple(
+                host if i == uav else h for i, h in enumerate(hosts.obcs, 1))))
+        try:
+            configfile.write(config_files(self.layout.config_dir, self.scn.n)[f"obc-{uav}"],
+                             OBC_KIND, new)
+        except OSError as exc:
+            self._failed(f"cannot write the configuration of obc-{uav}: {exc.strerror or exc}")
+            return
+        sim = self.children.get("sim")
+        if isinstance(sim, RemoteChild):
+            sim.send_line(f"obc {uav} {host} {ends.hil_bind[1]}")
+        self._event("moved", process=f"obc-{uav}", worker=worker)
 
     def _on_sim_line(self, line: str) -> None:
         try:

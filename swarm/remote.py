@@ -174,6 +174,7 @@ class ProcessSpec:
     batch: bool = False
     group_nice: bool = False
     short_slice: bool = False
+    control_stdin: bool = False  # a pipe on its stdin, written through the control queue
 
     @property
     def out_queue(self) -> str:
@@ -201,7 +202,8 @@ def serve(spec: ProcessSpec) -> int:
         with open(work / spec.log, "ab") as log:
             proc = subprocess.Popen(
                 [sys.executable, "-m", "swarm.cli", *spec.args], cwd=work,
-                stdout=subprocess.PIPE, stderr=log, stdin=subprocess.DEVNULL, bufsize=0,
+                stdout=subprocess.PIPE, stderr=log, bufsize=0,
+                stdin=subprocess.PIPE if spec.control_stdin else subprocess.DEVNULL,
                 preexec_fn=preexec_for(spec.batch, spec.group_nice, spec.short_slice),
                 env=dict(os.environ, PYTHONUNBUFFERED="1"))
         out.put(who | {"pid": proc.pid})
@@ -267,6 +269,10 @@ def _obey(control: Any, proc: subprocess.Popen[bytes]) -> None:
         if isinstance(msg, int) and proc.poll() is None:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(proc.pid, msg)
+        elif isinstance(msg, dict) and proc.stdin is not None:
+            with contextlib.suppress(OSError):  # it ended meanwhile
+                proc.stdin.write(str(msg.get("stdin", "")).encode())
+                proc.stdin.flush()
 
 
 # -- the launcher's side ------------------------------------------------------------------------
@@ -319,6 +325,12 @@ class RemoteChild(Child):
         self._ended.wait(timeout)
         return self.code
 
+    def send_line(self, line: str) -> None:
+        """A line on the process's stdin (its spec has ``control_stdin``)."""
+        if self.alive() and self.control is not None:
+            with contextlib.suppress(Exception):
+                self.control.put({"stdin": line + "\n"})
+
     def fileno(self) -> int:
         raise OSError("the process runs on another host; its output comes through a queue")
 
@@ -360,6 +372,7 @@ class RemoteRig:
 
         self.client = client
         self.placement = placement
+        self._obc_workers = dict(enumerate(placement.obcs, start=1))  # UAV: worker, as moved
         self.run_id = uuid.uuid4().hex[:12]
         self.sink = FileSink(root)
         self.root = root
@@ -377,7 +390,18 @@ class RemoteRig:
     def worker_of(self, name: str) -> str:
         if name in ("sim", "link"):
             return self.placement.rig
-        return self.placement.obc(int(name.split("-")[1]))
+        return self._obc_workers[int(name.split("-")[1])]
+
+    def relocate(self, uav: int) -> str | None:
+        """When UAV `uav`'s worker has left the cluster: the live worker with the fewest OBCs
+        (the rig's last) becomes its worker, returned; None when its worker is still there."""
+        live = set(self.client.nthreads())
+        if self._obc_workers[uav] in live or not live:
+            return None
+        load = {w: sum(1 for x in self._obc_workers.values() if x == w) for w in live}
+        new = min(sorted(live), key=lambda w: (load[w], w == self.placement.rig))
+        self._obc_workers[uav] = new
+        return new
 
     def carry(self, name: str, rel: Path, data: bytes) -> None:
         """A file the next start of process `name` finds in its directory."""
@@ -389,8 +413,10 @@ class RemoteRig:
         self._incarnations[name] = inc
         rel_config = f"config/{config.name}"
         files = ((rel_config, config.read_bytes()), *self._carried.pop(name, []))
-        spec = ProcessSpec(self.run_id, name, inc, (command, "--config", rel_config, *extra),
-                           files, f"logs/{log.name}", batch, group_nice, short_slice)
+        stdin = name == "sim"  # where the launcher says an OBC moved
+        args = (command, "--config", rel_config, *extra, *(["--control-stdin"] if stdin else []))
+        spec = ProcessSpec(self.run_id, name, inc, args, files, f"logs/{log.name}", batch,
+                           group_nice, short_slice, control_stdin=stdin)
         return RemoteChild(name, [command, *extra], log, batch=batch, group_nice=group_nice,
                            short_slice=short_slice, rig=self, worker=self.worker_of(name),
                            spec=spec)
@@ -401,8 +427,8 @@ class RemoteRig:
         spec = child.spec
         assert spec is not None
         if child.worker not in set(self.client.nthreads()):
-            raise UsageError(f"{spec.name}: its worker {child.worker} left the cluster (an OBC "
-                             "is restarted on the worker it was placed on)")
+            raise UsageError(f"{spec.name}: its worker {child.worker} left the cluster and no "
+                             "other is there")
         child.control = Queue(spec.control_queue, client=self.client)
         with self._lock:
             self._children[(spec.name, spec.incarnation)] = child

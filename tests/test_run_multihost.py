@@ -25,6 +25,7 @@ from sitl_util import produced, scenario_copy, swarm
 
 from obc import journal
 from obc.journal import Channel, Kind
+from sim.process import parse_move
 from swarm.placement import host_of, place
 from swarm.remote import FileShipper, FileSink
 
@@ -49,6 +50,13 @@ def test_the_sim_and_radio_network_share_a_worker_and_the_obcs_alternate() -> No
     assert host_of(a) == "10.9.0.2" and host_of("10.9.0.7:8786") == "10.9.0.7"
     with pytest.raises(ValueError, match="no workers"):
         place(3, [])
+
+
+def test_the_sim_takes_only_well_formed_moves() -> None:
+    assert parse_move("obc 3 10.9.0.3 14643", 7) == (3, "10.9.0.3", 14643)
+    for bad in ("obc 8 10.9.0.3 14643", "obc 0 h 1", "obc 3 h 70000", "obc 3 h", "sim 1 h 2",
+                "obc x h 2", ""):
+        assert parse_move(bad, 7) is None, bad
 
 
 # -- shipping a process's files --------------------------------------------------------------
@@ -200,11 +208,12 @@ def test_the_table1_swarm_over_three_hosts_equals_the_run_on_one(tmp_path: Path)
 
 
 @pytest.mark.slow
-def test_a_killed_worker_loses_at_most_the_last_shipment(tmp_path: Path) -> None:
-    """SIGKILL of hostB's worker and of its OBCs (UAVs 1, 3, 5, 7) mid-run: the sim goes on
-    without them, their restarts fail at once (their worker is gone) and the run completes;
-    their journals, shipped while they ran, hold their records up to shortly before the kill
-    and read as intact or cut short, and `swarm report` works on the run directory."""
+def test_a_killed_worker_s_obcs_restart_on_the_other(tmp_path: Path) -> None:
+    """SIGKILL of hostB's worker and of its OBCs (UAVs 1, 3, 5, 7) mid-run: the launcher
+    restarts them on hostA (their configuration binds hostA, the sim is told where they
+    listen), they answer again and the run completes; their first journals, shipped while they
+    ran, hold their records up to shortly before the kill and read as intact or cut short, and
+    `swarm report` works on the run directory."""
     scenario = scenario_copy(tmp_path, "paper-table1-d3")
     env = dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
     try:
@@ -234,11 +243,17 @@ def test_a_killed_worker_loses_at_most_the_last_shipment(tmp_path: Path) -> None
         assert launcher.wait(timeout=300) == 0, (tmp_path / "launcher.log").read_text()
     finally:
         hosts.__exit__(None, None, None)
+    a = hosts.address("hostA")
     events = json.loads((out / "events.json").read_text())
-    gave_up = {e["process"] for e in events if e["event"] == "given-up"}
-    assert gave_up == {f"obc-{uav}" for uav in killed}, events
-    assert any("left the cluster" in e.get("reason", "") for e in events
-               if e["event"] == "restart-failed")
+    moved = {e["process"]: host_of(e["worker"]) for e in events if e["event"] == "moved"}
+    assert moved == {f"obc-{uav}": a for uav in killed}, events
+    restarted = {e["process"] for e in events if e["event"] == "restarted"}
+    answering = {e["process"] for e in events if e["event"] == "answering"}
+    assert restarted == answering == set(moved), events
+    run = json.loads((out / "run.json").read_text())
+    assert {host_of(run["processes"][f"obc-{uav}"]["worker"]) for uav in killed} == {a}
+    ends = json.loads((out / "endpoints.json").read_text())
+    assert all(ends["uavs"][uav - 1]["gcs_udp"].startswith(f"{a}:") for uav in killed)
     result = json.loads((out / "sim-result.json").read_text())
     assert result["done"] and result["counters"]["frames"] == DURATION_S * 50
     for uav in killed:
@@ -249,10 +264,14 @@ def test_a_killed_worker_loses_at_most_the_last_shipment(tmp_path: Path) -> None
         last_s = max(r.time_us for r in j.records) * 1e-6
         absent_s = min(e["sim_t"] for e in events
                        if e["event"] == "absent" and e["process"] == f"obc-{uav}")
-        # journaled until shortly before the sim found it gone (2 s lockstep timeout, at most
-        # 0.5 s of shipping and 50 ms of journal flush lost, at this machine's speed)
+        # journaled until shortly before the sim found it gone (2 s lockstep timeout, 0.2 s
+        # of shipping and 50 ms of journal flush lost, at this machine's speed)
         assert absent_s - 20.0 < last_s <= absent_s, (uav, last_s, absent_s)
-        print(f"UAV {uav}: journal shipped to sim time {last_s:.2f} s, absent at {absent_s:.2f} s")
+        again = journal.read(out / "journal" / f"uav-{uav}.r1.journal")  # on hostA
+        times = [r.time_us * 1e-6 for r in again.outputs()]  # its answers, from the kill on
+        assert again.status == "intact" and absent_s <= min(times) and max(times) > 59.0
+        print(f"UAV {uav}: journal shipped to sim time {last_s:.2f} s, absent at "
+              f"{absent_s:.2f} s, restarted on hostA from {min(times):.2f} s")
     for uav in set(range(1, N_UAVS + 1)) - set(killed):
         assert journal.read(out / "journal" / f"uav-{uav}.journal").status == "intact"
     report = swarm("report", str(out), timeout=300)
