@@ -6,7 +6,9 @@ lockstep with its OBCs on both workers, and its journals and ground truth equal 
 same run on this host, byte for byte (40 to 80 s on this loaded 2-core machine: the two 60 s
 of sim time runs, the cluster's start-up and the namespaces); and when one worker and its
 processes are killed mid-run, the run completes and its run directory holds what the dead
-host's OBCs had journaled (20 to 60 s). Both are marked slow.
+host's OBCs had journaled and its OBCs run again on the other worker (20 to 60 s); and a
+ground station on a fourth host tunes a UAV of the spread swarm (about 20 s). The three are
+marked slow.
 """
 
 from __future__ import annotations
@@ -276,3 +278,65 @@ def test_a_killed_worker_s_obcs_restart_on_the_other(tmp_path: Path) -> None:
         assert journal.read(out / "journal" / f"uav-{uav}.journal").status == "intact"
     report = swarm("report", str(out), timeout=300)
     assert report.returncode == 0, report.stdout + report.stderr
+
+
+@pytest.mark.slow
+def test_a_ground_station_on_another_host_tunes_a_uav_of_the_spread_swarm(tmp_path: Path
+                                                                          ) -> None:
+    """From a fourth host, with nothing but the run directory's endpoints.json: list UAV 1's
+    parameters (its OBC on hostB), set its PUR_RHO over UDP (confirmed), read it back over
+    the ground station's radio (TCP to the radio network on hostA); the change is journaled
+    and its persisted value shipped into the run directory."""
+    scenario = scenario_copy(tmp_path, "paper-table1-d3")
+    env = dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
+    try:
+        hosts = Hosts(["sched", "hostA", "hostB", "gcs"]).__enter__()
+    except NamespacesUnavailable as exc:
+        pytest.skip(f"cannot create network namespaces: {exc}")
+    out = tmp_path / "run"
+    try:
+        scheduler, _ = _start_cluster(hosts, tmp_path, env)
+        launcher = hosts.popen("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
+                                         "--lockstep", "--duration", "1500", "--out", str(out),
+                                         "--quiet", "--scheduler", scheduler],
+                               log=tmp_path / "launcher.log", env=env, cwd=ROOT)
+        deadline = time.monotonic() + 120
+        while not any(e["event"] == "started" and e["process"] == "sim"
+                      for e in _events(out)):
+            assert launcher.poll() is None and time.monotonic() < deadline, \
+                (tmp_path / "launcher.log").read_text()
+            time.sleep(0.2)
+
+        def gcs(*args: str) -> subprocess.CompletedProcess[str]:
+            return hosts.run("gcs", [sys.executable, "-m", "swarm.cli", "gcs", *args],
+                             timeout=60, cwd=ROOT, env=env)
+
+        listed = gcs("list", str(out), "--uav", "1")
+        assert listed.returncode == 0, listed.stdout + listed.stderr
+        assert "UAV 1: 10 parameters" in listed.stdout
+        setting = gcs("set", str(out), "--uav", "1", "PUR_RHO", "0.15")
+        assert setting.returncode == 0, setting.stdout + setting.stderr
+        assert "UAV 1: PUR_RHO = 0.15 confirmed" in setting.stdout
+        got = gcs("get", str(out), "--uav", "1", "PUR_RHO", "--via", "radio")
+        assert got.returncode == 0, got.stdout + got.stderr
+        assert "UAV 1: PUR_RHO = 0.15" in got.stdout
+        time.sleep(1.0)  # a shipment or more
+        launcher.send_signal(signal.SIGINT)  # stops the rig in order
+        assert launcher.wait(timeout=120) == 130, (tmp_path / "launcher.log").read_text()
+    finally:
+        hosts.__exit__(None, None, None)
+    run = json.loads((out / "run.json").read_text())
+    assert host_of(run["processes"]["obc-1"]["worker"]) == hosts.address("hostB")
+    j = journal.read(out / "journal" / "uav-1.journal")
+    changes = [json.loads(r.payload) for r in j.records if r.kind == Kind.EVENT]
+    changes = [e for e in changes if e.get("event") == "param"]
+    assert [(e["name"], e["old"], e["via"]) for e in changes] == [("PUR_RHO", 0.1, "udp")]
+    persisted = json.loads((out / "params" / "uav-1.json").read_text())["values"]
+    assert persisted["PUR_RHO"] == pytest.approx(0.15)
+
+
+def _events(out: Path) -> list[dict[str, object]]:
+    try:
+        return json.loads((out / "events.json").read_text())
+    except (OSError, ValueError):
+        return []
