@@ -214,7 +214,7 @@ def serve(spec: ProcessSpec) -> int:
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
-            with contextlib.suppress(Exception):
+            with contextlib.suppress(Exception):  # no scheduler left to tell: the lease ends it
                 control.put(_END)
         return code
     finally:
@@ -233,7 +233,7 @@ def _pump(proc: subprocess.Popen[bytes], shipper: FileShipper, out: Any,
     while True:
         stdout = b""
         if not eof and select.select([fd], [], [], READ_S)[0]:
-            with contextlib.suppress(BlockingIOError):
+            with contextlib.suppress(BlockingIOError):  # select saw data another read took
                 stdout = os.read(fd, 65536)
                 eof = not stdout
         elif eof:
@@ -267,7 +267,7 @@ def _obey(control: Any, proc: subprocess.Popen[bytes]) -> None:
         if msg == _END:
             return
         if isinstance(msg, int) and proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
+            with contextlib.suppress(ProcessLookupError):  # it ended meanwhile: nothing to stop
                 os.kill(proc.pid, msg)
         elif isinstance(msg, dict) and proc.stdin is not None:
             with contextlib.suppress(OSError):  # it ended meanwhile
@@ -328,6 +328,7 @@ class RemoteChild(Child):
     def send_line(self, line: str) -> None:
         """A line on the process's stdin (its spec has ``control_stdin``)."""
         if self.alive() and self.control is not None:
+            # A lost scheduler ends the run through the supervisor, which sees the task gone.
             with contextlib.suppress(Exception):
                 self.control.put({"stdin": line + "\n"})
 
@@ -518,7 +519,7 @@ class RemoteRig:
         with self._lock:
             queues = [self._out, *(c.control for c in self._children.values()
                                    if c.control is not None)]
-        with contextlib.suppress(Exception):
+        with contextlib.suppress(Exception):  # closing: a scheduler already gone keeps nothing
             for queue in queues:  # released on the scheduler
                 queue.close()
             self.client.close()
