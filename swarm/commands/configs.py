@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from swarm.errors import UsageError, UserError
+from swarm.errors import UserError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -36,15 +36,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from swarm import scenario
+    from swarm.commands.run import checked_clock
     from swarm.wiring import RunOptions, resolve, write_configs
 
-    if args.speed is not None and not args.realtime:
-        raise UsageError("--speed needs --realtime")
-    speed = 1.0 if args.speed is None else args.speed
-    if speed <= 0:
-        raise UsageError(f"--speed {speed}: must be positive")
-    if args.duration is not None and args.duration <= 0:
-        raise UsageError(f"--duration {args.duration}: must be a positive number of seconds")
+    speed = checked_clock(args)
     scn = scenario.load(args.scenario)
     opts = RunOptions(lockstep=not args.realtime, speed_factor=speed, duration_s=args.duration,
                       port_offset=args.port_offset, tlog=args.tlog, sim_host=args.sim_host,

@@ -38,10 +38,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "`swarm tlog RUN_DIR` writes them from the journals afterwards)")
 
 
-def run(args: argparse.Namespace) -> int:
-    from swarm import launcher
-    from swarm.report import comparison_table
-
+def checked_clock(args: argparse.Namespace) -> float:
+    """The speed factor of --realtime [--speed X] (1 in lockstep), with --duration checked:
+    UsageError naming the option (`swarm run` and `swarm configs` take the same ones)."""
     if args.speed is not None and not args.realtime:
         raise UsageError("--speed needs --realtime")
     speed = 1.0 if args.speed is None else args.speed
@@ -49,6 +48,14 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--speed {speed}: must be positive")
     if args.duration is not None and args.duration <= 0:
         raise UsageError(f"--duration {args.duration}: must be a positive number of seconds")
+    return speed
+
+
+def run(args: argparse.Namespace) -> int:
+    from swarm import launcher
+    from swarm.report import comparison_table
+
+    speed = checked_clock(args)
     scn = scenario.load(args.scenario)
     out = args.out or rundir.default_dir(scn, "run")
     opts = launcher.RunOptions(lockstep=not args.realtime, speed_factor=speed,
