@@ -121,6 +121,17 @@ def test_the_default_home_point_is_written_once() -> None:
     assert _holding(r"47\.397742") == ["link/geo.py"]
 
 
+
+def test_the_airframe_models_are_named_once() -> None:
+    """The scenario reader and both process configurations accept the models link.hil names."""
+    from link import hil
+
+    assert _holding(r'\("unicycle", "sixdof"\)') == ["link/hil.py"]
+    for model in hil.MODELS:
+        assert scenario.from_mapping({"name": "m", "duration": 1.0, "model": model, "agents": {
+            "speed": 15.0, "k": 0.1, "rho": [0.5, 0.5],
+            "initial": [[0, 0, 0], [10, 0, 0]]}}).model == model
+
 # -- host:port -------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize(("text", "default", "expected"), [

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from link import hil
 from swarm import scenario as scenario_mod
 from swarm.scenario import Scenario
 from swarm.schema import MISSING, ConfigError, Section, load_yaml
@@ -344,7 +345,7 @@ def _check(spec: SweepSpec) -> None:
         raise ConfigError(spec.source, "vary.agents.n", "agents.n",
                           "agents.n together with a drawn agents.rho ({uniform: [lo, hi]}), "
                           "so that every run has one rho per agent")
-    level_needs_model = {"unicycle": ("unicycle",), "rig": ("unicycle", "sixdof")}[spec.level]
+    level_needs_model = {"unicycle": ("unicycle",), "rig": hil.MODELS}[spec.level]
     for cell in spec.cells():
         for variant in _extreme_variants(spec):
             mapping = copy.deepcopy(spec.base)
