@@ -89,13 +89,19 @@ class ObcProcessConfig:
     endpoints: ObcEndpoints
     signing_key_file: str | None = None  # where the key is (required when config.signing)
     run_dir: str | None = None  # journal/ and params/ go here; None = no journal
+    # Lockstep: the sim's frame period, us. A frame one period ahead of the one due waits for it
+    # (obc.frameorder: a network between hosts may reorder); None: frames taken as they come.
+    lockstep_frame_us: int | None = None
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<OBC process config>", where: str = ""
                   ) -> ObcProcessConfig:
         start = configfile.decode(cls, data, source, where)
+        at = f"{where}." if where else ""
+        if start.lockstep_frame_us is not None and start.lockstep_frame_us <= 0:
+            raise configfile.bad_value(source, f"{at}lockstep_frame_us", start.lockstep_frame_us,
+                                       "a frame period in us, above 0, or null")
         if start.config.signing and start.signing_key_file is None:
-            at = f"{where}." if where else ""
             raise configfile.bad_value(source, f"{at}signing_key_file", None,
                                        "the signing key's file (config.signing is true)")
         return start

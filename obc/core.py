@@ -63,6 +63,7 @@ Output = tuple[Channel, bytes]
 
 HEARTBEAT_PERIOD_US = 1_000_000
 _GLOBAL_POSITION_INT_ID = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+_HEARTBEAT_ID = mavlink.MAVLINK_MSG_ID_HEARTBEAT
 # What a ground station may ask of the OBC (anything else on the GCS channels is ignored).
 GCS_REQUESTS = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET",
                           "COMMAND_LONG", "COMMAND_INT", "FILE_TRANSFER_PROTOCOL"}) | AUTHENTICATED
@@ -122,11 +123,14 @@ class ObcCore:
         if config.signing or signing_key is not None:
             self._signature_check = SignatureCheck(signing_key, config.signing_epoch_us // 10)
         self._sign_refused = 0
-        # Only the neighbour's broadcasts steer this UAV: the others' are checked, not decoded.
+        # Only the neighbour's broadcasts steer this UAV: the others' are checked, not decoded;
+        # of heartbeats only a ground station's matter (where it listens on the radio), and
+        # UAVs are systems 1..MAX_UAVS.
         neighbour = config.neighbour_sysid
         self.radio = MavlinkOverXBee(
             XBeeStream(config.radio_firmware, config.radio_api_mode),
-            ignore=lambda sysid, msgid: msgid == _GLOBAL_POSITION_INT_ID and sysid != neighbour)
+            ignore=lambda sysid, msgid: (msgid == _GLOBAL_POSITION_INT_ID and sysid != neighbour)
+            or (msgid == _HEARTBEAT_ID and 1 <= sysid <= hil.MAX_UAVS))
         self._param_service = ParamService(self.params, sysid, hil.OBC_COMPID)
         if config.model == "sixdof":
             from obc.fixedwing import FixedWingFlight

@@ -27,6 +27,7 @@ import serial
 from link import bytecount, fastmav, hil
 from obc.config import ObcConfig, ObcEndpoints
 from obc.core import ObcCore
+from obc.frameorder import FrameOrder
 from obc.journal import HEADER_FORMAT, Channel, JournalWriter, Kind
 from obc.paramdefs import accepted_values
 from obc.params import read_values, write_values
@@ -43,8 +44,10 @@ WRITE_FAILED = "WRITE-FAILED"  # the line on stdout that tells the launcher whic
 
 class ObcProcess:
     def __init__(self, config: ObcConfig, ends: ObcEndpoints, journal_path: Path | None,
-                 params_path: Path | None, signing_key: bytes | None = None) -> None:
+                 params_path: Path | None, signing_key: bytes | None = None,
+                 frame_order: FrameOrder | None = None) -> None:
         self.config = config
+        self.frame_order = frame_order  # lockstep across hosts: frames back in the sim's order
         self.ends = ends
         self.params_path = params_path
         persisted: dict[str, float] = {}
@@ -301,6 +304,14 @@ class ObcProcess:
         except BlockingIOError:
             return
         self.stats["sim_datagrams"] += 1
+        if self.frame_order is None:
+            self._take_sim(data)
+            return
+        for datagram in self.frame_order.on_datagram(data, time.monotonic()):
+            self._take_sim(datagram)
+
+    def _take_sim(self, data: bytes) -> None:
+        """A sim datagram in the sim's frame order: the radio synced to its count, then fed."""
         if self.radio is None:
             self._retry_radio()
         if self.radio is not None and hil.first_message_id(data) == hil.MSG_ID_NAMED_VALUE_INT:
@@ -343,6 +354,9 @@ class ObcProcess:
                 wait = 0.5
                 if self.journal is not None and self.journal.pending:
                     wait = max(0.0, min(wait, next_flush - time.monotonic()))
+                order = self.frame_order
+                if order is not None and order.deadline_s is not None:
+                    wait = max(0.0, min(wait, order.deadline_s - time.monotonic()))
                 for fd, events in poller.poll(wait):
                     if fd == hil_fd:
                         self._read_sim()
@@ -353,6 +367,9 @@ class ObcProcess:
                             self._read_radio()
                         elif events & (select.EPOLLHUP | select.EPOLLERR):
                             self._radio_lost("hung up")
+                if order is not None:
+                    for datagram in order.on_time(time.monotonic()):
+                        self._take_sim(datagram)
                 if self.radio is None:
                     self._retry_radio()
                 if self.journal is not None and time.monotonic() >= next_flush:
@@ -366,6 +383,9 @@ class ObcProcess:
         self._stop = True
 
     def close(self) -> None:
+        if self.frame_order is not None:
+            self.stats["frames_reordered"] = self.frame_order.reordered
+            self.stats["frames_released_alone"] = self.frame_order.released_alone
         if self.journal is not None:
             self.journal.event(self.core.time_us, {"event": "exit", "stats": self.stats,
                                                    "dropped": self.core.dropped})
@@ -380,8 +400,9 @@ class ObcProcess:
 
 
 def main(config: ObcConfig, ends: ObcEndpoints, journal_path: Path | None,
-         params_path: Path | None, signing_key: bytes | None = None) -> int:
-    proc = ObcProcess(config, ends, journal_path, params_path, signing_key)
+         params_path: Path | None, signing_key: bytes | None = None,
+         frame_order: FrameOrder | None = None) -> int:
+    proc = ObcProcess(config, ends, journal_path, params_path, signing_key, frame_order)
     signal.signal(signal.SIGTERM, proc.stop)
     signal.signal(signal.SIGINT, proc.stop)
     print("READY", flush=True)

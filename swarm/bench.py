@@ -40,7 +40,8 @@ from typing import Any
 from swarm.bench_rig import LAUNCHER, RigError, RigResult, RigSpec, run_rig
 from swarm.volume import run_volume
 
-SECTIONS = ("fdm", "jsbsim", "lockstep", "realtime", "link", "obc_rss", "sweep")
+SECTIONS = ("fdm", "jsbsim", "lockstep", "realtime", "link", "obc_rss", "sweep", "multihost")
+MULTIHOST_N = (30, 100, 240)  # spread over two namespace hosts (root only); at most 249 UAVs
 FDM_N = (1, 7, 30, 100)
 LOCKSTEP_N = (3, 7, 30, 100)
 REALTIME_N = (7, 30, 50, 100)
@@ -78,6 +79,8 @@ class Plan:
     rig_sweep_runs: int = 20
     rig_sweep_s: float = 20.0  # simulated seconds of each rig run of the sweep
     rig_alone_s: float = 60.0  # the run timed alone and as a sweep task
+    multihost_n: tuple[int, ...] = MULTIHOST_N
+    multihost_s: float = 10.0  # simulated seconds of each spread run
 
 
 def make_plan(quick: bool, ns: Iterable[int] | None = None,
@@ -111,6 +114,8 @@ def make_plan(quick: bool, ns: Iterable[int] | None = None,
         sweep_runs=40 if quick else 1000, sweep_simulate_runs=1 if quick else 5,
         rig_sweep_runs=2 if quick else 20, rig_sweep_s=5.0 if quick else 20.0,
         rig_alone_s=5.0 if quick else 60.0,
+        # quick: N = 4 spread over hosts flies 20-30x real time; 20 s was too short to sample
+        multihost_n=(4, 8) if quick else MULTIHOST_N, multihost_s=60.0 if quick else 10.0,
     )
 
 
@@ -304,7 +309,7 @@ class Suite:
                 "lockstep": {str(n) for n, _ in p.lockstep},
                 "realtime": {str(n) for n, _ in p.realtime},
                 "link": {str(p.link_radios)}, "obc_rss": {str(p.rss_n)},
-                "sweep": {None}}[section]
+                "sweep": {None}, "multihost": {str(n) for n in p.multihost_n}}[section]
 
     def run(self, sections: Iterable[str]) -> dict[str, Any]:
         wanted = [s for s in SECTIONS if s in set(sections)]
@@ -433,6 +438,31 @@ class Suite:
             return
         self.doc["rig_sweep"] = rig
         self.report("sweep", "rig", rig)
+
+    def _multihost(self, workdir: Path) -> None:
+        from swarm import bench_multihost
+        from swarm.netns import NamespacesUnavailable
+
+        p = self.plan
+        try:
+            res = bench_multihost.measure(p.multihost_n, p.multihost_s, workdir / "multihost")
+        except NamespacesUnavailable as exc:
+            self.doc["multihost"] = {"skipped": str(exc)}
+            self.report("multihost", None, {"skipped": f"cannot create network namespaces: "
+                                                       f"{exc}"})
+            return
+        except (RigError, RuntimeError, OSError, ValueError,
+                subprocess.SubprocessError) as exc:
+            self._error("multihost", None, exc)
+            return
+        self.doc["multihost"] = res
+        for n, entry in res["runs"].items():
+            if "error" in entry:
+                self.doc["errors"].append({"section": "multihost", "n": n,
+                                           "error": entry["error"]})
+            self.report("multihost", n, entry)
+        if res["capacity"]:
+            self.report("multihost", "fit", res["capacity"])
 
     # -- derived figures -------------------------------------------------------------------
     def _derived(self) -> None:

@@ -36,8 +36,12 @@ def _pct(part: float, whole: float) -> str:
 
 def row(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> str:
     """One line of the running table."""
+    return f"{section:<10} {key or '-':>4}  {row_text(section, key, entry, doc)}"
+
+
+def row_text(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> str:
+    """What one line of the running table says about one result."""
     nproc = doc["machine"]["nproc"]
-    n = key or "-"
     if isinstance(entry, dict) and "error" in entry:
         text = f"ERROR: {entry['error']}"
     elif isinstance(entry, dict) and "skipped" in entry:
@@ -85,9 +89,26 @@ def row(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> str:
                 f"{e['as_sweep_task_wall_s']:.1f} s (engine overhead "
                 f"{e['engine_overhead_per_run_s']:+.1f} s per run, "
                 f"{e['engine_overhead_with_startup_s']:+.1f} s with the cluster's start)")
+    elif section == "multihost" and key == "fit":
+        s, li = entry["sim"], entry["link"]
+        text = (f"one sim process serves {s['uavs_at_1x']} UAVs at 1x, {s['uavs_at_10x']} at "
+                f"10x ({s['ms_per_frame_fixed']:.2f} ms + {s['ms_per_frame_per_uav']:.4f} ms "
+                f"per UAV per frame); one radio network {li['uavs_at_1x']} at 1x, "
+                f"{li['uavs_at_10x']} at 10x ({li['ms_per_frame_fixed']:.2f} ms + "
+                f"{li['ms_per_frame_per_uav']:.4f} ms per UAV)")
+    elif section == "multihost":
+        e = entry
+        per_host = "; ".join(
+            f"{name} {h['uavs']} UAVs, {h['cores']:.2f} cores"
+            + ("" if h["obc_cpu_s_per_uav_s"] is None else
+               f", {1e3 * h['obc_cpu_s_per_uav_s']:.1f} ms CPU per UAV-second")
+            for name, h in e["hosts"].items())
+        text = (f"RTF {e['rtf']:.2f}x over two hosts; CPU per frame: sim "
+                f"{e['sim_cpu_ms_per_frame']:.2f} ms, radio network "
+                f"{e['link_cpu_ms_per_frame']:.2f} ms; {per_host}")
     else:
         text = str(entry)
-    return f"{section:<10} {n:>4}  {text}"
+    return text
 
 
 def target_rows(doc: dict[str, Any]) -> list[str]:
@@ -174,20 +195,49 @@ def markdown(doc: dict[str, Any]) -> str:
         rows.append(f"| OBC process, resident | {om['rss_mb_max']:.1f} MB (peak "
                     f"{om['hwm_mb_max']:.1f} MB) |")
     if "sweep" in doc:
-        rows.append("| " + row("sweep", None, doc["sweep"], doc).split("  ", 1)[1].strip()
-                    + " |")
+        rows.append(f"| sweep, unicycle fast path | {row_text('sweep', None, doc['sweep'], doc)} |")
     if "rig_sweep" in doc:
-        rows.append("| " + row("sweep", "rig", doc["rig_sweep"], doc).split("  ", 1)[1].strip()
-                    + " |")
+        rows.append(f"| sweep, rig runs | {row_text('sweep', 'rig', doc['rig_sweep'], doc)} |")
     if rows:
         out += ["| other | |", "|---|---|", *rows, ""]
+    out += _multihost_tables(doc.get("multihost"))
     tg = doc.get("targets")
     if tg:
-        out += ["| target (issue 8) | measured | met |", "|---|---:|:---:|"]
+        out += ["| target | measured | met |", "|---|---:|:---:|"]
         out += [f"| {t['target']} | {t['measured']:.3g} {t['unit']} | "
                 f"{'yes' if t['met'] else '**no**'} |" for t in tg]
         out.append("")
     return "\n".join(out)
+
+
+def _multihost_tables(mh: dict[str, Any] | None) -> list[str]:
+    """The swarm spread over two namespace hosts (section multihost), and the fit."""
+    if not mh or "runs" not in mh:
+        return []
+    out = [f"| N over two hosts (lockstep, {mh['sim_s']:g} s) | RTF | sim, CPU ms per frame | "
+           "radio network, CPU ms per frame | an OBC, CPU ms per UAV-second (hostA / hostB) |",
+           "|---:|---:|---:|---:|---:|"]
+    for n, r in sorted(mh["runs"].items(), key=lambda kv: int(kv[0])):
+        if "error" in r:
+            out.append(f"| {n} | not measured: {r['error'].split(': ', 1)[-1][:120]} | | | |")
+            continue
+        per = " / ".join("-" if h["obc_cpu_s_per_uav_s"] is None
+                         else f"{1e3 * h['obc_cpu_s_per_uav_s']:.1f}"
+                         for h in r["hosts"].values())
+        out.append(f"| {n} | {r['rtf']:.2f} x | {r['sim_cpu_ms_per_frame']:.2f} | "
+                   f"{r['link_cpu_ms_per_frame']:.2f} | {per} |")
+    out.append("")
+    fit = mh.get("capacity") or {}
+    if fit:
+        out += ["| one process on a core of its own serves | at 1x | at 10x | cost per frame |",
+                "|---|---:|---:|---|"]
+        for name, key in (("sim", "sim"), ("radio network", "link")):
+            f = fit[key]
+            out.append(f"| {name} | {f['uavs_at_1x']} UAVs | {f['uavs_at_10x']} UAVs | "
+                       f"{f['ms_per_frame_fixed']:.2f} ms + {f['ms_per_frame_per_uav']:.4f} ms "
+                       "per UAV |")
+        out.append("")
+    return out
 
 
 def _legend(ax: Any) -> None:

@@ -23,6 +23,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -203,20 +204,25 @@ def _tail(path: Path, lines: int = 2) -> str:
 
 
 def run_rig(spec: RigSpec, workdir: Path, *, sample_period_s: float | None = None,
-            timeout_s: float | None = None) -> RigResult:
+            timeout_s: float | None = None, prefix: Sequence[str] = (),
+            extra: Sequence[str] = (), base_port: int | None = None) -> RigResult:
     """Run `spec` with `swarm run` under `workdir`; return what was measured. Processes are
     sampled every `sample_period_s` (default 0.1 s up to 10 UAVs, 0.25 s above: the sampling
-    costs about 20 us per process)."""
+    costs about 20 us per process). `prefix` goes before the command (``ip netns exec NS``:
+    it execs, so the pid is the launcher's), `extra` after its options (``--scheduler``);
+    `base_port`: the scenario's first port (default: a free block here)."""
     if sample_period_s is None:
         sample_period_s = 0.1 if spec.n <= 10 else 0.25
     workdir.mkdir(parents=True, exist_ok=True)
     name = f"{spec.mode}-n{spec.n}"
     run_dir = workdir / name
     scn_path = workdir / f"{name}.yaml"
-    scn_path.write_text(yaml.safe_dump(scenario(spec, free_udp_block(2 * spec.n + 2)),
-                                       sort_keys=False), encoding="utf-8")
-    argv = [sys.executable, "-m", "swarm.cli", "run", str(scn_path), f"--{spec.mode}",
-            "--duration", repr(spec.sim_s), "--out", str(run_dir), "--quiet"]
+    if base_port is None:
+        base_port = free_udp_block(2 * spec.n + 2)
+    scn_path.write_text(yaml.safe_dump(scenario(spec, base_port), sort_keys=False),
+                        encoding="utf-8")
+    argv = [*prefix, sys.executable, "-m", "swarm.cli", "run", str(scn_path), f"--{spec.mode}",
+            "--duration", repr(spec.sim_s), "--out", str(run_dir), "--quiet", *extra]
     if spec.mode == "realtime":
         argv += ["--speed", repr(spec.speed)]
     if timeout_s is None:

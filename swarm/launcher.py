@@ -347,7 +347,11 @@ class Supervisor:
         sim = self._child("sim", "sim", short_slice=not self.opts.lockstep)
         self.children["sim"] = sim
         sim.start()
-        self._event("started", process="sim", pid=sim.pid)
+        # on a worker the pid comes a moment later, with the worker's first message
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while sim.pid is None and sim.alive() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        self._event("started", process="sim", pid=sim.pid, **self._where(sim))
         self.write_endpoints()
 
     def _start_link(self) -> None:
@@ -626,6 +630,9 @@ def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
     scn = with_designed_autopilot(scn)
     if opts.scheduler is not None:
         return _run_on_cluster(scn, out, opts)
+    if scn.placement:
+        print("swarm run: warning: placement: pins UAVs to the workers of a cluster "
+              "(--scheduler); on one host every process runs here", file=sys.stderr, flush=True)
     resolved = resolve(scn, opts, out)  # the one place ports, gains and paths are decided
     check_ports_free(resolved.scenario)
     layout = _prepare(out, scn, resolved)
@@ -651,7 +658,7 @@ def _run_on_cluster(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any
     placed by swarm.placement, each process binding its worker's address; every process
     writes in a directory of its own host, shipped into `out` as it goes."""
     from swarm import remote
-    from swarm.placement import host_of, place
+    from swarm.placement import UnknownWorker, host_of, pins_by_address, place
     from swarm.wiring import HostAddresses, resolve
 
     assert opts.scheduler is not None
@@ -665,7 +672,13 @@ def _run_on_cluster(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any
         workers = remote.workers_of(client)
         if not workers:
             raise UserError(f"--scheduler {opts.scheduler}: the cluster has no workers")
-        placement = place(scn.n, workers)
+        try:
+            pinned = pins_by_address(scn.placement, remote.worker_names(client))
+        except UnknownWorker as exc:
+            raise UsageError(f"{scn.source}: placement.{exc.name}: no worker of that name in "
+                             f"the cluster at {opts.scheduler} (it has "
+                             f"{', '.join(exc.known) or 'none'})") from None
+        placement = place(scn.n, workers, pinned)
         hosts = HostAddresses(host_of(placement.rig),
                               tuple(host_of(w) for w in placement.obcs))
         # every path relative: each process writes in its own directory on its host
@@ -747,7 +760,10 @@ def finish(sup: Supervisor, wall_s: float) -> dict[str, Any]:
 
 def _stopped(sup: Supervisor) -> UserError:
     """The one line of a run stopped by a file it could not write."""
-    t = sup.last_status.get("t")
+    # the sim's own last time when it reported one: status lines are rate-limited, and the
+    # sim flies on until it is told to stop after an OBC's journal failed first
+    final = sup.sim_result.get("t") if isinstance(sup.sim_result, dict) else None
+    t = final if isinstance(final, int | float) else sup.last_status.get("t")
     when = f" at sim time {t:.1f} s" if isinstance(t, int | float) else ""
     return UserError(f"{sup.write_failed}; the run stopped{when}; every file written before "
                      f"is readable (swarm report {sup.layout.root} works on what is there)")

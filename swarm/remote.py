@@ -5,12 +5,15 @@ unchanged. Each process is started by a long-running task pinned to its worker
 (:func:`serve`): it writes the process's configuration file into a directory of its own on
 that host, starts ``python -m swarm.cli COMMAND --config FILE`` there, and streams back,
 through one ``distributed.Queue`` of the run, what the process prints on stdout (READY, the
-sim's status lines) and every file it writes (journals, logs, ground truth, statistics,
-tuned parameters), in chunks of what is new every :data:`SHIP_EVERY_S`. The launcher's side
+sim's status lines), as it comes. Every file the processes write (journals, logs, ground
+truth, statistics, tuned parameters) goes through the same queue, in chunks of what is new
+every :data:`SHIP_EVERY_S`, one message per worker for all the run's processes there
+(:class:`WorkerShipper`, a worker plugin of the run). The launcher's side
 (:class:`RemoteRig`, :class:`RemoteChild`) writes the chunks into the run directory and
 hands the lines to the same supervisor that runs processes on this host. Signals go to a
-task through a control queue of its own; a task whose launcher fell silent for
-:data:`LEASE_S` stops its process, so nothing outlives a lost launcher.
+task through a control queue of its own. The launcher renews a lease per worker; a worker
+whose launcher fell silent for :data:`LEASE_S` stops the run's processes there, so nothing
+outlives a lost launcher.
 
 A task secedes from its worker's thread pool (``distributed.secede``): it waits on I/O, and
 a worker runs any number of them whatever its ``--nthreads``.
@@ -34,15 +37,21 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any
 
+from distributed.diagnostics.plugin import WorkerPlugin
+
 from swarm.errors import UsageError, UserError
 from swarm.launcher import Child, preexec_for
 from swarm.placement import Placement
 
-SHIP_EVERY_S = 0.2  # wall time between two shipments of a process's files
-MESSAGE_BYTES = 4 << 20  # file bytes in one message, at most
-READ_S = 0.05  # how long a task waits for its process's stdout at a time
-LEASE_S = 20.0  # a task stops its process when the launcher said nothing for this long
-BEAT_EVERY_S = 2.0  # the launcher tells every task it is there this often
+# Wall time between two shipments of a worker's files: what a dead host can lose. Each
+# shipment is a message through the scheduler; at 0.2 s per process, 30 processes' shipments
+# kept the scheduler, the workers and the launcher at 0.7 of a core (2-core machine, realtime
+# 30 UAVs), at 1 s per process 0.4; hence one message per worker.
+SHIP_EVERY_S = 1.0
+MESSAGE_BYTES = 4 << 20  # file bytes in one message, at most (JSON documents go whole)
+READ_S = 0.05  # after its stdout ended: how often a task looks whether its process exited
+LEASE_S = 20.0  # a worker stops the run's processes when the launcher said nothing this long
+BEAT_EVERY_S = 2.0  # the launcher renews each worker's lease, and looks for dead ones, this often
 SKIP_DIRS = frozenset({"config", "radio"})  # the launcher's own copies; serial ports
 _END = "end"
 
@@ -185,12 +194,103 @@ class ProcessSpec:
         return f"swarm-run-{self.run_id}-{self.name}-{self.incarnation}-ctl"
 
 
+class WorkerShipper(WorkerPlugin):
+    """A worker plugin of one run (``Client.register_plugin``), for all the run's processes
+    on its worker. A thread ships, every SHIP_EVERY_S, what is new in their files, in one
+    message; a task adds its process when it starts it and takes it back when it ended, to
+    ship the rest itself before its exit status. Another thread holds the run's lease on this
+    worker: when the launcher renewed it for none of LEASE_S, the processes get SIGTERM, and
+    SIGKILL after one more."""
+
+    def __init__(self, run_id: str) -> None:
+        self.run_id = run_id
+        self.name = shipper_name(run_id)
+
+    def setup(self, worker: Any) -> None:
+        from distributed import Queue
+
+        self._out = Queue(f"swarm-run-{self.run_id}-out", client=worker.client)
+        self._lease = Queue(lease_queue(self.run_id, worker.address), client=worker.client)
+        self._lock = threading.Lock()  # held over a shipment: taking a process back waits
+        self._procs: dict[tuple[str, int], tuple[FileShipper, subprocess.Popen[bytes]]] = {}
+        self._renewed = time.monotonic()  # the lease's last renewal, or its first process's start
+        self._stop = threading.Event()
+        for loop in (self._ship, self._hold):
+            threading.Thread(target=loop, name=f"{self.name}-{loop.__name__}",
+                             daemon=True).start()
+
+    def teardown(self, worker: Any) -> None:
+        # no join: this runs on the worker's event loop, which the threads' queue calls need;
+        # they see the event and end within a shipment or a lease
+        self._stop.set()
+
+    def add(self, who: dict[str, Any], shipper: FileShipper,
+            proc: subprocess.Popen[bytes]) -> None:
+        with self._lock:
+            if not self._procs:
+                self._renewed = time.monotonic()
+            self._procs[(who["name"], who["inc"])] = (shipper, proc)
+
+    def take_back(self, who: dict[str, Any]) -> FileShipper | None:
+        with self._lock:
+            got = self._procs.pop((who["name"], who["inc"]), None)
+        return None if got is None else got[0]
+
+    def _ship(self) -> None:
+        while not self._stop.wait(SHIP_EVERY_S):
+            with self._lock:
+                batch = []
+                budget = MESSAGE_BYTES  # for the whole message; what is left goes next time
+                for (name, inc), (shipper, _) in self._procs.items():
+                    files = shipper.scan(budget)
+                    budget -= sum(len(c.data) for c in files)
+                    if files:
+                        batch.append({"name": name, "inc": inc,
+                                      "files": [c.to_wire() for c in files]})
+                if batch:
+                    # no scheduler: the lease ends the processes; a later shipment sends all
+                    # that is new since this one
+                    with contextlib.suppress(Exception):
+                        self._out.put({"batch": batch})
+
+    def _hold(self) -> None:
+        while not self._stop.is_set():
+            started = time.monotonic()
+            try:
+                self._lease.get(timeout=LEASE_S)
+                self._renewed = time.monotonic()
+                continue
+            except Exception:  # no renewal within the lease (TimeoutError), or no scheduler
+                if self._stop.wait(max(0.0, LEASE_S - (time.monotonic() - started))):
+                    return
+            with self._lock:
+                procs = [proc for _, proc in self._procs.values() if proc.poll() is None]
+                silent_s = time.monotonic() - self._renewed
+            if not procs or silent_s < LEASE_S:
+                continue
+            sig = signal.SIGTERM if silent_s < 2 * LEASE_S else signal.SIGKILL
+            for proc in procs:
+                with contextlib.suppress(ProcessLookupError):  # it ended meanwhile
+                    os.kill(proc.pid, sig)
+
+
+def shipper_name(run_id: str) -> str:
+    return f"swarm-run-{run_id}-ship"
+
+
+def lease_queue(run_id: str, worker: str) -> str:
+    return f"swarm-run-{run_id}-lease-{worker}"
+
+
 def serve(spec: ProcessSpec) -> int:
     """A Dask task: run `spec`'s process on this worker until it exits; its exit status."""
-    from distributed import Queue, secede
+    from distributed import Queue, get_worker, secede
 
     out = Queue(spec.out_queue)
     control = Queue(spec.control_queue)
+    plugin = get_worker().plugins.get(shipper_name(spec.run_id))
+    if plugin is None:  # the launcher registers it before it submits any task
+        raise RuntimeError(f"{spec.name}: this worker has no {shipper_name(spec.run_id)}")
     secede()
     work = Path(tempfile.mkdtemp(prefix=f"swarm-{spec.name}.{spec.incarnation}-"))
     who = {"name": spec.name, "inc": spec.incarnation}
@@ -209,12 +309,12 @@ def serve(spec: ProcessSpec) -> int:
         out.put(who | {"pid": proc.pid})
         threading.Thread(target=_obey, args=(control, proc), daemon=True).start()
         try:
-            code = _pump(proc, FileShipper(work), out, who)
+            code = _pump(proc, FileShipper(work), out, who, plugin)
         finally:
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
-            with contextlib.suppress(Exception):  # no scheduler left to tell: the lease ends it
+            with contextlib.suppress(Exception):  # no scheduler left to tell: nothing to end
                 control.put(_END)
         return code
     finally:
@@ -222,54 +322,49 @@ def serve(spec: ProcessSpec) -> int:
 
 
 def _pump(proc: subprocess.Popen[bytes], shipper: FileShipper, out: Any,
-          who: dict[str, Any]) -> int:
-    """Ship stdout as it comes and the files every SHIP_EVERY_S, until the process ended and
-    everything it wrote is shipped; then its exit status, last."""
+          who: dict[str, Any], plugin: WorkerShipper) -> int:
+    """Pass stdout on as it comes until the process ended, its files meanwhile going with the
+    worker's shipments; then ship what is left, and the exit status last."""
     assert proc.stdout is not None
     fd = proc.stdout.fileno()
     os.set_blocking(fd, False)
+    plugin.add(who, shipper, proc)
     eof = False
-    next_ship = time.monotonic() + SHIP_EVERY_S
     while True:
         stdout = b""
-        if not eof and select.select([fd], [], [], READ_S)[0]:
-            with contextlib.suppress(BlockingIOError):  # select saw data another read took
-                stdout = os.read(fd, 65536)
-                eof = not stdout
-        elif eof:
+        if not eof:
+            if select.select([fd], [], [], None)[0]:
+                with contextlib.suppress(BlockingIOError):  # select saw data another took
+                    stdout = os.read(fd, 65536)
+                    eof = not stdout
+            if stdout:
+                out.put(who | {"stdout": stdout, "files": []})
+            continue
+        if proc.poll() is None:  # stdout closed, the process still ending
             time.sleep(READ_S)
-        ended = eof and proc.poll() is not None
-        files: list[FileChunk] = []
-        if ended or time.monotonic() >= next_ship:
-            files = shipper.scan()
-            next_ship = time.monotonic() + SHIP_EVERY_S
-        if stdout or files:
-            out.put(who | {"stdout": stdout, "files": [c.to_wire() for c in files]})
-        if ended and not files:  # the last scan found nothing new: all of it is shipped
-            code = proc.returncode
-            out.put(who | {"exit": code})
-            return code
+            continue
+        plugin.take_back(who)  # waits out a shipment under way: the rest comes after it
+        while files := shipper.scan():
+            out.put(who | {"stdout": b"", "files": [c.to_wire() for c in files]})
+        out.put(who | {"exit": proc.returncode})
+        return int(proc.returncode)
 
 
 def _obey(control: Any, proc: subprocess.Popen[bytes]) -> None:
-    """Apply the launcher's signals to the process; stop it when the launcher is gone
-    (SIGTERM after one silent lease, SIGKILL after the next)."""
-    silent = 0
+    """Apply the launcher's signals and stdin lines to the process, until its task ends it."""
     while True:
         try:
             msg = control.get(timeout=LEASE_S)
-            silent = 0
-        except Exception:  # no word within the lease (TimeoutError), or no scheduler
-            silent += 1
-            msg = int(signal.SIGTERM if silent == 1 else signal.SIGKILL)
-        if proc.poll() is not None and msg != _END:
-            continue  # ended: wait for the task's own end message
+        except TimeoutError:
+            continue
+        except Exception:  # no scheduler: the worker's lease stops the process
+            return
         if msg == _END:
             return
         if isinstance(msg, int) and proc.poll() is None:
             with contextlib.suppress(ProcessLookupError):  # it ended meanwhile: nothing to stop
                 os.kill(proc.pid, msg)
-        elif isinstance(msg, dict) and proc.stdin is not None:
+        elif isinstance(msg, dict) and proc.stdin is not None and proc.poll() is None:
             with contextlib.suppress(OSError):  # it ended meanwhile
                 proc.stdin.write(str(msg.get("stdin", "")).encode())
                 proc.stdin.flush()
@@ -378,11 +473,13 @@ class RemoteRig:
         self.sink = FileSink(root)
         self.root = root
         self._out = Queue(f"swarm-run-{self.run_id}-out", client=client)
+        client.register_plugin(WorkerShipper(self.run_id))
         self._children: dict[tuple[str, int], RemoteChild] = {}
         self._incarnations: dict[str, int] = {}
         self._carried: dict[str, list[tuple[str, bytes]]] = {}
         self._lock = threading.Lock()
         self._done_seen: dict[str, float] = {}  # by process: when its task was seen done
+        self._leases: dict[str, Any] = {}  # by worker: its lease queue
         self._stop = threading.Event()
         self.problem: str | None = None  # what stopped the pump, if anything did
         self._thread = threading.Thread(target=self._pump, name="swarm-remote", daemon=True)
@@ -463,8 +560,10 @@ class RemoteRig:
                 next_beat = time.monotonic() + BEAT_EVERY_S
 
     def _on_message(self, msg: dict[str, Any]) -> None:
+        for one in msg.get("batch") or []:
+            self._on_message(one)
         with self._lock:
-            child = self._children.get((msg["name"], msg["inc"]))
+            child = self._children.get((msg.get("name"), msg.get("inc")))
         if child is None:
             return
         if "pid" in msg:
@@ -482,9 +581,9 @@ class RemoteRig:
             child.ended(msg["exit"])
 
     def _beat(self) -> None:
-        """Tell every running task the launcher is there. A process whose task ended without
-        its exit message (it raised before the process started) or whose worker left the
-        cluster counts as exited, with no status."""
+        """Renew the lease of every worker with a running process of the run. A process whose
+        task ended without its exit message (it raised before the process started) or whose
+        worker left the cluster counts as exited, with no status."""
         with self._lock:
             running = [c for c in self._children.values() if c.alive()]
         if not running:
@@ -494,6 +593,7 @@ class RemoteRig:
         except Exception:  # the scheduler is going: the pump's next get says so
             return
         now = time.monotonic()
+        renew = set()
         for child in running:
             fut = child.future
             if fut is not None and fut.done():
@@ -504,7 +604,17 @@ class RemoteRig:
             if child.worker not in workers:
                 child.ended(None)
                 continue
-            self.signal(child, 0)  # signal 0: nothing, the lease renewed
+            renew.add(child.worker)
+        for worker in sorted(renew):
+            with contextlib.suppress(Exception):  # a lost scheduler: the pump's next get says so
+                self._lease_of(worker).put(0)
+
+    def _lease_of(self, worker: str) -> Any:
+        from distributed import Queue
+
+        if worker not in self._leases:
+            self._leases[worker] = Queue(lease_queue(self.run_id, worker), client=self.client)
+        return self._leases[worker]
 
     def _end_all(self, code: int | None) -> None:
         with self._lock:
@@ -517,8 +627,10 @@ class RemoteRig:
         self._stop.set()
         self._thread.join(timeout=5)
         with self._lock:
-            queues = [self._out, *(c.control for c in self._children.values()
-                                   if c.control is not None)]
+            queues = [self._out, *self._leases.values(),
+                      *(c.control for c in self._children.values() if c.control is not None)]
+        with contextlib.suppress(Exception):  # closing: a scheduler already gone keeps nothing
+            self.client.unregister_worker_plugin(shipper_name(self.run_id))
         with contextlib.suppress(Exception):  # closing: a scheduler already gone keeps nothing
             for queue in queues:  # released on the scheduler
                 queue.close()
@@ -539,3 +651,9 @@ def connect(scheduler: str) -> Any:
 def workers_of(client: Any) -> list[str]:
     """The addresses of the cluster's workers."""
     return sorted(client.nthreads())
+
+
+def worker_names(client: Any) -> dict[str, str]:
+    """Each worker's name (``dask worker --name``; its address when it has none): address."""
+    workers = client.scheduler_info(n_workers=-1)["workers"]
+    return {str(info.get("name", addr)): addr for addr, info in workers.items()}

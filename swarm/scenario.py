@@ -106,6 +106,8 @@ class Scenario:
     sensors: SensorConfig = field(default_factory=SensorConfig)
     wind: WindSettings = field(default_factory=WindSettings)
     autopilot: dict[str, float] = field(default_factory=dict)  # 6-DOF gains (param name: value)
+    # spread over hosts (swarm run --scheduler): Dask worker name: the UAVs pinned to it
+    placement: dict[str, tuple[int, ...]] = field(default_factory=dict)
     source: str = "<memory>"
 
     def require_system_ids(self) -> None:
@@ -183,6 +185,7 @@ class Scenario:
             "wind": {"steady": list(self.wind.steady_ned_mps),
                      "turbulence": self.wind.turbulence},
             "autopilot": dict(self.autopilot),
+            "placement": {name: list(uavs) for name, uavs in self.placement.items()},
         }
 
 
@@ -222,9 +225,11 @@ def from_mapping(data: object, source: str = "<memory>") -> Scenario:
     sensors = _sensors(top.take_section("sensors"))
     wind = _wind(top.take_section("wind"))
     autopilot = _autopilot(top.take_section("autopilot"))
+    placement = _placement(top.take_section("placement"), agents.n)
     top.finish()
     return Scenario(name, model, duration, seed, (target[0], target[1]), agents, sim, control,
-                    link, ports, supervision, signing, sensors, wind, autopilot, source)
+                    link, ports, supervision, signing, sensors, wind, autopilot, placement,
+                    source)
 
 
 def _agents(sec: Section) -> Agents:
@@ -375,6 +380,28 @@ def _host_port(value: object, source: str, where: str) -> tuple[str, int]:
         return address.parse_host_port(value)
     except address.AddressError:
         raise ConfigError(source, where, value, address.ALLOWED) from None
+
+
+def _placement(sec: Section, n: int) -> dict[str, tuple[int, ...]]:
+    """``placement: {WORKER: [UAV, ...]}``: each worker's name (checked against the cluster
+    when the run starts), the numbers of its UAVs in 1..n, no UAV on two workers."""
+    allowed = f"a list of UAV numbers in 1..{n}, at least one, each UAV pinned to one worker"
+    pins: dict[str, tuple[int, ...]] = {}
+    taken: set[int] = set()
+    for key in sec.remaining():
+        name = str(key)  # a worker named 1 in YAML is the worker ``--name 1``
+        value = sec.take_raw(key)  # type: ignore[arg-type]
+        where = sec.where(name)
+        if not isinstance(value, list) or not value:
+            raise ConfigError(sec.source, where, value, allowed)
+        for i, uav in enumerate(value):
+            if not isinstance(uav, int) or isinstance(uav, bool) or not 1 <= uav <= n \
+                    or uav in taken:
+                raise ConfigError(sec.source, f"{where}[{i}]", uav, allowed)
+            taken.add(uav)
+        pins[name] = tuple(value)
+    sec.finish()
+    return pins
 
 
 def _supervision(sec: Section) -> Supervision:

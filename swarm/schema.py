@@ -113,6 +113,10 @@ class Section:
     def has(self, key: str) -> bool:
         return key in self._data
 
+    def remaining(self) -> list[object]:
+        """The keys not taken yet, in the file's order."""
+        return list(self._data)
+
     def _take(self, key: str, default: object) -> object:
         if key in self._data:
             return self._data.pop(key)

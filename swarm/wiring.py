@@ -42,6 +42,13 @@ class RunOptions:
     obc_host: str | None = None  # where the sim finds the OBCs (None: ports.host)
     quiet: bool = False  # swarm run: no progress line
     scheduler: str | None = None  # swarm run: the Dask scheduler whose workers run the rig
+    # Where the sim and the OBCs send their HIL datagrams instead of to one another: a relay
+    # or proxy at this address listening on the same ports (the sim's, each OBC's HIL port)
+    # and forwarding to where each process binds (None: straight to one another).
+    hil_via: str | None = None
+    # Spread over hosts: where the OBCs (and endpoints.json) open the radios' TCP connections
+    # instead of the radio network's host, a relay or proxy listening on the same ports.
+    radio_via: str | None = None
 
 
 @dataclass(frozen=True)
@@ -65,12 +72,14 @@ class Resolved:
     obcs: tuple[ObcProcessConfig, ...]  # UAV 1..N
     link: NetworkConfig
     hosts: HostAddresses | None = None  # spread over hosts; None: every process on ports.host
+    radio_via: str | None = None  # spread over hosts: the radios' TCP ports opened here
 
     def radio_url(self, node: int) -> str:
         """Where radio `node` is opened: its serial port, or ``socket://`` from another host."""
         if self.hosts is None:
             return str(Path(self.link.radio_dir) / f"radio-{node}")
-        return f"socket://{self.hosts.rig}:{radio_tcp_port(self.scenario, node)}"
+        host = self.radio_via or self.hosts.rig
+        return f"socket://{host}:{radio_tcp_port(self.scenario, node)}"
 
 
 def resolve(scn: Scenario, opts: RunOptions, run_dir: Path | None,
@@ -80,7 +89,10 @@ def resolve(scn: Scenario, opts: RunOptions, run_dir: Path | None,
 
     With `hosts` the processes run on several hosts: each binds its host's address, the sim
     sends to each OBC at its host, and each OBC opens its radio over TCP from the radio
-    network's host (radio n on TCP port :func:`radio_tcp_port`).
+    network's host (radio n on TCP port :func:`radio_tcp_port`). With ``opts.hil_via`` the
+    sim sends every OBC's frames, and every OBC its answers, to that address instead (the
+    binds stay); with ``opts.radio_via`` (spread over hosts only) the radios' TCP connections
+    go to that address. The feed between the sim and the radio network stays on their host.
     """
     scn.require_system_ids()
     scn = with_port_offset(with_designed_autopilot(scn), opts.port_offset)
@@ -90,25 +102,30 @@ def resolve(scn: Scenario, opts: RunOptions, run_dir: Path | None,
     radio_dir = Path("radio") if layout is None else layout.radio_dir
     sim = sim_config(scn, lockstep=opts.lockstep, speed_factor=opts.speed_factor,
                      duration_s=opts.duration_s, run_dir=run_dir, radio=True,
-                     obc_host=opts.obc_host, tlog=opts.tlog)
+                     obc_host=opts.hil_via or opts.obc_host, tlog=opts.tlog)
     link = NetworkConfig(link_config(scn), scn.n + 1, str(radio_dir),
                          None if layout is None else str(layout.link_stats),
                          lockstep=opts.lockstep)
     if hosts is not None:
-        sim = dataclasses.replace(sim, host=hosts.rig, obc_hosts=hosts.obcs,
+        obc_hosts = hosts.obcs if opts.hil_via is None else (opts.hil_via,) * scn.n
+        sim = dataclasses.replace(sim, host=hosts.rig, obc_hosts=obc_hosts,
                                   link_feed=(hosts.rig, scn.ports.link_feed))
         link = dataclasses.replace(link, link=dataclasses.replace(
             link.link, feed_host=hosts.rig, tcp_host=hosts.rig,
             tcp_base_port=radio_tcp_port(scn, 1)))
-    unplaced = Resolved(scn, sim, (), link, hosts)
+    if opts.radio_via is not None and hosts is None:
+        raise ValueError("radio_via: the radios are serial ports on one host")
+    unplaced = Resolved(scn, sim, (), link, hosts, opts.radio_via)
     obcs = tuple(
         ObcProcessConfig(
             config=obc_config(scn, uav, lockstep=opts.lockstep),
             endpoints=obc_endpoints(scn, uav, radio=unplaced.radio_url(uav),
-                                    sim_host=opts.sim_host if hosts is None else hosts.rig,
+                                    sim_host=opts.hil_via or (
+                                        opts.sim_host if hosts is None else hosts.rig),
                                     host=None if hosts is None else hosts.obc(uav)),
             signing_key_file=scn.signing.key_file,
-            run_dir=None if run_dir is None else str(run_dir))
+            run_dir=None if run_dir is None else str(run_dir),
+            lockstep_frame_us=sim.frame_period_us if opts.lockstep else None)
         for uav in range(1, scn.n + 1))
     return dataclasses.replace(unplaced, obcs=obcs)
 

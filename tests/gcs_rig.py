@@ -133,11 +133,11 @@ class Client:
     """A bare pymavlink client on one OBC's ground-station port (MAVLink 2)."""
 
     def __init__(self, address: str, *, key: bytes | None = None, link_id: int = 1,
-                 sysid: int = 255, compid: int = 190) -> None:
+                 sysid: int = 255, compid: int = 190, bind_host: str = "127.0.0.1") -> None:
         host, _, port = address.rpartition(":")
         self.addr = (host, int(port))
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
+        self.sock.bind((bind_host, 0))  # another host's OBC: an address that reaches it
         self.sock.settimeout(0.2)
         self.codec = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         if key is not None:

@@ -22,6 +22,7 @@ import signal
 import time
 from pathlib import Path
 
+import pytest
 from gcs_rig import Rig
 from pymavlink import mavutil
 from sitl_util import assert_no_process_left, pid_alive, scenario_copy, swarm
@@ -89,6 +90,7 @@ def test_sigkill_of_the_whole_run_leaves_readable_logs(tmp_path: Path) -> None:
     t_truth = float(traj.time_s[-1])
     assert KILL_AT_S <= t_truth < 900
 
+    last_frames = {}
     for uav in (1, 2, 3):
         j = journal.read(run / "journal" / f"uav-{uav}.journal")
         assert j.stopped is None, f"UAV {uav}: the journal ends inside a record: {j.stopped}"
@@ -98,10 +100,12 @@ def test_sigkill_of_the_whole_run_leaves_readable_logs(tmp_path: Path) -> None:
             "event"] != "exit"  # killed: no exit record
         last_frame = max(r.time_us for r in j.records
                          if r.kind == Kind.OUTPUT and r.channel == Channel.SIM) * 1e-6
-        # the journal's last flush was at most JOURNAL_FLUSH_S of wall time before the kill
-        # (the speed measured over 40 s of flight, give or take 25 %), truth.csv's at most 0.2 s
-        assert last_frame >= t_truth - 1.25 * speed * JOURNAL_FLUSH_S - 0.1, \
+        # the journal's last flush was at most JOURNAL_FLUSH_S of wall time before the kill,
+        # plus one pass of the OBC's loop a loaded machine may delay by as much again (the
+        # speed measured over 40 s of flight, give or take 25 %); truth.csv's at most 0.2 s
+        assert last_frame >= t_truth - 2 * 1.25 * speed * JOURNAL_FLUSH_S - 0.1, \
             (uav, last_frame, t_truth, speed)
+        last_frames[uav] = last_frame
 
     written = swarm("tlog", str(run), timeout=120)
     assert written.returncode == 0, written.stderr
@@ -118,8 +122,9 @@ def test_sigkill_of_the_whole_run_leaves_readable_logs(tmp_path: Path) -> None:
             last = msg
         conn.close()
         assert read == records > 2 * 50 * KILL_AT_S
-        assert last is not None and getattr(last, "time_usec", 0) * 1e-6 >= \
-            t_truth - 1.25 * speed * JOURNAL_FLUSH_S - 0.1  # what the journal holds
+        # the tlog is written from the journal: it ends with the journal's last answer
+        assert last is not None and getattr(last, "time_usec", 0) * 1e-6 == \
+            pytest.approx(last_frames[uav], abs=1e-6), (uav, last, last_frames[uav])
 
     for log in (run / "logs").glob("*.log"):
         log.read_text(encoding="utf-8")

@@ -37,3 +37,35 @@ def test_a_corrupt_ignored_packet_is_still_a_bad_packet():
     bad[12] ^= 0xFF  # a payload byte: the CRC no longer matches
     rx.feed(_rx_frames([(2, bytes(bad))]))
     assert rx.ignored == 0 and rx.errors.get("mavlink_bad_packet", 0) >= 1
+
+
+def test_an_obc_decodes_its_neighbour_and_ground_stations_only():
+    """On the radio an OBC hears every UAV's broadcast (GLOBAL_POSITION_INT + HEARTBEAT): it
+    decodes its neighbour's position and a ground station's heartbeat (where the GCS listens),
+    and only checks the rest (docs/performance.md: a UAV among N hears N - 1 of them)."""
+    from pathlib import Path
+
+    from obc import journal
+    from obc.config import ObcConfig
+    from obc.core import ObcCore
+    from swarm import golden
+
+    j = journal.read(Path(__file__).resolve().parent / "golden" / golden.GOLDEN_NAME
+                     / "journal" / "uav-1.journal")
+    obc = ObcCore(ObcConfig.from_dict(j.header["config"]))
+    neighbour = obc.config.neighbour_sysid
+
+    def heartbeat(sysid: int, kind: int) -> bytes:
+        mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        return mavlink.MAVLink_heartbeat_message(kind, 0, 0, 0, 0, 3).pack(mav)
+
+    uav = mavlink.MAV_TYPE_FIXED_WING
+    others = [s for s in range(2, 8) if s != neighbour]
+    obc.on_radio(_rx_frames([(s, _broadcast(s) + heartbeat(s, uav)) for s in others]
+                            + [(neighbour, _broadcast(neighbour) + heartbeat(neighbour, uav))]))
+    assert obc.radio.ignored == 2 * len(others) + 1  # all but the neighbour's position
+    assert obc.radio.errors == {}
+    assert [b.sysid for b in obc.neighbours.all()] == [neighbour]
+    obc.on_radio(_rx_frames([(0xFF, heartbeat(255, mavlink.MAV_TYPE_GCS))]))
+    assert obc.radio.ignored == 2 * len(others) + 1
+    assert obc._gcs_radio_addr == 0x0013A20040000000 + 0xFF

@@ -26,6 +26,7 @@ from link.config import LinkConfig
 from link.network import Network
 from obc import formation
 from swarm.freeports import free_udp_block
+from tests.machine_util import STEAL_MAX, StealMeter
 from tests.sitl_util import assert_no_process_left, scenario_copy, swarm
 
 FRAME_S = 0.02
@@ -147,7 +148,8 @@ def _scenario(tmp_path, n: int, duration: float, rate_hz: float, firmware: str =
 def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: float) -> dict:
     path, d = _scenario(tmp_path, n, duration, rate_hz)
     out = tmp_path / "run"
-    r = swarm("run", str(path), *mode, "--out", str(out), "--quiet", timeout=1500)
+    with StealMeter() as steal:
+        r = swarm("run", str(path), *mode, "--out", str(out), "--quiet", timeout=1500)
     assert r.returncode == 0, r.stderr
     assert "cannot carry" not in r.stderr  # the rate fits: each UAV has a frame of its own
     assert_no_process_left(out)
@@ -164,22 +166,30 @@ def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: floa
     counters = s["sim"]["counters"]
     missed = counters.get("missed_frames", 0)
     late = counters.get("late_answers", 0)
-    if missed > 0.005 * counters["frames"] or late > 0.005 * counters["frames"] * n:
-        # a realtime rig that did not keep up says nothing about the radio (the OBCs' writes
-        # bunch up whenever the machine falls behind, and late answers fly stale commands)
-        pytest.skip(f"the machine did not keep up in realtime: {missed} frames missed, "
-                    f"{late} OBC answers late")
-    assert m["d"] == d
+    wrong = []
+    if m["d"] != d:
+        wrong.append(f"d = {m['d']}, analytic {d}")
     # Every UAV in pursuit from its first pursuit steps on: at t = 1 s a UAV may not have
     # heard its neighbour yet (its first broadcast came after), so allow one step of fallback.
-    for i, share in enumerate(m["mode_share"], start=1):
-        assert share.get("pursuit", 0.0) >= 1.0 - 2.5 / duration, (i, share)
-    assert max(m["fallback_share"]) <= 1.5 / duration
-    assert "UAV" not in (m.get("unsettled_reason") or "")  # no fallback in the window
+    wrong += [f"UAV {i} modes {share}" for i, share in enumerate(m["mode_share"], start=1)
+              if share.get("pursuit", 0.0) < 1.0 - 2.5 / duration]
+    if max(m["fallback_share"]) > 1.5 / duration:
+        wrong.append(f"fallback share {max(m['fallback_share'])}")
+    if "UAV" in (m.get("unsettled_reason") or ""):  # no fallback in the window
+        wrong.append(m["unsettled_reason"])
     # the formation is the analytic one within the usual bounds (the run is too short to
     # call settled at these radii: one orbit of a 300 m circle takes 126 s)
-    assert max(m["separation_error_deg"]) < 2.0
-    assert np.allclose(m["radius_m"], s["analytic"]["radius_m"], rtol=0.02)
+    if max(m["separation_error_deg"]) >= 2.0:
+        wrong.append(f"separation error {max(m['separation_error_deg'])} deg")
+    if not np.allclose(m["radius_m"], s["analytic"]["radius_m"], rtol=0.02):
+        wrong.append(f"radii {m['radius_m']}, analytic {s['analytic']['radius_m']}")
+    behind = missed > 0.005 * counters["frames"] or steal.fraction > STEAL_MAX
+    if wrong and "--realtime" in mode and behind:
+        # a realtime rig that did not keep up, or a machine whose host took its time, says
+        # nothing about the radio (the OBCs' writes bunch up whenever the rig falls behind)
+        pytest.skip(f"the machine did not keep up in realtime: {missed} frames missed, "
+                    f"{late} OBC answers late, steal {steal.fraction:.1%}: {wrong[0]}")
+    assert wrong == []
     return s
 
 

@@ -22,17 +22,18 @@ import time
 from pathlib import Path
 
 import pytest
-from netns import Hosts, NamespacesUnavailable
+from cluster_util import ROOT, cluster_env, radio_bytes
 from sitl_util import produced, scenario_copy, swarm
 
 from obc import journal
-from obc.journal import Channel, Kind
+from obc.journal import Kind
 from sim.process import parse_move
-from swarm.placement import host_of, place
+from swarm import scenario
+from swarm.netns import Hosts, NamespacesUnavailable, start_cluster
+from swarm.placement import UnknownWorker, host_of, pins_by_address, place
 from swarm.remote import FileShipper, FileSink
+from swarm.wiring import HostAddresses, RunOptions, resolve
 
-ROOT = Path(__file__).resolve().parents[1]
-PORT = 8786
 DURATION_S = 60.0
 N_UAVS = 7  # the paper's Table I
 
@@ -52,6 +53,57 @@ def test_the_sim_and_radio_network_share_a_worker_and_the_obcs_alternate() -> No
     assert host_of(a) == "10.9.0.2" and host_of("10.9.0.7:8786") == "10.9.0.7"
     with pytest.raises(ValueError, match="no workers"):
         place(3, [])
+
+
+def test_pinned_uavs_go_to_their_worker_and_the_others_spread_as_before() -> None:
+    a, b, c = "tcp://10.9.0.2:1", "tcp://10.9.0.3:1", "tcp://10.9.0.4:1"
+    pins = pins_by_address({"worker-a": [1, 2, 3]}, {"worker-a": a, "worker-b": b})
+    assert pins == {1: a, 2: a, 3: a}
+    p = place(N_UAVS, [b, a], pins)
+    assert p.rig == a and p.obcs == (a, a, a, b, a, b, a)  # 4..7 take the turns b, a, b, a
+    assert place(N_UAVS, [a, b], {}) == place(N_UAVS, [a, b])
+    assert place(4, [a, b, c], {2: c}).obcs == (b, c, c, a)  # 1, 3, 4: b, c, a
+    with pytest.raises(UnknownWorker) as info:
+        pins_by_address({"worker-z": [1]}, {"worker-b": b, "worker-a": a})
+    assert info.value.name == "worker-z" and info.value.known == ("worker-a", "worker-b")
+    assert "'worker-z'" in str(info.value) and "worker-a, worker-b" in str(info.value)
+    with pytest.raises(ValueError, match="not a worker"):
+        place(3, [a], {1: b})
+
+
+def test_through_a_relay_the_hil_datagrams_go_to_it_and_every_process_binds_its_own_host(
+        tmp_path: Path) -> None:
+    scn = scenario.load(scenario_copy(tmp_path, "paper-table1-d3"))
+    hosts = HostAddresses("10.9.0.2", ("10.9.0.3", "10.9.0.2") * 3 + ("10.9.0.3",))
+    direct = resolve(scn, RunOptions(), Path("."), hosts)
+    relayed = resolve(scn, RunOptions(hil_via="10.9.0.9"), Path("."), hosts)
+    p = relayed.scenario.ports
+    assert direct.sim.obc_address(1) == ("10.9.0.3", p.obc_hil_base + 1)
+    assert [relayed.sim.obc_address(i) for i in (1, 2)] == \
+        [("10.9.0.9", p.obc_hil_base + 1), ("10.9.0.9", p.obc_hil_base + 2)]
+    assert relayed.sim.host == "10.9.0.2" and relayed.sim.link_feed == direct.sim.link_feed
+    for uav in (1, 2):
+        ends, own = relayed.obcs[uav - 1].endpoints, direct.obcs[uav - 1].endpoints
+        assert ends.sim == ("10.9.0.9", p.sim) and own.sim == ("10.9.0.2", p.sim)
+        assert ends.hil_bind == own.hil_bind == (hosts.obc(uav), p.obc_hil_base + uav)
+        assert ends.radio == own.radio  # the radios go direct
+    radios = resolve(scn, RunOptions(radio_via="10.9.0.9"), Path("."), hosts)
+    assert radios.obcs[0].endpoints.radio == f"socket://10.9.0.9:{p.obc_hil_base + 1}"
+    assert direct.obcs[0].endpoints.radio == f"socket://10.9.0.2:{p.obc_hil_base + 1}"
+    assert radios.radio_url(scn.n + 1) == f"socket://10.9.0.9:{p.obc_hil_base + scn.n + 1}"
+    assert radios.sim == direct.sim  # the HIL datagrams go direct
+    with pytest.raises(ValueError, match="serial ports"):
+        resolve(scn, RunOptions(radio_via="10.9.0.9"), Path("."))
+
+
+def test_radio_via_without_a_cluster_is_refused_in_one_line(tmp_path: Path) -> None:
+    path = scenario_copy(tmp_path, "paper-table1-d3")
+    proc = swarm("run", str(path), "--radio-via", "10.9.0.9", "--out", str(tmp_path / "run"),
+                 timeout=60)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.strip() == ("swarm run: --radio-via needs --scheduler (on one host the "
+                                   "radios are serial ports, not TCP connections)")
+    assert not (tmp_path / "run").exists()
 
 
 def test_the_sim_takes_only_well_formed_moves() -> None:
@@ -112,60 +164,92 @@ def test_shipped_chunks_rebuild_what_a_process_wrote(tmp_path: Path) -> None:
         sink.write(FileChunk("../escape", 0, b"x", True))
 
 
+def test_a_worker_ships_all_its_processes_files_in_one_message(tmp_path: Path) -> None:
+    from distributed import Client, LocalCluster, Queue
+
+    from swarm.remote import SHIP_EVERY_S, WorkerShipper, shipper_name
+
+    dirs = [tmp_path / name for name in ("obc-1", "obc-2")]
+    for i, d in enumerate(dirs, start=1):
+        (d / "journal").mkdir(parents=True)
+        (d / "journal" / f"uav-{i}.journal").write_bytes(bytes([i]) * 100)
+    sleeper = subprocess.Popen(["sleep", "60"])  # the processes' stand-in: their files ship
+    with LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        client.register_plugin(WorkerShipper("t1"))
+        plugin = next(iter(cluster.workers.values())).plugins[shipper_name("t1")]
+        for i, d in enumerate(dirs, start=1):
+            plugin.add({"name": f"obc-{i}", "inc": 0}, FileShipper(d), sleeper)
+        out = Queue("swarm-run-t1-out", client=client)
+        msg = out.get(timeout=5 * SHIP_EVERY_S)
+        assert sorted(m["name"] for m in msg["batch"]) == ["obc-1", "obc-2"]
+        for m in msg["batch"]:
+            i = int(m["name"][-1])
+            assert m["files"] == [[f"journal/uav-{i}.journal", 0, bytes([i]) * 100, True]]
+        # taken back, a process's files no longer go with the worker's shipments
+        shipper = plugin.take_back({"name": "obc-1", "inc": 0})
+        (dirs[0] / "journal" / "uav-1.journal").write_bytes(bytes([1]) * 150)
+        (dirs[1] / "journal" / "uav-2.journal").write_bytes(bytes([2]) * 150)
+        msg = out.get(timeout=5 * SHIP_EVERY_S)
+        assert [m["name"] for m in msg["batch"]] == ["obc-2"]
+        assert msg["batch"][0]["files"] == [["journal/uav-2.journal", 100, bytes([2]) * 50,
+                                             False]]
+        assert shipper is not None and [c.offset for c in shipper.scan()] == [100]
+        client.unregister_worker_plugin(shipper_name("t1"))
+    sleeper.kill()
+    sleeper.wait()
+
+
+def test_a_worker_whose_lease_lapses_stops_the_run_s_processes(tmp_path: Path,
+                                                              monkeypatch) -> None:
+    """The launcher renews each worker's lease; silent for LEASE_S, the worker's processes get
+    SIGTERM, and SIGKILL one lease later (here one that ignores SIGTERM)."""
+    from distributed import Client, LocalCluster, Queue
+
+    from swarm import remote
+
+    monkeypatch.setattr(remote, "LEASE_S", 1.0)  # the worker runs in this process
+    ignores_term = [sys.executable, "-c", "import signal, time; "
+                    "signal.signal(signal.SIGTERM, signal.SIG_IGN); time.sleep(60)"]
+    with LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        client.register_plugin(remote.WorkerShipper("t2"))
+        worker = next(iter(cluster.workers.values()))
+        plugin = worker.plugins[remote.shipper_name("t2")]
+        lease = Queue(remote.lease_queue("t2", worker.address), client=client)
+        procs = [subprocess.Popen(["sleep", "60"]), subprocess.Popen(ignores_term)]
+        try:
+            for i, proc in enumerate(procs):
+                plugin.add({"name": f"obc-{i}", "inc": 0}, FileShipper(tmp_path), proc)
+            renewed_until = time.monotonic() + 3.0
+            while time.monotonic() < renewed_until:  # renewed: both live on
+                lease.put(0)
+                time.sleep(0.3)
+            assert [proc.poll() for proc in procs] == [None, None]
+            silent_from = time.monotonic()
+            assert procs[0].wait(timeout=5) == -signal.SIGTERM
+            assert procs[1].wait(timeout=5) == -signal.SIGKILL
+            assert time.monotonic() - silent_from >= 2 * remote.LEASE_S - 0.5
+        finally:
+            for proc in procs:
+                proc.kill()
+                proc.wait()
+        client.unregister_worker_plugin(remote.shipper_name("t2"))
+
+
 # -- three hosts -----------------------------------------------------------------------------
-
-def _start_cluster(hosts: Hosts, tmp: Path, env: dict[str, str]
-                   ) -> tuple[str, dict[str, subprocess.Popen[bytes]]]:
-    """The scheduler's address and each worker's process (its own process group)."""
-    dask = str(Path(sys.executable).parent / "dask")
-    sched = hosts.address("sched")
-    hosts.popen("sched", [dask, "scheduler", "--host", sched, "--port", str(PORT),
-                          "--no-dashboard"], log=tmp / "scheduler.log", env=env)
-    workers = {}
-    for name in ("hostA", "hostB"):
-        # each host's own temporary directory, where its processes write
-        (tmp / f"{name}-tmp").mkdir()
-        host_env = dict(env, TMPDIR=str(tmp / f"{name}-tmp"))
-        # one thread each: the rig's tasks secede from the pool, any number run at once
-        workers[name] = hosts.popen(name, [dask, "worker", f"tcp://{sched}:{PORT}", "--host",
-                                           hosts.address(name), "--nworkers", "1",
-                                           "--nthreads", "1", "--no-dashboard", "--name", name],
-                                    log=tmp / f"{name}.log", env=host_env, cwd=ROOT)
-    _wait_for_workers(hosts, sched, 2)
-    return f"tcp://{sched}:{PORT}", workers
-
-
-def _wait_for_workers(hosts: Hosts, sched: str, count: int, timeout_s: float = 120) -> None:
-    probe = ("import sys, distributed; c = distributed.Client(sys.argv[1], timeout=10); "
-             "print(len(c.nthreads())); c.close()")
-    deadline = time.monotonic() + timeout_s
-    seen = ""
-    while time.monotonic() < deadline:
-        proc = hosts.run("sched", [sys.executable, "-c", probe, f"tcp://{sched}:{PORT}"],
-                         timeout=60)
-        seen = proc.stdout.strip() or proc.stderr.strip()[-300:]
-        if proc.returncode == 0 and int(seen.splitlines()[-1]) >= count:
-            return
-        time.sleep(0.5)
-    raise AssertionError(f"the workers never joined the scheduler: {seen}")
-
-
-def _radio_bytes(j: journal.Journal) -> bytes:
-    return b"".join(r.payload for r in j.records
-                    if r.kind == Kind.INPUT and r.channel == Channel.RADIO)
-
 
 @pytest.mark.slow
 def test_the_table1_swarm_over_three_hosts_equals_the_run_on_one(tmp_path: Path) -> None:
     scenario = scenario_copy(tmp_path, "paper-table1-d3")
-    env = dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
+    env = cluster_env()
     try:
         hosts = Hosts(["sched", "hostA", "hostB"]).__enter__()
     except NamespacesUnavailable as exc:
         pytest.skip(f"cannot create network namespaces: {exc}")
     spread = tmp_path / "spread"
     try:
-        scheduler, _ = _start_cluster(hosts, tmp_path, env)
+        scheduler, _ = start_cluster(hosts, tmp_path, env)
         t0 = time.monotonic()
         proc = hosts.run("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
                                    "--lockstep", "--duration", str(DURATION_S), "--out",
@@ -204,8 +288,8 @@ def test_the_table1_swarm_over_three_hosts_equals_the_run_on_one(tmp_path: Path)
         js, jl = (journal.read(r / "journal" / f"uav-{uav}.journal") for r in (spread, local))
         assert js.header == jl.header
         assert produced(js) == produced(jl), f"UAV {uav}: outputs or events differ"
-        radio = _radio_bytes(js)
-        assert len(radio) > 1000 and radio == _radio_bytes(jl)  # the radios, over TCP
+        radio = radio_bytes(js)
+        assert len(radio) > 1000 and radio == radio_bytes(jl)  # the radios, over TCP
     print(f"spread over two workers: {spread_wall_s:.1f} s; on one host: {local_wall_s:.1f} s")
 
 
@@ -217,7 +301,7 @@ def test_a_killed_worker_s_obcs_restart_on_the_other(tmp_path: Path) -> None:
     ran, hold their records up to shortly before the kill and read as intact or cut short, and
     `swarm report` works on the run directory."""
     scenario = scenario_copy(tmp_path, "paper-table1-d3")
-    env = dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
+    env = cluster_env()
     try:
         hosts = Hosts(["sched", "hostA", "hostB"]).__enter__()
     except NamespacesUnavailable as exc:
@@ -225,7 +309,7 @@ def test_a_killed_worker_s_obcs_restart_on_the_other(tmp_path: Path) -> None:
     out = tmp_path / "run"
     killed = (1, 3, 5, 7)
     try:
-        scheduler, workers = _start_cluster(hosts, tmp_path, env)
+        scheduler, workers = start_cluster(hosts, tmp_path, env)
         launcher = hosts.popen("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
                                          "--lockstep", "--duration", str(DURATION_S), "--out",
                                          str(out), "--quiet", "--scheduler", scheduler],
@@ -288,14 +372,14 @@ def test_a_ground_station_on_another_host_tunes_a_uav_of_the_spread_swarm(tmp_pa
     the ground station's radio (TCP to the radio network on hostA); the change is journaled
     and its persisted value shipped into the run directory."""
     scenario = scenario_copy(tmp_path, "paper-table1-d3")
-    env = dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
+    env = cluster_env()
     try:
         hosts = Hosts(["sched", "hostA", "hostB", "gcs"]).__enter__()
     except NamespacesUnavailable as exc:
         pytest.skip(f"cannot create network namespaces: {exc}")
     out = tmp_path / "run"
     try:
-        scheduler, _ = _start_cluster(hosts, tmp_path, env)
+        scheduler, _ = start_cluster(hosts, tmp_path, env)
         launcher = hosts.popen("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
                                          "--lockstep", "--duration", "1500", "--out", str(out),
                                          "--quiet", "--scheduler", scheduler],

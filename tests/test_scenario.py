@@ -92,6 +92,12 @@ BAD = [
     ("link", {"range_m": -3}, "link.range_m", "a number in"),
     ("supervision", {"max_restarts": -1}, "supervision.max_restarts", "an integer in"),
     ("control", {"pursuit_rate_hz": 0.0}, "control.pursuit_rate_hz", "(0, 50]"),
+    ("placement", {"worker-a": [1, 4]}, "placement.worker-a[1]", "UAV numbers in 1..3"),
+    ("placement", {"worker-a": [2, 2]}, "placement.worker-a[1]", "pinned to one worker"),
+    ("placement", {"worker-a": [1], "worker-b": [1]}, "placement.worker-b[0]", "one worker"),
+    ("placement", {"worker-a": []}, "placement.worker-a", "at least one"),
+    ("placement", {"worker-a": "1,2"}, "placement.worker-a", "a list of UAV numbers"),
+    ("placement", [1, 2], "placement", "a mapping"),
 ]
 
 
@@ -108,6 +114,14 @@ def test_bad_field_is_named(path, value, field, words):
     assert "\n" not in text
 
 
+def test_placement_pins_uavs_by_worker_name_and_round_trips():
+    data = mutated("placement", {"worker-a": [3, 1], 7: [2]})
+    scn = scenario.from_mapping(data, "ok.yaml")
+    assert scn.placement == {"worker-a": (3, 1), "7": (2,)}  # a numeric name as dask has it
+    assert scenario.from_mapping(scn.to_dict()).placement == scn.placement
+    assert scenario.from_mapping(BASE).placement == {}
+
+
 def test_k_above_omega_max_bound():
     data = mutated("agents.omega_max", 0.5)
     data["agents"]["k"] = 0.1  # 0.1 > 0.5 / (2 pi) = 0.0796
@@ -119,7 +133,7 @@ def test_k_above_omega_max_bound():
     assert scenario.from_mapping(data).agents.k == pytest.approx(0.0796, abs=1e-4)
 
 
-@pytest.mark.parametrize(("path", "value", "field", "words"), BAD[:6] + BAD[10:12])
+@pytest.mark.parametrize(("path", "value", "field", "words"), BAD[:6] + BAD[10:12] + BAD[-6:-5])
 def test_cli_exits_2_with_one_line(tmp_path, capsys, path, value, field, words):
     f = tmp_path / "bad.yaml"
     f.write_text(yaml.safe_dump(mutated(path, value)))

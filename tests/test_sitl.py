@@ -54,7 +54,7 @@ def _tlog_counts(path: Path) -> Counter:
     return counts
 
 
-@pytest.mark.parametrize(("name", "duration"), [("paper-table1-d3", 1000),
+@pytest.mark.parametrize(("name", "duration"), [("paper-table1-d3", 800),
                                                 ("paper-table1-d4", 800)])
 def test_lockstep_run_reproduces_table1(tmp_path, name, duration):
     out, s = _run(tmp_path, name, "--duration", str(duration))
@@ -93,16 +93,17 @@ def test_lockstep_run_reproduces_table1(tmp_path, name, duration):
 def test_realtime_run_settles_to_the_same_formation(tmp_path):
     # x10: at x20 this 2-core machine is at its limit with 7 OBCs and the radio network at
     # the sim's priority (answers come late and the transient can end in another winding)
+    # 600 s: Table I's d = 4 case settles within 410 s (swarm simulate)
     out, s = _run(tmp_path, "paper-table1-d4", "--realtime", "--speed", "10",
-                  "--duration", "800")
+                  "--duration", "600")
     d, seps, radius = TABLE1["paper-table1-d4"]
     m = s["measured"]
     assert s["mode"] == "realtime x10"
     assert m["d"] == d
     assert_allclose(m["separations_deg"], seps, atol=3.0)
     assert_allclose(m["radius_m"], [radius] * 7, rtol=0.03)
-    # Paced: 800 s at 10x is 80 s of wall time, give or take start-up.
-    assert 78 < s["sim"]["wall_s"] < 100
+    # Paced: 600 s at 10x is 60 s of wall time, give or take start-up.
+    assert 58 < s["sim"]["wall_s"] < 75
 
 
 def test_realtime_faster_than_the_machine_can_says_so_and_still_completes(tmp_path):
@@ -135,7 +136,8 @@ def _modes(journal_path: Path) -> Counter:
 
 
 def test_blind_agents_follow_their_neighbour(tmp_path):
-    out, s = _run(tmp_path, "paper-fig5b-limited", "--duration", "800")
+    duration = 600  # Fig. 5(b)'s gains settle within 430 s (swarm simulate)
+    out, s = _run(tmp_path, "paper-fig5b-limited", "--duration", str(duration))
     m = s["measured"]
     assert m["settled"] and m["d"] == 3
     assert_allclose(m["separations_deg"], s["analytic"]["separations_deg"], atol=1.0)
@@ -146,7 +148,7 @@ def test_blind_agents_follow_their_neighbour(tmp_path):
             assert counts["LANDING_TARGET"] == 0
             assert "blind" in modes and "pursuit" not in modes
         else:
-            assert counts["LANDING_TARGET"] > 700
+            assert abs(counts["LANDING_TARGET"] - duration) <= 1
             assert "pursuit" in modes and "blind" not in modes
 
 

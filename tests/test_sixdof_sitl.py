@@ -45,7 +45,7 @@ def test_three_vehicle_case_settles_on_the_analytic_circle(tmp_path):
 
 
 def test_seven_vehicle_table1_case_settles(tmp_path):
-    s = _run(tmp_path, "paper-table1-sixdof", 1500)
+    s = _run(tmp_path, "paper-table1-sixdof", 1100)  # it settles after 690 s
     m = s["measured"]
     assert m["settled"] and m["d"] == 3
     assert_allclose(m["radius_m"], [TABLE1_D3.radius_m] * 7, rtol=0.02)

@@ -8,13 +8,13 @@ from __future__ import annotations
 import json
 import os
 import sys
-import time
 from pathlib import Path
 
 import pytest
 import yaml
-from netns import Hosts, NamespacesUnavailable
 from sweep_util import intrinsic, read_rows
+
+from swarm.netns import Hosts, NamespacesUnavailable, wait_for_workers
 
 ROOT = Path(__file__).resolve().parents[1]
 PORT = 8786
@@ -53,7 +53,7 @@ def test_rig_sweep_on_a_three_host_cluster_equals_the_local_sweep(tmp_path):
                                hosts.address(name), "--nworkers", "1", "--nthreads", "1",
                                "--no-dashboard", "--name", name],
                         log=tmp_path / f"{name}.log", env=env, cwd=ROOT)
-        _wait_for_workers(hosts, sched, 2)
+        wait_for_workers(hosts, sched, 2)
         remote = tmp_path / "remote"
         proc = hosts.run("sched", swarm_cmd("sweep", str(sweep_file), "--out", str(remote),
                                             "--scheduler", f"tcp://{sched}:{PORT}", "--quiet"),
@@ -89,18 +89,3 @@ def test_rig_sweep_on_a_three_host_cluster_equals_the_local_sweep(tmp_path):
     replay = subprocess.run(swarm_cmd("replay", str(tmp_path / "rerun")), capture_output=True,
                             text=True, timeout=600, cwd=ROOT, env=env)
     assert replay.returncode == 0, replay.stdout + replay.stderr
-
-
-def _wait_for_workers(hosts: Hosts, sched: str, count: int, timeout_s: float = 120) -> None:
-    probe = ("import sys, distributed; c = distributed.Client(sys.argv[1], timeout=10); "
-             "print(len(c.scheduler_info()['workers'])); c.close()")
-    deadline = time.monotonic() + timeout_s
-    seen = ""
-    while time.monotonic() < deadline:
-        proc = hosts.run("sched", [sys.executable, "-c", probe, f"tcp://{sched}:{PORT}"],
-                         timeout=60)
-        seen = proc.stdout.strip() or proc.stderr.strip()[-300:]
-        if proc.returncode == 0 and int(seen.splitlines()[-1]) >= count:
-            return
-        time.sleep(0.5)
-    raise AssertionError(f"the workers never joined the scheduler: {seen}")

@@ -140,3 +140,21 @@ def test_a_cell_that_would_be_invalid_is_reported_before_any_run(tmp_path, capsy
     err = capsys.readouterr().err
     assert "cell c01" in err and "agents.sees_target[1]: 9 is not allowed" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_at_level_rig_each_run_has_a_radio_seed_of_its_own_unless_the_file_sets_it():
+    """The channel's losses, collisions and write jitter come from `link.seed`: a radio-loss
+    sweep whose runs all shared one would fly one loss pattern from every start."""
+    s = spec_mod.from_mapping(sweep(level="rig", vary={"link.loss_probability": [0.0, 0.5]},
+                                    runs=5))
+    cells = s.cells()
+    seeds = [s.run(c, i).scenario.link.seed for c in cells for i in range(5)]
+    assert len(set(seeds)) == 10
+    assert s.run(cells[1], 3).scenario.link.seed == seeds[8]  # reproducible
+    assert all(s.run(c, i).scenario.link.seed != s.run(c, i).seed
+               for c in cells for i in range(5))
+    fixed = spec_mod.from_mapping(sweep(level="rig", set={"link.seed": 42},
+                                        vary={"link.loss_probability": [0.5]}))
+    assert {r.scenario.link.seed for r in fixed.runs_of(fixed.cells()[0])} == {42}
+    unicycle = spec_mod.from_mapping(sweep())
+    assert {r.scenario.link.seed for r in unicycle.runs_of(unicycle.cells()[0])} == {0}

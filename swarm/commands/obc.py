@@ -73,8 +73,13 @@ def run(args: argparse.Namespace) -> int:
         # Signed packets stamped more than a minute before this start cannot open a stream
         # (replays into a restarted OBC); kept in the config, so the journal replays it.
         cfg = dataclasses.replace(cfg, signing_epoch_us=now_timestamp() * 10)
+    order = None
+    if start.lockstep_frame_us is not None:
+        from obc.frameorder import FrameOrder
+
+        order = FrameOrder(start.lockstep_frame_us)
     try:
         with maybe_profile(f"obc-{uav}"):
-            return process.main(cfg, ends, journal, params, key)
+            return process.main(cfg, ends, journal, params, key, order)
     except OSError as exc:
         raise UsageError(f"UAV {uav}: cannot start the OBC: {exc}") from None

@@ -33,6 +33,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run the processes on the workers of this Dask cluster: the sim and "
                    "the radio network on one, the OBCs spread over the others "
                    "(docs/multihost.md)")
+    p.add_argument("--hil-via", metavar="HOST",
+                   help="the sim and the OBCs send their HIL datagrams to HOST, a relay or "
+                   "proxy listening on the same ports, instead of to one another "
+                   "(docs/multihost.md)")
+    p.add_argument("--radio-via", metavar="HOST",
+                   help="with --scheduler: the OBCs open their radios' TCP connections at HOST, "
+                   "a relay or proxy listening on the same ports, instead of at the radio "
+                   "network's host (docs/multihost.md)")
     p.add_argument("--tlog", action="store_true",
                    help="the sim also writes tlog/uav-N.tlog live (twice the volume; "
                    "`swarm tlog RUN_DIR` writes them from the journals afterwards)")
@@ -56,12 +64,16 @@ def run(args: argparse.Namespace) -> int:
     from swarm.report import comparison_table
 
     speed = checked_clock(args)
+    if args.radio_via is not None and args.scheduler is None:
+        raise UsageError("--radio-via needs --scheduler (on one host the radios are serial "
+                         "ports, not TCP connections)")
     scn = scenario.load(args.scenario)
     out = args.out or rundir.default_dir(scn, "run")
     opts = launcher.RunOptions(lockstep=not args.realtime, speed_factor=speed,
                                duration_s=args.duration, quiet=args.quiet,
                                port_offset=args.port_offset, tlog=args.tlog,
-                               scheduler=args.scheduler)
+                               scheduler=args.scheduler, hil_via=args.hil_via,
+                               radio_via=args.radio_via)
     summary = launcher.run(scn, out, opts)
     print(comparison_table(summary))
     sim = summary.get("sim", {})

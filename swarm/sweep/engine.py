@@ -112,10 +112,16 @@ def _connect(scheduler: str | None, workers: int) -> tuple[Any, Any]:
                             f"({exc})") from None
     # Dask's statistical profiler samples each worker's stack every 10 ms; on the fast path's
     # many small numpy calls that cost 40-60 % more CPU per task (measured), for a profile
-    # nobody looks at without the dashboard.
-    with dask.config.set({"distributed.worker.profile.enabled": False}):
+    # nobody looks at without the dashboard. The nanny's MALLOC_TRIM_THRESHOLD_ (set to give
+    # memory back) turns off glibc's adaptive mmap threshold, so every large numpy array is a
+    # fresh mmap and its page faults: +50 % CPU per fast-path task here (measured).
+    # Worker logs only at CRITICAL: a failed or lost run comes back as its row's error, and
+    # the ERROR lines Dask's workers print are tracebacks of heartbeats cut by the cluster
+    # closing (after Ctrl-C), not news to the user.
+    with dask.config.set({"distributed.worker.profile.enabled": False,
+                          "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
     return Client(cluster), cluster
 
 

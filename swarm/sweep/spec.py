@@ -23,8 +23,10 @@ of agents (``agents.rho`` must then be drawn, so that it has n entries).
 
 Every run is keyed by (cell, index). Its seeds come from ``numpy.random.SeedSequence`` of the
 sweep seed, the cell's key (a CRC of its fixed values, so adding a cell elsewhere changes no other
-cell's runs) and the index: the scenario's noise seed, the random starts and every draw. A run's
-scenario therefore never depends on which worker flies it or when.
+cell's runs) and the index: the scenario's noise seed, the random starts, every draw and, at
+level rig, the radio channel's seed (``link.seed``: losses, collisions and write jitter differ
+from run to run, unless the file sets or varies it). A run's scenario therefore never depends on
+which worker flies it or when.
 
 The whole file is checked before anything runs: every cell's scenario is built and validated,
 with each draw at its extremes, so a bad value is reported at once with the file, the field, the
@@ -62,6 +64,7 @@ UNICYCLE_PATHS = (
 )
 # Fields the sweep owns for rig runs: each run takes free ports of its own.
 RIG_OWNED_PREFIXES = ("ports",)
+LINK_SEED_DOMAIN = 1  # tells the radio's seed of a run from its scenario seed
 
 
 @dataclass(frozen=True)
@@ -163,6 +166,11 @@ class SweepSpec:
         for d in self.draws:  # one at a time: a drawn agents.n shapes the rho drawn after it
             drawn[d.path] = _draw(d, rng, mapping)
             _set_path(mapping, d.path, drawn[d.path], self.source)
+        if self.level == "rig" and "link.seed" not in self.varied_paths + [
+                path for path, _ in self.fixed]:
+            # the radio channel's own generator (losses, collisions, jitter): one per run too
+            link_seq = np.random.SeedSequence([self.seed, cell.key, index, LINK_SEED_DOMAIN])
+            _set_path(mapping, "link.seed", int(link_seq.generate_state(1)[0]), self.source)
         _apply_n(mapping)
         where = f"{self.source} (cell {cell.id}: {cell.label()}; run {index})"
         scn = _build(mapping, where, self.base_source)

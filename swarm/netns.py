@@ -1,5 +1,7 @@
-"""Test hosts as Linux network namespaces: one per host, veth pairs to a bridge in a namespace of
-its own, addresses that exist only inside those namespaces. Everything is removed on exit.
+"""Hosts as Linux network namespaces, for the multi-host tests and `swarm bench`'s multihost
+section: one namespace per host, veth pairs to a bridge in a namespace of its own, addresses
+that exist only inside those namespaces (root needed). Everything is removed on exit.
+:func:`start_cluster` starts a Dask scheduler and workers in them.
 
     with Hosts(["sched", "w1", "w2"]) as hosts:
         hosts.address("w1")                    # "10.201.17.3"
@@ -12,6 +14,8 @@ import contextlib
 import os
 import signal
 import subprocess
+import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -92,9 +96,51 @@ class Hosts:
     def __exit__(self, *exc: object) -> None:
         for proc in self._procs:
             if proc.poll() is None:
-                with contextlib.suppress(ProcessLookupError):
+                with contextlib.suppress(ProcessLookupError):  # it exited since poll()
                     os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=30)
         for ns in reversed(self._made):
             subprocess.run(["ip", "netns", "del", ns], capture_output=True, timeout=30)
         self._made.clear()
+
+
+PORT = 8786  # the Dask scheduler's
+ROOT = Path(__file__).resolve().parents[1]  # the workers start here: the package imports
+
+
+def start_cluster(hosts: Hosts, tmp: Path, env: dict[str, str],
+                  workers: Sequence[str] = ("hostA", "hostB")
+                  ) -> tuple[str, dict[str, subprocess.Popen[bytes]]]:
+    """A scheduler on host ``sched`` and a worker named after each host of `workers`: the
+    scheduler's address and each worker's process (its own process group)."""
+    dask = str(Path(sys.executable).parent / "dask")
+    sched = hosts.address("sched")
+    hosts.popen("sched", [dask, "scheduler", "--host", sched, "--port", str(PORT),
+                          "--no-dashboard"], log=tmp / "scheduler.log", env=env)
+    procs = {}
+    for name in workers:
+        # each host's own temporary directory, where its processes write
+        (tmp / f"{name}-tmp").mkdir()
+        host_env = dict(env, TMPDIR=str(tmp / f"{name}-tmp"))
+        # one thread each: the rig's tasks secede from the pool, any number run at once
+        procs[name] = hosts.popen(name, [dask, "worker", f"tcp://{sched}:{PORT}", "--host",
+                                         hosts.address(name), "--nworkers", "1",
+                                         "--nthreads", "1", "--no-dashboard", "--name", name],
+                                  log=tmp / f"{name}.log", env=host_env, cwd=ROOT)
+    wait_for_workers(hosts, sched, len(workers))
+    return f"tcp://{sched}:{PORT}", procs
+
+
+def wait_for_workers(hosts: Hosts, sched: str, count: int, timeout_s: float = 120) -> None:
+    probe = ("import sys, distributed; c = distributed.Client(sys.argv[1], timeout=10); "
+             "print(len(c.nthreads())); c.close()")
+    deadline = time.monotonic() + timeout_s
+    seen = ""
+    while time.monotonic() < deadline:
+        proc = hosts.run("sched", [sys.executable, "-c", probe, f"tcp://{sched}:{PORT}"],
+                         timeout=60)
+        seen = proc.stdout.strip() or proc.stderr.strip()[-300:]
+        if proc.returncode == 0 and int(seen.splitlines()[-1]) >= count:
+            return
+        time.sleep(0.5)
+    raise RuntimeError(f"the workers never joined the scheduler: {seen}")
