@@ -114,7 +114,8 @@ def make_plan(quick: bool, ns: Iterable[int] | None = None,
         sweep_runs=40 if quick else 1000, sweep_simulate_runs=1 if quick else 5,
         rig_sweep_runs=2 if quick else 20, rig_sweep_s=5.0 if quick else 20.0,
         rig_alone_s=5.0 if quick else 60.0,
-        # quick: N = 4 spread over hosts flies 20-30x real time; 20 s was too short to sample
+        # quick: N = 4 and 8 spread over hosts fly 20-30x real time: 60 s of sim time gives
+        # a few seconds of wall time to sample
         multihost_n=(4, 8) if quick else MULTIHOST_N, multihost_s=60.0 if quick else 10.0,
     )
 

@@ -23,7 +23,6 @@ the costs per frame and per UAV are what carry over to a machine with more of th
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any
 
@@ -39,20 +38,15 @@ HOSTS = ("sched", "hostA", "hostB")
 BASE_PORT = 20000
 
 
-def _env() -> dict[str, str]:
-    # the workers as `swarm sweep` would want them: no statistical profiler (docs/sweeps.md)
-    return dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
-
-
 def measure(ns: tuple[int, ...], sim_s: float, workdir: Path) -> dict[str, Any]:
     """Every N of `ns` spread over two worker hosts for `sim_s` of sim time, in lockstep.
     NamespacesUnavailable when this machine cannot make the hosts."""
-    from swarm.netns import Hosts, start_cluster
+    from swarm.netns import Hosts, start_cluster, worker_env
 
     workdir.mkdir(parents=True, exist_ok=True)
     runs: dict[str, Any] = {}
     with Hosts(list(HOSTS)) as hosts:
-        scheduler, _ = start_cluster(hosts, workdir, _env())
+        scheduler, _ = start_cluster(hosts, workdir, worker_env())
         prefix = ("ip", "netns", "exec", hosts.ns("sched"))
         for n in ns:
             try:

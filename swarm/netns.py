@@ -108,6 +108,12 @@ PORT = 8786  # the Dask scheduler's
 ROOT = Path(__file__).resolve().parents[1]  # the workers start here: the package imports
 
 
+def worker_env() -> dict[str, str]:
+    """The environment of a namespace host's scheduler and workers: no plot windows, and no
+    statistical profiler (it samples every task's stack; docs/sweeps.md)."""
+    return dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
+
+
 def start_cluster(hosts: Hosts, tmp: Path, env: dict[str, str],
                   workers: Sequence[str] = ("hostA", "hostB")
                   ) -> tuple[str, dict[str, subprocess.Popen[bytes]]]:

@@ -22,6 +22,7 @@ a worker runs any number of them whatever its ``--nthreads``.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import select
 import shutil
@@ -46,14 +47,17 @@ from swarm.placement import Placement
 # Wall time between two shipments of a worker's files: what a dead host can lose. Each
 # shipment is a message through the scheduler; at 0.2 s per process, 30 processes' shipments
 # kept the scheduler, the workers and the launcher at 0.7 of a core (2-core machine, realtime
-# 30 UAVs), at 1 s per process 0.4; hence one message per worker.
+# 30 UAVs), at 1 s per process 0.37; hence one message per worker.
 SHIP_EVERY_S = 1.0
 MESSAGE_BYTES = 4 << 20  # file bytes in one message, at most (JSON documents go whole)
 READ_S = 0.05  # after its stdout ended: how often a task looks whether its process exited
 LEASE_S = 20.0  # a worker stops the run's processes when the launcher said nothing this long
 BEAT_EVERY_S = 2.0  # the launcher renews each worker's lease, and looks for dead ones, this often
 SKIP_DIRS = frozenset({"config", "radio"})  # the launcher's own copies; serial ports
+OBEY_RETRY_S = 0.5  # a task whose control queue failed asks again this often
 _END = "end"
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -127,9 +131,21 @@ class FileShipper:
                 dirs[:] = [d for d in dirs if d not in SKIP_DIRS]
             for name in names:
                 path = Path(top) / name
-                if not name.endswith(".tmp") and stat.S_ISREG(os.lstat(path).st_mode):
-                    found.append(path)
+                if name.endswith(".tmp"):
+                    continue
+                try:
+                    if stat.S_ISREG(os.lstat(path).st_mode):
+                        found.append(path)
+                except FileNotFoundError:  # removed since the walk listed it: nothing to ship
+                    continue
         return found
+
+    def mark(self) -> dict[str, tuple[int, int, int]]:
+        """What has been shipped, to :meth:`rewind` to when a shipment did not go."""
+        return dict(self._state)
+
+    def rewind(self, mark: dict[str, tuple[int, int, int]]) -> None:
+        self._state = dict(mark)
 
 
 def _read(path: Path, offset: int, limit: int | None) -> bytes | None:
@@ -223,10 +239,17 @@ class WorkerShipper(WorkerPlugin):
         # no join: this runs on the worker's event loop, which the threads' queue calls need;
         # they see the event and end within a shipment or a lease
         self._stop.set()
+        with self._lock:
+            left = [proc for _, proc in self._procs.values() if proc.poll() is None]
+        for proc in left:  # the run (or the worker) ended without them: nothing may outlive it
+            with contextlib.suppress(ProcessLookupError):  # it ended meanwhile
+                os.kill(proc.pid, signal.SIGKILL)
 
     def add(self, who: dict[str, Any], shipper: FileShipper,
             proc: subprocess.Popen[bytes]) -> None:
         with self._lock:
+            if self._stop.is_set():
+                raise RuntimeError(f"{who['name']}: the run's lease on this worker has ended")
             if not self._procs:
                 self._renewed = time.monotonic()
             self._procs[(who["name"], who["inc"])] = (shipper, proc)
@@ -239,19 +262,31 @@ class WorkerShipper(WorkerPlugin):
     def _ship(self) -> None:
         while not self._stop.wait(SHIP_EVERY_S):
             with self._lock:
-                batch = []
-                budget = MESSAGE_BYTES  # for the whole message; what is left goes next time
-                for (name, inc), (shipper, _) in self._procs.items():
-                    files = shipper.scan(budget)
-                    budget -= sum(len(c.data) for c in files)
-                    if files:
-                        batch.append({"name": name, "inc": inc,
-                                      "files": [c.to_wire() for c in files]})
-                if batch:
-                    # no scheduler: the lease ends the processes; a later shipment sends all
-                    # that is new since this one
-                    with contextlib.suppress(Exception):
-                        self._out.put({"batch": batch})
+                try:
+                    self._ship_once()
+                except Exception as exc:  # a file it could not read: the next pass tries again
+                    logger.warning("%s: a shipment failed: %s", self.name, exc)
+
+    def _ship_once(self) -> None:
+        batch = []
+        marks = []
+        budget = MESSAGE_BYTES  # for the whole message; what is left goes next time
+        for (name, inc), (shipper, _) in self._procs.items():
+            marks.append((shipper, shipper.mark()))
+            files = shipper.scan(budget)
+            budget -= sum(len(c.data) for c in files)
+            if files:
+                batch.append({"name": name, "inc": inc, "files": [c.to_wire() for c in files]})
+        if not batch:
+            return
+        try:
+            self._out.put({"batch": batch})
+        except Exception:
+            # not sent (no scheduler: the lease ends the processes): the next shipment
+            # sends these bytes again, so no file has a hole
+            for shipper, mark in marks:
+                shipper.rewind(mark)
+            raise
 
     def _hold(self) -> None:
         while not self._stop.is_set():
@@ -266,6 +301,9 @@ class WorkerShipper(WorkerPlugin):
             with self._lock:
                 procs = [proc for _, proc in self._procs.values() if proc.poll() is None]
                 silent_s = time.monotonic() - self._renewed
+            if not procs and silent_s >= 3 * LEASE_S:
+                self._stop.set()  # a lost launcher: the run is over on this worker
+                return
             if not procs or silent_s < LEASE_S:
                 continue
             sig = signal.SIGTERM if silent_s < 2 * LEASE_S else signal.SIGKILL
@@ -329,25 +367,24 @@ def _pump(proc: subprocess.Popen[bytes], shipper: FileShipper, out: Any,
     fd = proc.stdout.fileno()
     os.set_blocking(fd, False)
     plugin.add(who, shipper, proc)
-    eof = False
-    while True:
-        stdout = b""
-        if not eof:
+    try:
+        eof = False
+        while not eof:
+            stdout = b""
             if select.select([fd], [], [], None)[0]:
                 with contextlib.suppress(BlockingIOError):  # select saw data another took
                     stdout = os.read(fd, 65536)
                     eof = not stdout
             if stdout:
                 out.put(who | {"stdout": stdout, "files": []})
-            continue
-        if proc.poll() is None:  # stdout closed, the process still ending
+        while proc.poll() is None:  # stdout closed, the process still ending
             time.sleep(READ_S)
-            continue
+    finally:
         plugin.take_back(who)  # waits out a shipment under way: the rest comes after it
-        while files := shipper.scan():
-            out.put(who | {"stdout": b"", "files": [c.to_wire() for c in files]})
-        out.put(who | {"exit": proc.returncode})
-        return int(proc.returncode)
+    while files := shipper.scan():
+        out.put(who | {"stdout": b"", "files": [c.to_wire() for c in files]})
+    out.put(who | {"exit": proc.returncode})
+    return int(proc.returncode)
 
 
 def _obey(control: Any, proc: subprocess.Popen[bytes]) -> None:
@@ -357,8 +394,13 @@ def _obey(control: Any, proc: subprocess.Popen[bytes]) -> None:
             msg = control.get(timeout=LEASE_S)
         except TimeoutError:
             continue
-        except Exception:  # no scheduler: the worker's lease stops the process
-            return
+        except Exception:
+            # the scheduler out of reach: try again while the process lives (its signals
+            # wait in the queue); if it stays away, the worker's lease stops the process
+            if proc.poll() is not None:
+                return
+            time.sleep(OBEY_RETRY_S)
+            continue
         if msg == _END:
             return
         if isinstance(msg, int) and proc.poll() is None:

@@ -1,22 +1,14 @@
-"""A Dask scheduler and workers in the network namespaces of :mod:`netns`, for the tests of a
-swarm spread over hosts (`swarm run --scheduler`)."""
+"""Helpers of the tests of a swarm spread over the network namespace hosts of
+:mod:`swarm.netns` (`swarm run --scheduler`): the hosts' environment, the hosts or a skip,
+the radio bytes a journal holds."""
 
 from __future__ import annotations
-
-import os
-from pathlib import Path
 
 import pytest
 
 from obc import journal
 from obc.journal import Channel, Kind
 from swarm.netns import Hosts, NamespacesUnavailable
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def cluster_env() -> dict[str, str]:
-    return dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
 
 
 def radio_bytes(j: journal.Journal) -> bytes:

@@ -13,6 +13,7 @@ marked slow.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -22,14 +23,14 @@ import time
 from pathlib import Path
 
 import pytest
-from cluster_util import ROOT, cluster_env, radio_bytes
+from cluster_util import hosts_or_skip, radio_bytes
 from sitl_util import produced, scenario_copy, swarm
 
 from obc import journal
 from obc.journal import Kind
 from sim.process import parse_move
 from swarm import scenario
-from swarm.netns import Hosts, NamespacesUnavailable, start_cluster
+from swarm.netns import ROOT, start_cluster, worker_env
 from swarm.placement import UnknownWorker, host_of, pins_by_address, place
 from swarm.remote import FileShipper, FileSink
 from swarm.wiring import HostAddresses, RunOptions, resolve
@@ -174,8 +175,12 @@ def test_a_worker_ships_all_its_processes_files_in_one_message(tmp_path: Path) -
         (d / "journal").mkdir(parents=True)
         (d / "journal" / f"uav-{i}.journal").write_bytes(bytes([i]) * 100)
     sleeper = subprocess.Popen(["sleep", "60"])  # the processes' stand-in: their files ship
-    with LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster, \
-            Client(cluster) as client:
+    with contextlib.ExitStack() as stack:
+        stack.callback(sleeper.wait)
+        stack.callback(sleeper.kill)
+        cluster = stack.enter_context(LocalCluster(n_workers=1, processes=False,
+                                                   dashboard_address=None))
+        client = stack.enter_context(Client(cluster))
         client.register_plugin(WorkerShipper("t1"))
         plugin = next(iter(cluster.workers.values())).plugins[shipper_name("t1")]
         for i, d in enumerate(dirs, start=1):
@@ -196,8 +201,41 @@ def test_a_worker_ships_all_its_processes_files_in_one_message(tmp_path: Path) -
                                              False]]
         assert shipper is not None and [c.offset for c in shipper.scan()] == [100]
         client.unregister_worker_plugin(shipper_name("t1"))
-    sleeper.kill()
-    sleeper.wait()
+        # the run's end on the worker: a process still running there does not outlive it
+        assert sleeper.wait(timeout=10) == -signal.SIGKILL
+
+
+class _RefusingQueue:
+    """A run's queue whose scheduler is out of reach for the first `refusals` puts."""
+
+    def __init__(self, refusals: int) -> None:
+        self.refusals = refusals
+        self.sent: list[dict] = []
+
+    def put(self, msg: dict) -> None:
+        if self.refusals > 0:
+            self.refusals -= 1
+            raise OSError("the scheduler is out of reach")
+        self.sent.append(msg)
+
+
+def test_a_shipment_that_did_not_go_is_sent_again_whole(tmp_path: Path) -> None:
+    from swarm.remote import WorkerShipper
+
+    src = tmp_path / "obc-1"
+    (src / "journal").mkdir(parents=True)
+    path = src / "journal" / "uav-1.journal"
+    path.write_bytes(b"a" * 100)
+    plugin = WorkerShipper("t3")
+    plugin._out = _RefusingQueue(refusals=1)
+    plugin._procs = {("obc-1", 0): (FileShipper(src), None)}
+    with pytest.raises(OSError):
+        plugin._ship_once()
+    with open(path, "ab") as f:
+        f.write(b"b" * 20)
+    plugin._ship_once()
+    assert plugin._out.sent == [{"batch": [{"name": "obc-1", "inc": 0, "files": [
+        ["journal/uav-1.journal", 0, b"a" * 100 + b"b" * 20, True]]}]}]
 
 
 def test_a_worker_whose_lease_lapses_stops_the_run_s_processes(tmp_path: Path,
@@ -242,11 +280,8 @@ def test_a_worker_whose_lease_lapses_stops_the_run_s_processes(tmp_path: Path,
 @pytest.mark.slow
 def test_the_table1_swarm_over_three_hosts_equals_the_run_on_one(tmp_path: Path) -> None:
     scenario = scenario_copy(tmp_path, "paper-table1-d3")
-    env = cluster_env()
-    try:
-        hosts = Hosts(["sched", "hostA", "hostB"]).__enter__()
-    except NamespacesUnavailable as exc:
-        pytest.skip(f"cannot create network namespaces: {exc}")
+    env = worker_env()
+    hosts = hosts_or_skip(["sched", "hostA", "hostB"])
     spread = tmp_path / "spread"
     try:
         scheduler, _ = start_cluster(hosts, tmp_path, env)
@@ -301,11 +336,8 @@ def test_a_killed_worker_s_obcs_restart_on_the_other(tmp_path: Path) -> None:
     ran, hold their records up to shortly before the kill and read as intact or cut short, and
     `swarm report` works on the run directory."""
     scenario = scenario_copy(tmp_path, "paper-table1-d3")
-    env = cluster_env()
-    try:
-        hosts = Hosts(["sched", "hostA", "hostB"]).__enter__()
-    except NamespacesUnavailable as exc:
-        pytest.skip(f"cannot create network namespaces: {exc}")
+    env = worker_env()
+    hosts = hosts_or_skip(["sched", "hostA", "hostB"])
     out = tmp_path / "run"
     killed = (1, 3, 5, 7)
     try:
@@ -372,11 +404,8 @@ def test_a_ground_station_on_another_host_tunes_a_uav_of_the_spread_swarm(tmp_pa
     the ground station's radio (TCP to the radio network on hostA); the change is journaled
     and its persisted value shipped into the run directory."""
     scenario = scenario_copy(tmp_path, "paper-table1-d3")
-    env = cluster_env()
-    try:
-        hosts = Hosts(["sched", "hostA", "hostB", "gcs"]).__enter__()
-    except NamespacesUnavailable as exc:
-        pytest.skip(f"cannot create network namespaces: {exc}")
+    env = worker_env()
+    hosts = hosts_or_skip(["sched", "hostA", "hostB", "gcs"])
     out = tmp_path / "run"
     try:
         scheduler, _ = start_cluster(hosts, tmp_path, env)

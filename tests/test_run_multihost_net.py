@@ -30,14 +30,14 @@ import time
 from pathlib import Path
 
 import pytest
-from cluster_util import ROOT, cluster_env, hosts_or_skip, radio_bytes
+from cluster_util import hosts_or_skip, radio_bytes
 from sitl_util import produced, scenario_copy, swarm
 from udp_relay import DelayLine, NetProfile, RouteStats, serve
 
 from obc import journal
 from obc.journal import Kind
 from swarm import scenario
-from swarm.netns import start_cluster
+from swarm.netns import ROOT, start_cluster, worker_env
 from swarm.placement import host_of, place
 
 N_UAVS = 7  # the paper's Table I
@@ -71,9 +71,12 @@ def test_the_delay_line_delays_overtakes_between_flows_and_keeps_each_flow_in_or
     # most waits are the profile's own (the rest: held behind its flow's previous datagram)
     own = [w for w in leaves if w <= PROFILE.delay_ms + PROFILE.jitter_ms + PROFILE.reorder_ms]
     assert len(own) > 0.7 * len(leaves)
-    again = DelayLine(PROFILE, random.Random(18))  # seeded: the same delays
-    assert again.push(0, ("h", 1), ("d", 2), b"x", 0.0) == \
-        DelayLine(PROFILE, random.Random(18)).push(0, ("h", 1), ("d", 2), b"x", 0.0)
+    def delays(seed: int) -> list[float]:
+        line = DelayLine(PROFILE, random.Random(seed))
+        return [line.push(k % 7, ("h", 1), ("d", 2), b"x", k * 0.0005) for k in range(200)]
+
+    assert delays(18) == delays(18)  # seeded: the same delays
+    assert delays(18) != delays(19)
 
 
 def test_the_relay_forwards_every_datagram_after_its_delay() -> None:
@@ -180,14 +183,14 @@ def test_a_tcp_route_joins_each_connection_and_delays_both_directions_in_order()
 def test_the_table1_swarm_through_a_delaying_reordering_relay_equals_the_run_on_one(
         tmp_path: Path) -> None:
     """The sim on hostA, the OBCs on hostA and hostB; every HIL datagram between the sim and
-    an OBC goes through the relay on a host of its own (the radios' TCP links and the sim's
-    feed to the radio network go direct); the run equals the one on one host."""
+    an OBC goes through the relay on a host of its own, and so do the radios' TCP links to the
+    radio network (the sim's feed to it goes direct); the run equals the one on one host."""
     pins = [1, 2, 3]  # and 4..7 spread over both workers
     path = scenario_copy(tmp_path, "paper-table1-d3", placement={"hostB": pins})
     ports = scenario.load(path).ports
     (tmp_path / "other").mkdir()
     elsewhere = scenario_copy(tmp_path / "other", "paper-table1-d3", placement={"hostC": [1]})
-    env = cluster_env()
+    env = worker_env()
     hosts = hosts_or_skip(["sched", "hostA", "hostB", "relay"])
     a, b, via = (hosts.address(h) for h in ("hostA", "hostB", "relay"))
     # the launcher's placement rule (the ports of a worker's address do not change it)
@@ -300,7 +303,7 @@ def test_with_a_key_another_host_s_signed_write_goes_and_an_unsigned_one_is_refu
     key_file.write_text("a passphrase for the swarm over hosts\n")
     path = scenario_copy(tmp_path, "paper-table1-d3",
                          **{"signing.key_file": str(key_file)})
-    env = cluster_env()
+    env = worker_env()
     hosts = hosts_or_skip(["sched", "hostA", "hostB", "gcs"])
     out = tmp_path / "run"
     try:

@@ -1,5 +1,5 @@
 """Thirty UAVs in realtime over three hosts (issue 18): a Dask scheduler and two workers, each in
-a network namespace of its own (tests/netns.py), the sim and the radio network on hostA, the
+a network namespace of its own (swarm/netns.py), the sim and the radio network on hostA, the
 thirty 6-DOF OBCs spread over hostA and hostB, two minutes of sim time at 1x.
 
 Issue 18's target: p99 frame lateness under 2 ms and no missed frame. The whole cluster and rig
@@ -23,11 +23,11 @@ from pathlib import Path
 
 import pytest
 import yaml
-from cluster_util import ROOT, cluster_env, hosts_or_skip
+from cluster_util import hosts_or_skip
 from machine_util import STEAL_MAX, StealMeter
 
 from swarm.bench_rig import RigSpec, scenario
-from swarm.netns import start_cluster
+from swarm.netns import ROOT, start_cluster, worker_env
 from swarm.placement import host_of
 
 N_UAVS = 30
@@ -40,7 +40,7 @@ P99_MAX_MS = 2.0
 def test_thirty_uavs_in_realtime_over_three_hosts_keep_the_frame_schedule(tmp_path: Path) -> None:
     path = tmp_path / "rt30.yaml"
     path.write_text(yaml.safe_dump(scenario(RigSpec(N_UAVS, "realtime", SIM_S), BASE_PORT)))
-    env = cluster_env()
+    env = worker_env()
     hosts = hosts_or_skip(["sched", "hostA", "hostB"])
     out = tmp_path / "run"
     try:

@@ -6,18 +6,15 @@ that reproduces it and replays identically."""
 from __future__ import annotations
 
 import json
-import os
 import sys
-from pathlib import Path
 
 import pytest
 import yaml
+from cluster_util import hosts_or_skip
 from sweep_util import intrinsic, read_rows
 
-from swarm.netns import Hosts, NamespacesUnavailable, wait_for_workers
+from swarm.netns import ROOT, start_cluster, worker_env
 
-ROOT = Path(__file__).resolve().parents[1]
-PORT = 8786
 RIG = {
     "name": "rig-cluster",
     "base": str(ROOT / "scenarios" / "paper-fig6-three.yaml"),
@@ -38,25 +35,13 @@ def swarm_cmd(*args: str) -> list[str]:
 def test_rig_sweep_on_a_three_host_cluster_equals_the_local_sweep(tmp_path):
     sweep_file = tmp_path / "rig.yaml"
     sweep_file.write_text(yaml.safe_dump(RIG, sort_keys=False))
-    env = dict(os.environ, MPLBACKEND="Agg", DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED="False")
-    dask = str(Path(sys.executable).parent / "dask")
+    env = worker_env()
+    hosts = hosts_or_skip(["sched", "hostA", "hostB"])
     try:
-        hosts = Hosts(["sched", "hostA", "hostB"]).__enter__()
-    except NamespacesUnavailable as exc:
-        pytest.skip(f"cannot create network namespaces: {exc}")
-    try:
-        sched = hosts.address("sched")
-        hosts.popen("sched", [dask, "scheduler", "--host", sched, "--port", str(PORT),
-                              "--no-dashboard"], log=tmp_path / "scheduler.log", env=env)
-        for name in ("hostA", "hostB"):
-            hosts.popen(name, [dask, "worker", f"tcp://{sched}:{PORT}", "--host",
-                               hosts.address(name), "--nworkers", "1", "--nthreads", "1",
-                               "--no-dashboard", "--name", name],
-                        log=tmp_path / f"{name}.log", env=env, cwd=ROOT)
-        wait_for_workers(hosts, sched, 2)
+        scheduler, _ = start_cluster(hosts, tmp_path, env)
         remote = tmp_path / "remote"
         proc = hosts.run("sched", swarm_cmd("sweep", str(sweep_file), "--out", str(remote),
-                                            "--scheduler", f"tcp://{sched}:{PORT}", "--quiet"),
+                                            "--scheduler", scheduler, "--quiet"),
                          timeout=900, cwd=ROOT, env=env)
         assert proc.returncode == 0, proc.stdout + proc.stderr
     finally:
