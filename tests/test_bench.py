@@ -155,9 +155,12 @@ def test_proc_readers_agree_with_the_kernel_accounting_of_this_process() -> None
     assert system_s == pytest.approx(times.system, abs=0.05)
     status = read_status(os.getpid())
     usage = resource.getrusage(resource.RUSAGE_SELF)
+    # /proc/PID/status counts switches of the main thread alone; earlier tests may have left
+    # threads running, so the switches compare with the calling (main) thread's rusage
+    leader = resource.getrusage(resource.RUSAGE_THREAD)
     assert 0 < status["VmRSS"] <= status["VmHWM"]
     assert status["VmHWM"] == pytest.approx(usage.ru_maxrss, rel=0.05)
-    assert status["voluntary_ctxt_switches"] == pytest.approx(usage.ru_nvcsw, abs=5)
+    assert status["voluntary_ctxt_switches"] == pytest.approx(leader.ru_nvcsw, abs=5)
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
     assert read_stat(dead.pid) is None and read_status(dead.pid) is None
