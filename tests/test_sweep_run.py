@@ -96,6 +96,9 @@ def test_fast_path_rows_equal_swarm_simulate_run_by_run(tmp_path):
     assert sum(c["settled"] for c in cells) == settled
     for f in ("summary.md", "d-distribution.png", "settling-time.png"):
         assert (out / f).stat().st_size > 0
+    # The sweep's run time is the rows' own, not the last invocation's (which may be a --resume).
+    run_wall_s = sum(row["wall_s"] for row in got.values())
+    assert f"took {run_wall_s:.0f} s of wall time in all" in (out / "summary.md").read_text()
 
     # `swarm simulate` of one run's scenario file gives that row's formation.
     rid = next(r for r, row in got.items() if row["settled"])

@@ -60,8 +60,8 @@ def run(args: argparse.Namespace) -> int:
     stats = results.write(out, spec, rows, wall)
     print(results.table(stats))
     failed = sum(1 for r in rows.values() if r.get("error"))
-    print(f"{len(rows)} runs ({failed} failed) in {wall:.1f} s of wall time; sweep directory: "
-          f"{out}")
+    print(f"{len(rows)} runs ({failed} failed); this invocation took {wall:.1f} s of wall time; "
+          f"sweep directory: {out}")
     return 0
 
 

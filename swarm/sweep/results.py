@@ -104,8 +104,13 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
     header = [f"# Sweep {spec.name}", "",
               f"Level `{spec.level}`, seed {spec.seed}, {spec.runs} runs per cell, "
               f"{len(stats)} cells, base scenario `{spec.base_source}`."]
+    run_walls = [float(r["wall_s"]) for r in rows.values() if r.get("wall_s") not in (None, "")]
+    if run_walls:
+        header.append(f"The runs took {sum(run_walls):.0f} s of wall time in all, "
+                      f"{sum(run_walls) / len(run_walls):.1f} s on average, some in parallel.")
     if wall_s is not None:
-        header.append(f"Flown in {wall_s:.1f} s of wall time.")
+        # On --resume the invocation flew only the missing runs: its time is not the sweep's.
+        header.append(f"The last `swarm sweep` of this directory took {wall_s:.1f} s of wall time.")
     (out / SUMMARY_FILE).write_text("\n".join(header) + "\n\n" + table(stats) + "\n",
                                     encoding="utf-8")
     plot(out, spec, rows, stats)
