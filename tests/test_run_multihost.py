@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 import pytest
-from cluster_util import hosts_or_skip, radio_bytes
+from cluster_util import hosts_or_skip, launch_spread_lockstep, radio_bytes
 from sitl_util import produced, scenario_copy, swarm
 
 from obc import journal
@@ -409,16 +409,8 @@ def test_a_ground_station_on_another_host_tunes_a_uav_of_the_spread_swarm(tmp_pa
     out = tmp_path / "run"
     try:
         scheduler, _ = start_cluster(hosts, tmp_path, env)
-        launcher = hosts.popen("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
-                                         "--lockstep", "--duration", "1500", "--out", str(out),
-                                         "--quiet", "--scheduler", scheduler],
-                               log=tmp_path / "launcher.log", env=env, cwd=ROOT)
-        deadline = time.monotonic() + 120
-        while not any(e["event"] == "started" and e["process"] == "sim"
-                      for e in _events(out)):
-            assert launcher.poll() is None and time.monotonic() < deadline, \
-                (tmp_path / "launcher.log").read_text()
-            time.sleep(0.2)
+        launcher = launch_spread_lockstep(hosts, scenario, out, scheduler,
+                                          tmp_path / "launcher.log", env)
 
         def gcs(*args: str) -> subprocess.CompletedProcess[str]:
             return hosts.run("gcs", [sys.executable, "-m", "swarm.cli", "gcs", *args],
@@ -446,10 +438,3 @@ def test_a_ground_station_on_another_host_tunes_a_uav_of_the_spread_swarm(tmp_pa
     assert [(e["name"], e["old"], e["via"]) for e in changes] == [("PUR_RHO", 0.1, "udp")]
     persisted = json.loads((out / "params" / "uav-1.json").read_text())["values"]
     assert persisted["PUR_RHO"] == pytest.approx(0.15)
-
-
-def _events(out: Path) -> list[dict[str, object]]:
-    try:
-        return json.loads((out / "events.json").read_text())
-    except (OSError, ValueError):
-        return []

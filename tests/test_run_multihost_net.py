@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 import pytest
-from cluster_util import hosts_or_skip, radio_bytes
+from cluster_util import hosts_or_skip, launch_spread_lockstep, radio_bytes
 from sitl_util import produced, scenario_copy, swarm
 from udp_relay import DelayLine, NetProfile, RouteStats, serve
 
@@ -308,16 +308,8 @@ def test_with_a_key_another_host_s_signed_write_goes_and_an_unsigned_one_is_refu
     out = tmp_path / "run"
     try:
         scheduler, _ = start_cluster(hosts, tmp_path, env)
-        launcher = hosts.popen("sched", [sys.executable, "-m", "swarm.cli", "run", str(path),
-                                         "--lockstep", "--duration", "1500", "--out", str(out),
-                                         "--quiet", "--scheduler", scheduler],
-                               log=tmp_path / "launcher.log", env=env, cwd=ROOT)
-        deadline = time.monotonic() + 120
-        while not any(e["event"] == "started" and e["process"] == "sim"
-                      for e in _events(out)):
-            assert launcher.poll() is None and time.monotonic() < deadline, \
-                (tmp_path / "launcher.log").read_text()
-            time.sleep(0.2)
+        launcher = launch_spread_lockstep(hosts, path, out, scheduler,
+                                          tmp_path / "launcher.log", env)
         signed = hosts.run("gcs", [sys.executable, "-m", "swarm.cli", "gcs", "set", str(out),
                                    "--uav", "1", "PUR_RHO", "0.15"],
                            timeout=60, cwd=ROOT, env=env)
@@ -346,10 +338,3 @@ def test_with_a_key_another_host_s_signed_write_goes_and_an_unsigned_one_is_refu
     assert [e["reason"] for e in refused] == ["unsigned"], refused
     persisted = json.loads((out / "params" / "uav-1.json").read_text())["values"]
     assert persisted["PUR_RHO"] == pytest.approx(0.15)
-
-
-def _events(out: Path) -> list[dict[str, object]]:
-    try:
-        return json.loads((out / "events.json").read_text())
-    except (OSError, ValueError):
-        return []
