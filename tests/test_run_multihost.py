@@ -366,8 +366,11 @@ def test_a_killed_worker_s_obcs_restart_on_the_other(tmp_path: Path) -> None:
     moved = {e["process"]: host_of(e["worker"]) for e in events if e["event"] == "moved"}
     assert moved == {f"obc-{uav}": a for uav in killed}, events
     restarted = {e["process"] for e in events if e["event"] == "restarted"}
+    absent = {e["process"] for e in events if e["event"] == "absent"}
     answering = {e["process"] for e in events if e["event"] == "answering"}
-    assert restarted == answering == set(moved), events
+    # A killed OBC the sim timed out answers again; one up again at its new address before
+    # the sim's lockstep timeout for it ran out answered in time and was never absent.
+    assert restarted == set(moved) and answering == absent and absent <= restarted, events
     run = json.loads((out / "run.json").read_text())
     assert {host_of(run["processes"][f"obc-{uav}"]["worker"]) for uav in killed} == {a}
     ends = json.loads((out / "endpoints.json").read_text())
@@ -380,16 +383,19 @@ def test_a_killed_worker_s_obcs_restart_on_the_other(tmp_path: Path) -> None:
         j = journal.read(path)
         assert j.status in ("intact", "cut short"), j.integrity()  # never damaged
         last_s = max(r.time_us for r in j.records) * 1e-6
-        absent_s = min(e["sim_t"] for e in events
-                       if e["event"] == "absent" and e["process"] == f"obc-{uav}")
-        # journaled until shortly before the sim found it gone (2 s lockstep timeout, 0.2 s
-        # of shipping and 50 ms of journal flush lost, at this machine's speed)
-        assert absent_s - 20.0 < last_s <= absent_s, (uav, last_s, absent_s)
         again = journal.read(out / "journal" / f"uav-{uav}.r1.journal")  # on hostA
         times = [r.time_us * 1e-6 for r in again.outputs()]  # its answers, from the kill on
-        assert again.status == "intact" and absent_s <= min(times) and max(times) > 59.0
-        print(f"UAV {uav}: journal shipped to sim time {last_s:.2f} s, absent at "
-              f"{absent_s:.2f} s, restarted on hostA from {min(times):.2f} s")
+        assert again.status == "intact" and max(times) > 59.0
+        # gone: when the sim found it absent, or (never absent) its first answer from hostA
+        gone_s = min([e["sim_t"] for e in events
+                      if e["event"] == "absent" and e["process"] == f"obc-{uav}"]
+                     or [min(times)])
+        # journaled until shortly before it was gone (2 s lockstep timeout, 1 s of shipping
+        # and 50 ms of journal flush lost, at this machine's speed)
+        assert gone_s - 20.0 < last_s <= gone_s <= min(times), (uav, last_s, gone_s)
+        print(f"UAV {uav}: journal shipped to sim time {last_s:.2f} s, "
+              f"{'absent' if f'obc-{uav}' in absent else 'never absent'}, "
+              f"restarted on hostA from {min(times):.2f} s")
     for uav in set(range(1, N_UAVS + 1)) - set(killed):
         assert journal.read(out / "journal" / f"uav-{uav}.journal").status == "intact"
     report = swarm("report", str(out), timeout=300)
