@@ -32,7 +32,6 @@ def hosts_or_skip(names: list[str]) -> Hosts:
         pytest.skip(f"cannot create network namespaces: {exc}")
 
 
-
 def run_events(out: Path) -> list[dict[str, object]]:
     """The run directory's events so far ([] before the launcher wrote any)."""
     try:

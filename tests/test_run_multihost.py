@@ -386,16 +386,16 @@ def test_a_killed_worker_s_obcs_restart_on_the_other(tmp_path: Path) -> None:
         again = journal.read(out / "journal" / f"uav-{uav}.r1.journal")  # on hostA
         times = [r.time_us * 1e-6 for r in again.outputs()]  # its answers, from the kill on
         assert again.status == "intact" and max(times) > 59.0
+        back_s = min(times)
         # gone: when the sim found it absent, or (never absent) its first answer from hostA
         gone_s = min([e["sim_t"] for e in events
-                      if e["event"] == "absent" and e["process"] == f"obc-{uav}"]
-                     or [min(times)])
+                      if e["event"] == "absent" and e["process"] == f"obc-{uav}"] or [back_s])
         # journaled until shortly before it was gone (2 s lockstep timeout, 1 s of shipping
         # and 50 ms of journal flush lost, at this machine's speed)
-        assert gone_s - 20.0 < last_s <= gone_s <= min(times), (uav, last_s, gone_s)
+        assert gone_s - 20.0 < last_s <= gone_s <= back_s, (uav, last_s, gone_s)
         print(f"UAV {uav}: journal shipped to sim time {last_s:.2f} s, "
               f"{'absent' if f'obc-{uav}' in absent else 'never absent'}, "
-              f"restarted on hostA from {min(times):.2f} s")
+              f"restarted on hostA from {back_s:.2f} s")
     for uav in set(range(1, N_UAVS + 1)) - set(killed):
         assert journal.read(out / "journal" / f"uav-{uav}.journal").status == "intact"
     report = swarm("report", str(out), timeout=300)

@@ -106,8 +106,9 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
               f"{len(stats)} cells, base scenario `{spec.base_source}`."]
     run_walls = [float(r["wall_s"]) for r in rows.values() if r.get("wall_s") not in (None, "")]
     if run_walls:
-        header.append(f"The runs took {sum(run_walls):.0f} s of wall time in all, "
-                      f"{sum(run_walls) / len(run_walls):.1f} s on average, some in parallel.")
+        total_s = sum(run_walls)
+        header.append(f"The runs took {total_s:.0f} s of wall time in all, "
+                      f"{total_s / len(run_walls):.1f} s on average, some in parallel.")
     if wall_s is not None:
         # On --resume the invocation flew only the missing runs: its time is not the sweep's.
         header.append(f"The last `swarm sweep` of this directory took {wall_s:.1f} s of wall time.")
