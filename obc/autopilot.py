@@ -127,6 +127,7 @@ class Command:
     altitude_m: float  # above home
     bearing_rad: float = 0.0  # phi_i, the virtual leader's bearing: chi_e = phi_i
     course_rad: float | None = None  # course hold instead: chi_e = wrap(course - chi)
+    turn_rate_radps: float | None = None  # a course-rate demand instead (NED: CW positive)
     roll_rad: float | None = None  # bypass the course law (tests, manual modes)
     pitch_rad: float | None = None  # bypass the altitude loop
 
@@ -221,16 +222,20 @@ class Autopilot:
         if cmd.roll_rad is not None:
             phi_c = cmd.roll_rad
         else:
-            if cmd.course_rad is not None:
-                chi_e = wrap_pi(cmd.course_rad - est.chi)
-            else:
-                chi_e = cmd.bearing_rad
             v = est.vg if est.gps_ok else est.va
-            hkp = v * tab[self._k] / GRAVITY
-            # the paper's law as a turn-rate demand, flown as a steady coordinated turn; a slow
-            # integrator of the turn-rate error absorbs what the coordinated-turn relation
-            # misses (sideslip of a rudderless wing, side force, estimator biases)
-            omega = GRAVITY / v * (hkp * chi_e - tab["AP_HKD"] * est.chi_dot) if v > 1.0 else 0.0
+            if cmd.turn_rate_radps is not None:
+                omega = cmd.turn_rate_radps
+            else:
+                if cmd.course_rad is not None:
+                    chi_e = wrap_pi(cmd.course_rad - est.chi)
+                else:
+                    chi_e = cmd.bearing_rad
+                hkp = v * tab[self._k] / GRAVITY
+                # the paper's law as a turn-rate demand, flown as a steady coordinated turn; a
+                # slow integrator of the turn-rate error absorbs what the coordinated-turn
+                # relation misses (sideslip of a rudderless wing, side force, estimator biases)
+                omega = GRAVITY / v * (hkp * chi_e - tab["AP_HKD"] * est.chi_dot) \
+                    if v > 1.0 else 0.0
             phi_c = bank_for_turn_rate(omega + self._omega_i, v, est.theta)
             if dt > 0.0 and abs(phi_c) < tab["AP_RLL_MAX"]:
                 i_max = tab["AP_TRN_IMAX"]

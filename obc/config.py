@@ -42,11 +42,11 @@ class ObcConfig:
     # schedule's period is off by that much, as a real companion computer's crystal is, so
     # that two UAVs whose broadcasts share a frame do not share it for ever.
     clock_drift_ppm: float = 0.0
-
-    @property
-    def neighbour_sysid(self) -> int:
-        """The UAV this one pursues: i + 1 (mod n)."""
-        return self.sysid % self.n_uavs + 1
+    law: str = "cyclic-pursuit"  # the control law (obc.laws.registry: a name or module:Class)
+    # The target's position in the local frame, m, where the scenario gives it to the UAV (a
+    # law that needs it, as DCF's circle centre is a flight-plan waypoint); None: it does not.
+    target_east_m: float | None = None
+    target_north_m: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

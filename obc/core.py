@@ -13,16 +13,21 @@ each returning the ``(channel, bytes)`` outputs to send, in order; :meth:`ObcCor
 routes an input by its journal channel to one of them. Events worth journaling
 (parameter changes, mode changes, counted drops) are collected in :attr:`ObcCore.events`.
 
-Each HIL_SENSOR frame: the estimator takes the IMU sample; the pursuit law runs when due
-(PUR_RATE_HZ, on a schedule of whole sim-time periods); the airframe's flight control turns the
-latest command into actuator outputs (HIL_ACTUATOR_CONTROLS, one answer per frame); and the
-scheduled traffic goes out: the own-state broadcast on the radio (RAD_BCAST_HZ), heartbeats
-(1 Hz) and telemetry to the ground stations (TEL_UDP_HZ on UDP, TEL_RADIO_HZ on the radio).
+Each HIL_SENSOR frame: the estimator takes the IMU sample; the control law
+(:mod:`obc.laws`, the scenario's ``control.law``; the paper's cyclic pursuit by default) runs
+when due (its rate parameter, PUR_RATE_HZ for the paper's law, on a schedule of whole sim-time
+periods); the airframe's flight control turns the latest command into actuator outputs
+(HIL_ACTUATOR_CONTROLS, one answer per frame); and the scheduled traffic goes out: the
+own-state broadcast on the radio (RAD_BCAST_HZ, or the law's own rate) with the law's payload
+(:mod:`link.lawpayload`), heartbeats (1 Hz) and telemetry to the ground stations (TEL_UDP_HZ on
+UDP, TEL_RADIO_HZ on the radio). A law that raises is not the OBC's end: the UAV holds the last
+command (mode ``hold``), the error is journaled as a ``law-error`` event and sent to the ground
+stations as a STATUSTEXT, and the law is asked again at its next update.
 
 Ground stations (UDP and radio alike) get the parameter protocol (:mod:`obc.mavparams`), a
 COMMAND_ACK for any command (none is implemented) and a NAK for any MAVLink FTP request
 (:mod:`obc.ftp`: there is no file service, and saying so lets a ground station fall back to the
-parameter protocol at once). HEARTBEAT.custom_mode is the pursuit mode as :mod:`link.modes`
+parameter protocol at once). HEARTBEAT.custom_mode is the law's mode as :mod:`link.modes`
 numbers it (ArduPlane's numbers, which ground stations show by name). With a signing key
 (MAVLink 2 signing, :mod:`obc.signing`) parameter writes and commands count only in packets
 signed with it and newer than the last one of their stream; unsigned, wrongly signed, replayed
@@ -40,18 +45,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
-from link import fastmav, geo, hil, modes
+from link import fastmav, geo, hil, lawpayload, modes
 from link.hil import mavlink
 from link.node import MavlinkOverXBee, MavlinkPacket, TxStatus, XBeeStream
-from obc import ftp, guidance
+from obc import ftp
 from obc.config import ObcConfig
 from obc.estimator import GpsFix
 from obc.flight import FlightControl
-from obc.guidance import Command, GuidanceParams, Sighting
 from obc.journal import Channel
 from obc.kinematic import KinematicFlight
+from obc.laws import registry
+from obc.laws.base import LawContext, LawInputs, LawOutput, Neighbour, OwnState, TargetInfo
 from obc.mavparams import ParamService
 from obc.navigation import NavState
 from obc.neighbours import Broadcast, NeighbourTable
@@ -64,6 +71,8 @@ Output = tuple[Channel, bytes]
 HEARTBEAT_PERIOD_US = 1_000_000
 _GLOBAL_POSITION_INT_ID = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 _HEARTBEAT_ID = mavlink.MAVLINK_MSG_ID_HEARTBEAT
+_TUNNEL_ID = mavlink.MAVLINK_MSG_ID_TUNNEL
+_NEIGHBOUR_STATE_IDS = frozenset({_GLOBAL_POSITION_INT_ID, _TUNNEL_ID})
 # What a ground station may ask of the OBC (anything else on the GCS channels is ignored).
 GCS_REQUESTS = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET",
                           "COMMAND_LONG", "COMMAND_INT", "FILE_TRANSFER_PROTOCOL"}) | AUTHENTICATED
@@ -102,13 +111,27 @@ class _Every:
         return False
 
 
+@dataclass(frozen=True, slots=True)
+class Sighting:
+    """The vision sensor's last report of the target."""
+
+    time_s: float
+    bearing_rad: float  # paper convention: CCW from the direction of motion, [0, 2 pi)
+    course_at_sighting_rad: float  # own course when it was taken
+    range_m: float | None
+
+
 class ObcCore:
     flight: FlightControl  # the airframe's: kinematic (turn rate) or 6-DOF (autopilot)
 
     def __init__(self, config: ObcConfig, param_values: Mapping[str, float] | None = None,
                  signing_key: bytes | None = None) -> None:
         self.config = config
-        self.params = new_table(config.model, config.param_defaults, param_values)
+        self.law = registry.load(config.law)
+        self._law_ctx = LawContext(config.sysid, config.n_uavs)
+        self._law_state = self.law.initial_state(self._law_ctx)
+        self._law_error: str | None = None
+        self.params = new_table(config.model, config.param_defaults, param_values, config.law)
         self._home = geo.GeoOrigin(config.home_lat_deg, config.home_lon_deg, config.home_alt_m)
         sysid = config.sysid
         self._sim_codec = hil.new_mavlink(sysid, hil.OBC_COMPID)
@@ -123,14 +146,12 @@ class ObcCore:
         if config.signing or signing_key is not None:
             self._signature_check = SignatureCheck(signing_key, config.signing_epoch_us // 10)
         self._sign_refused = 0
-        # Only the neighbour's broadcasts steer this UAV: the others' are checked, not decoded;
-        # of heartbeats only a ground station's matter (where it listens on the radio), and
-        # UAVs are systems 1..MAX_UAVS.
-        neighbour = config.neighbour_sysid
+        # Only the broadcasts the law reads steer this UAV (the paper's law: UAV i + 1's): the
+        # others' are checked, not decoded; of heartbeats only a ground station's matter (where
+        # it listens on the radio), and UAVs are systems 1..MAX_UAVS.
+        self._listening = self.law.listens_to(self._law_ctx, self.params)
         self.radio = MavlinkOverXBee(
-            XBeeStream(config.radio_firmware, config.radio_api_mode),
-            ignore=lambda sysid, msgid: (msgid == _GLOBAL_POSITION_INT_ID and sysid != neighbour)
-            or (msgid == _HEARTBEAT_ID and 1 <= sysid <= hil.MAX_UAVS))
+            XBeeStream(config.radio_firmware, config.radio_api_mode), ignore=self._ignored)
         self._param_service = ParamService(self.params, sysid, hil.OBC_COMPID)
         if config.model == "sixdof":
             from obc.fixedwing import FixedWingFlight
@@ -141,11 +162,13 @@ class ObcCore:
         self.neighbours = NeighbourTable()
         self.time_us = 0
         self.frames = 0
-        self.command: Command | None = None
+        self.command: LawOutput | None = None
         self.mode = modes.INIT
         self._sighting: Sighting | None = None
+        self._target_en_m = None if config.target_east_m is None or config.target_north_m is None \
+            else (config.target_east_m, config.target_north_m)
         slot = (sysid - 1) / config.n_uavs  # this UAV's share of each radio period
-        self._pursuit_due = _Every()
+        self._law_due = _Every()
         self._bcast_due = _Every(slot, config.clock_drift_ppm)
         self._hb_due = _Every(slot, config.clock_drift_ppm)
         self._tel_udp_due = _Every()
@@ -154,11 +177,17 @@ class ObcCore:
         self._gcs_radio_addr: int | None = None  # 64-bit address the GCS radio talks from
         self.events: list[dict[str, Any]] = []
         self.dropped: dict[str, int] = {}
+        self._law_status_owed: str | None = None  # a law error the ground stations are owed
 
     # -- helpers -------------------------------------------------------------------------------
     @property
     def time_s(self) -> float:
         return self.time_us * 1e-6
+
+    def _ignored(self, sysid: int, msgid: int) -> bool:
+        if msgid in _NEIGHBOUR_STATE_IDS:
+            return self._listening is not None and sysid not in self._listening
+        return msgid == _HEARTBEAT_ID and 1 <= sysid <= hil.MAX_UAVS
 
     def _drop(self, why: str) -> None:
         self.dropped[why] = self.dropped.get(why, 0) + 1
@@ -233,13 +262,67 @@ class ObcCore:
         self._sighting = Sighting(msg.time_usec * 1e-6, bearing, course,
                                   float(msg.distance) if msg.distance > 0 else None)
 
-    def _guidance_params(self) -> GuidanceParams:
-        p = self.params
-        return GuidanceParams(
-            rho=p["PUR_RHO"], k=p["PUR_K"],
-            omega_max_radps=p["PUR_OMEGA_MAX"] or None,
-            near_m=p["PUR_NEAR_M"] or None,
-            target_timeout_s=p["PUR_TGT_TMO"])
+    def _law_inputs(self, nav: NavState, t: float) -> LawInputs:
+        crab = self.flight.crab_rad()
+        airspeed = self.flight.airspeed_mps()
+        own = OwnState(nav.east_m, nav.north_m, nav.alt_m, nav.course_rad, nav.ground_speed_mps,
+                       nav.course_rate_radps, wrap_2pi(nav.course_rad + crab),
+                       airspeed if airspeed > 0.0 else None)
+        s = self._sighting
+        bearing = age = range_m = None
+        if s is not None:
+            # The sighting is up to a vision period old: turn it by how far the UAV has turned
+            # since.
+            bearing = wrap_2pi(s.bearing_rad - (nav.course_rad - s.course_at_sighting_rad))
+            age = t - s.time_s
+            range_m = s.range_m
+        tgt = self._target_en_m
+        target = TargetInfo(bearing, age, range_m, None if tgt is None else tgt[0],
+                            None if tgt is None else tgt[1])
+        neighbours = []
+        for b in self.neighbours.all():
+            nb_age = t - b.stamp_s
+            east, north = self.neighbours.extrapolated(b, nb_age)
+            payload = self.neighbours.payload(b.sysid)
+            neighbours.append(Neighbour(
+                b.sysid, east, north, b.alt_m, b.v_east_mps, b.v_north_mps, nb_age,
+                None if payload is None else payload[1],
+                None if payload is None else t - payload[0]))
+        return LawInputs(t, self.config.sysid, self.config.n_uavs, own, target,
+                         tuple(neighbours))
+
+    def _run_law(self, nav: NavState, t: float) -> None:
+        inputs = self._law_inputs(nav, t)
+        try:
+            command, state = self.law.update(inputs, self.params, self._law_state)
+            if command.mode not in modes.CUSTOM_MODE:
+                raise ValueError(f"mode {command.mode!r} is not one of "
+                                 f"{', '.join(modes.CUSTOM_MODE)}")
+            if command.payload is not None and len(command.payload) > lawpayload.MAX_VALUES:
+                raise ValueError(f"payload of {len(command.payload)} values (at most "
+                                 f"{lawpayload.MAX_VALUES})")
+        except Exception as exc:  # noqa: BLE001 - a user's law must not take the OBC down
+            self._on_law_error(exc)
+            last = self.command
+            self.command = LawOutput(modes.HOLD, 0.0 if last is None else last.course_rate_radps,
+                                     None if last is None else last.bearing_rad,
+                                     telemetry=() if last is None else last.telemetry)
+        else:
+            self._law_state = state
+            self._law_error = None
+            self.command = command
+        self._listening = self.law.listens_to(self._law_ctx, self.params)
+        if self.command.mode != self.mode:
+            self._event("mode", mode=self.command.mode, previous=self.mode)
+            self.mode = self.command.mode
+
+    def _on_law_error(self, exc: Exception) -> None:
+        text = f"{type(exc).__name__}: {exc}"
+        self._drop("law-error")
+        if text != self._law_error:  # once per distinct error, not at every update
+            self._law_error = text
+            self._event("law-error", law=self.config.law, error=text)
+            self._law_status_owed = f"law {self.config.law} failed, holding: {text}"
 
     def _frame(self, sensor: fastmav.HilSensor) -> list[Output]:
         # The sim's clock is the one clock: if it jumps (a restarted sim), the core follows.
@@ -248,14 +331,8 @@ class ObcCore:
         t = self.time_s
         self.flight.on_imu(t, sensor)
         nav = self.flight.nav()
-        if nav.have_fix and self._pursuit_due.due(self.time_us, self.params["PUR_RATE_HZ"]):
-            nbr = self.neighbours.estimate(self.config.neighbour_sysid, t,
-                                           self.params["PUR_NBR_TMO"])
-            self.command = guidance.update(nav, self._sighting, nbr, self._guidance_params(),
-                                           self.command)
-            if self.command.mode != self.mode:
-                self._event("mode", mode=self.command.mode, previous=self.mode)
-                self.mode = self.command.mode
+        if nav.have_fix and self._law_due.due(self.time_us, self.params[self.law.rate_param]):
+            self._run_law(nav, t)
         controls = self.flight.controls(t, self.command)
         flags = hil.ACTUATOR_FLAG_LOCKSTEP if self.config.lockstep else 0
         out: list[Output] = [(Channel.SIM, fastmav.pack_actuators(
@@ -286,18 +363,16 @@ class ObcCore:
         yaw = paper_to_compass(nav.course_rad)
         yaw = yaw - 2 * math.pi if yaw > math.pi else yaw
         heading = int(round(math.degrees(paper_to_compass(nav.course_rad)))) % 360
-        cmd = self.command
+        named = self.law.idle_telemetry(self.params) if self.command is None \
+            else self.command.telemetry
+        stamp_ms = int(self.time_us // 1000) & 0xFFFFFFFF
         return [
             mavlink.MAVLink_attitude_message(int(self.time_us // 1000) & 0xFFFFFFFF, roll, pitch,
                                              yaw, 0.0, 0.0, -nav.course_rate_radps),
             mavlink.MAVLink_vfr_hud_message(self.flight.airspeed_mps(), nav.ground_speed_mps,
                                             heading, 0, nav.alt_m, 0.0),
-            mavlink.MAVLink_named_value_float_message(
-                int(self.time_us // 1000) & 0xFFFFFFFF, hil.TELEMETRY_PHI_NAME,
-                math.degrees(cmd.phi_rad) if cmd else 0.0),
-            mavlink.MAVLink_named_value_float_message(
-                int(self.time_us // 1000) & 0xFFFFFFFF, hil.TELEMETRY_RHO_USED_NAME,
-                cmd.rho_used if cmd else self.params["PUR_RHO"]),
+            *(mavlink.MAVLink_named_value_float_message(stamp_ms, name.encode(), value)
+              for name, value in named),
         ]
 
     def _scheduled(self, nav: NavState) -> list[Output]:
@@ -309,18 +384,25 @@ class ObcCore:
         if nav.have_fix and self._tel_udp_due.due(self.time_us, self.params["TEL_UDP_HZ"]):
             udp_msgs.append(self._own_position(nav))
             udp_msgs.extend(self._telemetry(nav))
+        if self._law_status_owed is not None:
+            udp_msgs.extend(self._param_service.status_text(self._law_status_owed))
+            self._law_status_owed = None
         if udp_msgs:
             out.append((Channel.GCS, b"".join(fastmav.pack(m, self._gcs_codec) for m in udp_msgs)))
         # Everything this UAV says on the radio goes out together, in its own slot of the
         # broadcast period, so that the UAVs' transmissions do not overlap on air.
         self._radio_heartbeat_owed |= hb_due
-        if self._bcast_due.due(self.time_us, self.params["RAD_BCAST_HZ"]):
+        bcast_hz = self.law.broadcast_rate_hz(self.params) or self.params["RAD_BCAST_HZ"]
+        if self._bcast_due.due(self.time_us, bcast_hz):
             radio_msgs: list[mavlink.MAVLink_message] = []
             if self._radio_heartbeat_owed:
                 radio_msgs.append(self._heartbeat())
                 self._radio_heartbeat_owed = False
             if nav.have_fix:
                 radio_msgs.append(self._own_position(nav))
+                payload = None if self.command is None else self.command.payload
+                if payload is not None:
+                    radio_msgs.append(lawpayload.message(int(self.time_us // 1000), payload))
                 if self._tel_radio_due.due(self.time_us, self.params["TEL_RADIO_HZ"]):
                     radio_msgs.extend(self._telemetry(nav)[:2])
             if radio_msgs:
@@ -355,6 +437,13 @@ class ObcCore:
             self.neighbours.update(Broadcast(src, msg.time_boot_ms * 1e-3, east, north, alt,
                                              msg.vy * 0.01,
                                              msg.vx * 0.01, self.time_s, rssi_dbm))
+            return []
+        if kind == "TUNNEL" and src != self.config.sysid:
+            decoded = lawpayload.decode(msg)
+            if decoded is None:
+                self._drop("radio-bad-law-payload")
+            else:
+                self.neighbours.update_payload(src, *decoded)
             return []
         if kind == "HEARTBEAT" and msg.type == mavlink.MAV_TYPE_GCS:
             self._gcs_radio_addr = source64

@@ -1,13 +1,15 @@
 """Flight control for the 6-DOF airframe: estimator and successive-loop-closure autopilot.
 
-The pursuit law's virtual-leader bearing phi_i (held between 1 Hz updates) becomes the
-autopilot's lateral command (chi_c = chi + phi_i, paper Sec. IV); airspeed and altitude are
-held at the scenario's cruise values. The estimator propagates course between GPS fixes with
-chi' = (q sin(phi) + r cos(phi)) / cos(theta), as the paper does.
+The paper's law's virtual-leader bearing phi_i (held between 1 Hz updates) becomes the
+autopilot's lateral command (chi_c = chi + phi_i, paper Sec. IV); a law that gives a course
+rate instead has it flown as a coordinated turn at that rate. Airspeed and altitude are held
+at the scenario's cruise values unless the law sets them. The estimator propagates course
+between GPS fixes with chi' = (q sin(phi) + r cos(phi)) / cos(theta), as the paper does.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from link import geo, hil
@@ -16,7 +18,7 @@ from obc.autopilot import Autopilot
 from obc.autopilot import Command as AutopilotCommand
 from obc.config import ObcConfig
 from obc.estimator import Estimate, Estimator, EstimatorConfig, GpsFix, SensorFrame
-from obc.guidance import Command
+from obc.laws.base import LawOutput
 from obc.navigation import NavState
 from obc.params import ParamTable
 from obc.pursuit import compass_to_paper, wrap_pi
@@ -58,15 +60,23 @@ class FixedWingFlight:
     def attitude(self) -> tuple[float, float]:
         return (0.0, 0.0) if self._est is None else (self._est.phi, self._est.theta)
 
-    def controls(self, time_s: float, command: Command | None) -> list[float]:
+    def controls(self, time_s: float, command: LawOutput | None) -> list[float]:
         out = [0.0] * hil.N_CONTROLS
         if self._est is None:
             return out
-        # The autopilot turns right for a positive bearing (NED); the paper's phi_i turns left.
-        bearing = 0.0 if command is None else -command.phi_rad
-        u = self._autopilot.update(time_s, self._est,
-                                   AutopilotCommand(self._cruise_speed, self._cruise_alt,
-                                                    bearing))
+        # The autopilot turns right for a positive bearing or rate (NED); the laws' turn left.
+        speed, alt = self._cruise_speed, self._cruise_alt
+        if command is None or command.bearing_rad is not None:
+            bearing = 0.0 if command is None else -command.bearing_rad
+            ap_cmd = AutopilotCommand(speed, alt, bearing)
+        else:
+            ap_cmd = AutopilotCommand(speed, alt, turn_rate_radps=-command.course_rate_radps)
+        if command is not None and (command.airspeed_mps is not None
+                                    or command.altitude_m is not None):
+            ap_cmd = dataclasses.replace(
+                ap_cmd, airspeed_mps=command.airspeed_mps or speed,
+                altitude_m=alt if command.altitude_m is None else command.altitude_m)
+        u = self._autopilot.update(time_s, self._est, ap_cmd)
         out[hil.CH_AILERON] = u.aileron
         out[hil.CH_ELEVATOR] = u.elevator
         out[hil.CH_RUDDER] = u.rudder

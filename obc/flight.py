@@ -2,8 +2,8 @@
 
 The core (:class:`obc.core.ObcCore`) feeds each HIL_SENSOR frame and GPS fix to one flight
 control, reads back what it knows (navigation state, attitude, airspeed) and asks it for the
-actuator outputs of the pursuit command in force. Two stand behind it: the kinematic airframe's
-(:class:`obc.kinematic.KinematicFlight`, the turn rate is the command) and the 6-DOF
+actuator outputs of the control law's command in force. Two stand behind it: the kinematic
+airframe's (:class:`obc.kinematic.KinematicFlight`, the turn rate is the command) and the 6-DOF
 airframe's (:class:`obc.fixedwing.FixedWingFlight`, estimator and autopilot). Each is a pure
 object: time is an argument, nothing reads a clock.
 """
@@ -14,7 +14,7 @@ from typing import Protocol, runtime_checkable
 
 from link.fastmav import HilSensor
 from obc.estimator import GpsFix
-from obc.guidance import Command
+from obc.laws.base import LawOutput
 from obc.navigation import NavState
 
 
@@ -45,7 +45,7 @@ class FlightControl(Protocol):
         """(roll, pitch) in rad, for telemetry."""
         ...
 
-    def controls(self, time_s: float, command: Command | None) -> list[float]:
-        """The normalised actuator outputs (:mod:`link.hil`'s channel map) of the pursuit
-        command in force at sim time s (None before the first pursuit update)."""
+    def controls(self, time_s: float, command: LawOutput | None) -> list[float]:
+        """The normalised actuator outputs (:mod:`link.hil`'s channel map) of the control
+        law's command in force at sim time s (None before the law's first update)."""
         ...

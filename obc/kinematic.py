@@ -1,8 +1,9 @@
 """Flight control for the kinematic airframe: the turn rate *is* the actuator command.
 
 The sim's unicycle turns at the commanded rate; this side estimates course and position from
-GPS fixes and the yaw gyro, and sends omega = k * phi on the turn-rate channel (see
-:mod:`link.hil`), held between pursuit updates as the paper's 1 Hz implementation does.
+GPS fixes and the yaw gyro, and sends the law's course rate (the paper's omega = k * phi) on
+the turn-rate channel (see :mod:`link.hil`), held between the law's updates as the paper's
+1 Hz implementation does.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import math
 from link import geo, hil
 from link.fastmav import HilSensor
 from obc.estimator import GpsFix
-from obc.guidance import Command
+from obc.laws.base import LawOutput
 from obc.navigation import DeadReckoner, NavState
 
 GRAVITY_MPS2 = 9.80665
@@ -52,10 +53,10 @@ class KinematicFlight:
         st = self._nav.state()
         return math.atan(st.ground_speed_mps * st.course_rate_radps / GRAVITY_MPS2), 0.0
 
-    def controls(self, time_s: float, command: Command | None) -> list[float]:
+    def controls(self, time_s: float, command: LawOutput | None) -> list[float]:
         del time_s
         out = [0.0] * hil.N_CONTROLS
         if command is not None:
-            out[hil.CH_TURN_RATE] = max(-1.0, min(1.0, command.omega_radps
+            out[hil.CH_TURN_RATE] = max(-1.0, min(1.0, command.course_rate_radps
                                                    / hil.TURN_RATE_FULL_SCALE_RADPS))
         return out

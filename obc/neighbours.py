@@ -70,6 +70,17 @@ class NeighbourTable:
     def __init__(self) -> None:
         self._latest: dict[int, Broadcast] = {}
         self._turn_radps: dict[int, float] = {}
+        self._payloads: dict[int, tuple[float, tuple[float, ...]]] = {}  # sysid: (stamp_s, values)
+
+    def update_payload(self, sysid: int, stamp_s: float, values: tuple[float, ...]) -> None:
+        """A control law's broadcast payload from UAV `sysid` (the newest stamp wins)."""
+        old = self._payloads.get(sysid)
+        if old is None or stamp_s >= old[0]:
+            self._payloads[sysid] = (stamp_s, values)
+
+    def payload(self, sysid: int) -> tuple[float, tuple[float, ...]] | None:
+        """(stamp_s, values) of the last payload heard from `sysid`."""
+        return self._payloads.get(sysid)
 
     def update(self, b: Broadcast) -> None:
         old = self._latest.get(b.sysid)
@@ -88,9 +99,14 @@ class NeighbourTable:
         age = now_s - b.stamp_s
         if age > max_age_s:
             return None
+        east, north = self.extrapolated(b, age)
+        return Estimate(east, north, age)
+
+    def extrapolated(self, b: Broadcast, age_s: float) -> tuple[float, float]:
+        """(east_m, north_m) of broadcast `b` carried `age_s` forward along its turn."""
         de, dn = arc_offset_m(b.v_east_mps, b.v_north_mps, self._turn_radps[b.sysid],
-                              max(0.0, age))
-        return Estimate(b.east_m + de, b.north_m + dn, age)
+                              max(0.0, age_s))
+        return b.east_m + de, b.north_m + dn
 
     def all(self) -> list[Broadcast]:
         return [self._latest[k] for k in sorted(self._latest)]

@@ -11,6 +11,7 @@ ground station show them), times are seconds of simulated time.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,8 +21,10 @@ import numpy as np
 from link import address, hil
 from link.config import LinkConfig
 from link.geo import DEFAULT_HOME
+from obc.paramdefs import param_specs
 from sim.config import WindSettings
 from sim.sensor_config import SensorConfig
+from swarm.law_section import parse_law, parse_params
 from swarm.link_section import parse_link_section
 from swarm.ports import PortError, Ports, layout
 from swarm.schema import ConfigError, Section, check_float_list, load_yaml
@@ -72,6 +75,9 @@ class ControlSettings:
     broadcast_rate_hz: float = 2.0  # each UAV's own-state broadcast on the radio
     neighbour_timeout_s: float = 5.0  # a neighbour silent longer is not used
     target_timeout_s: float = 2.5  # a target sighting older is "cannot see the target"
+    law: str = "cyclic-pursuit"  # obc.laws.registry: a built-in, an entry point, module:Class
+    # OBC parameters set by the scenario (swarm.law_section): name -> one value per UAV
+    params: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -169,7 +175,9 @@ class Scenario:
             "control": {"pursuit_rate_hz": self.control.pursuit_rate_hz,
                         "broadcast_rate_hz": self.control.broadcast_rate_hz,
                         "neighbour_timeout": self.control.neighbour_timeout_s,
-                        "target_timeout": self.control.target_timeout_s},
+                        "target_timeout": self.control.target_timeout_s,
+                        "law": self.control.law,
+                        "params": {name: list(v) for name, v in self.control.params.items()}},
             "link": link_to_dict(self.link),
             "ports": {"host": self.ports.host, "sim": self.ports.sim,
                       "obc_hil_base": self.ports.obc_hil_base,
@@ -217,7 +225,8 @@ def from_mapping(data: object, source: str = "<memory>") -> Scenario:
     target = top.take_float_list("target", [0.0, 0.0], length=2, unit="m")
     agents = _agents(top.take_section("agents", required=True))
     sim = _sim(top.take_section("sim"))
-    control = _control(top.take_section("control"), sim)
+    control_sec = top.take_section("control")
+    control = _control(control_sec, sim)
     link = parse_link_section(top.take_raw("link", None), source, "link", nodes=agents.n + 1)
     ports = _ports(top.take_section("ports"), agents.n)
     supervision = _supervision(top.take_section("supervision"))
@@ -226,6 +235,10 @@ def from_mapping(data: object, source: str = "<memory>") -> Scenario:
     wind = _wind(top.take_section("wind"))
     autopilot = _autopilot(top.take_section("autopilot"))
     placement = _placement(top.take_section("placement"), agents.n)
+    control = dataclasses.replace(control, params=parse_params(
+        control_sec.take_raw("params", None), source, control_sec.where("params"),
+        param_specs(model, law=control.law), agents.n))
+    control_sec.finish()
     top.finish()
     return Scenario(name, model, duration, seed, (target[0], target[1]), agents, sim, control,
                     link, ports, supervision, signing, sensors, wind, autopilot, placement,
@@ -349,8 +362,8 @@ def _control(sec: Section, sim: SimSettings) -> ControlSettings:
     bcast = sec.take_float("broadcast_rate_hz", d.broadcast_rate_hz, lo=0.1, hi=20.0, unit="Hz")
     nbr = sec.take_float("neighbour_timeout", d.neighbour_timeout_s, lo=0.1, hi=60.0, unit="s")
     tgt = sec.take_float("target_timeout", d.target_timeout_s, lo=0.1, hi=60.0, unit="s")
-    sec.finish()
-    return ControlSettings(rate, bcast, nbr, tgt)
+    law = parse_law(sec)
+    return ControlSettings(rate, bcast, nbr, tgt, law)  # params: once the agents are known
 
 
 def _port(sec: Section, key: str, default: int | None) -> int | None:

@@ -22,6 +22,7 @@ from link.config import LinkConfig, NetworkConfig
 from obc.autopilot import AUTOPILOT_PARAMS, autopilot_params
 from obc.config import KIND as OBC_KIND
 from obc.config import ObcConfig, ObcEndpoints, ObcProcessConfig
+from obc.laws import registry
 from sim.config import KIND as SIM_KIND
 from sim.config import SimConfig
 from swarm.errors import UsageError
@@ -223,16 +224,19 @@ def param_defaults(scn: Scenario, uav: int) -> dict[str, float]:
     if scn.model == "sixdof":
         extra = scn.autopilot if _complete_autopilot(scn) else \
             autopilot_defaults(scn) | scn.autopilot
-    return extra | {
-        "PUR_RHO": a.rho[uav - 1],
-        "PUR_K": a.k,
-        "PUR_OMEGA_MAX": a.omega_max_radps or 0.0,
-        "PUR_RATE_HZ": c.pursuit_rate_hz,
-        "PUR_NEAR_M": a.range_schedule_near_m or 0.0,
-        "PUR_TGT_TMO": c.target_timeout_s,
-        "PUR_NBR_TMO": c.neighbour_timeout_s,
-        "RAD_BCAST_HZ": c.broadcast_rate_hz,
-    }
+    law: dict[str, float] = {}
+    if c.law == registry.DEFAULT:  # the paper's law reads the scenario's agents and control
+        law = {
+            "PUR_RHO": a.rho[uav - 1],
+            "PUR_K": a.k,
+            "PUR_OMEGA_MAX": a.omega_max_radps or 0.0,
+            "PUR_RATE_HZ": c.pursuit_rate_hz,
+            "PUR_NEAR_M": a.range_schedule_near_m or 0.0,
+            "PUR_TGT_TMO": c.target_timeout_s,
+            "PUR_NBR_TMO": c.neighbour_timeout_s,
+        }
+    given = {name: values[uav - 1] for name, values in c.params.items()}
+    return extra | law | {"RAD_BCAST_HZ": c.broadcast_rate_hz} | given
 
 
 def obc_config(scn: Scenario, uav: int, *, lockstep: bool) -> ObcConfig:
@@ -245,7 +249,17 @@ def obc_config(scn: Scenario, uav: int, *, lockstep: bool) -> ObcConfig:
         param_defaults=param_defaults(scn, uav),
         signing=scn.signing.key_file is not None,
         clock_drift_ppm=clock_drift_ppm(scn, uav),
+        **law_config(scn),
     )
+
+
+def law_config(scn: Scenario) -> dict[str, object]:
+    """The control law's part of an OBC configuration: its name and, where the law needs it,
+    the target's position (as DCF's circle centre is a waypoint of the flight plan)."""
+    out: dict[str, object] = {"law": scn.control.law}
+    if registry.load(scn.control.law).needs_target_position:
+        out["target_east_m"], out["target_north_m"] = scn.target_en_m
+    return out
 
 
 def clock_drift_ppm(scn: Scenario, uav: int) -> float:
@@ -272,9 +286,9 @@ def obc_endpoints(scn: Scenario, uav: int, *, radio: str | None,
 
 def radio_plan(scn: Scenario) -> RadioPlan:
     """The scenario's broadcast schedule and whether its radio channel carries it."""
-    from obc.paramdefs import PURSUIT_PARAMS
+    from obc.paramdefs import OBC_PARAMS
 
-    tel_hz = next(p.default for p in PURSUIT_PARAMS if p.name == "TEL_RADIO_HZ")
+    tel_hz = next(p.default for p in OBC_PARAMS if p.name == "TEL_RADIO_HZ")
     return capacity.plan(scn.n, scn.link, broadcast_rate_hz=scn.control.broadcast_rate_hz,
                          frame_rate_hz=scn.sim.imu_rate_hz, telemetry_rate_hz=tel_hz)
 

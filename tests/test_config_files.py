@@ -54,8 +54,10 @@ def test_obc_files_hold_the_configuration_the_golden_run_was_recorded_with(
     for uav in (1, 2, 3):
         recorded = journal.read(GOLDEN / "journal" / f"uav-{uav}.journal").header["config"]
         start = ObcProcessConfig.load(out / f"obc-{uav}.json")
-        assert start.config.to_dict() == recorded
-        assert json.loads((out / f"obc-{uav}.json").read_text())["config"] == recorded
+        # decoded: fields added since (the control law) read as their defaults
+        assert start.config == ObcConfig.from_dict(recorded)
+        assert ObcConfig.from_dict(json.loads((out / f"obc-{uav}.json").read_text())["config"]) \
+            == ObcConfig.from_dict(recorded)
     # the designed autopilot travels as numbers: every gain of the table is there
     assert {spec.name for spec in AUTOPILOT_PARAMS} <= set(start.config.param_defaults)
 

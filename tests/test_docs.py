@@ -21,7 +21,8 @@ import yaml
 from link.config import LinkConfig
 from obc import formation
 from obc.autopilot import AUTOPILOT_PARAMS
-from obc.paramdefs import PURSUIT_PARAMS
+from obc.laws.cyclic_pursuit import CyclicPursuit
+from obc.paramdefs import OBC_PARAMS
 from sim import sensor_config
 from swarm import bench_report, rundir, scenario
 from swarm.cli import _command_names
@@ -160,7 +161,7 @@ def test_every_documented_command_line_uses_real_commands_and_options() -> None:
 def test_every_parameter_is_in_the_parameter_table_with_its_range_and_unit() -> None:
     text = _text(DOCS / "parameters.md")
     rows = {m.group(1): m.group(0) for m in re.finditer(r"^\| `([A-Z_]+)` \|.*$", text, re.M)}
-    specs = list(PURSUIT_PARAMS) + list(AUTOPILOT_PARAMS)
+    specs = [*CyclicPursuit.params, *OBC_PARAMS, *AUTOPILOT_PARAMS]
     assert set(rows) == {s.name for s in specs}
     for s in specs:
         cells = [c.strip() for c in rows[s.name].strip("|").split("|")]

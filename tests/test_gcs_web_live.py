@@ -27,7 +27,8 @@ from selenium.webdriver.support.ui import Select
 from web_browser import WebGcs, browser, console_errors, markers, need_browser, screenshot, wait
 
 from obc import formation
-from obc.paramdefs import PURSUIT_PARAMS
+from obc.laws.cyclic_pursuit import CyclicPursuit
+from obc.paramdefs import OBC_PARAMS
 from swarm.trajectory import read_truth
 
 pytestmark = pytest.mark.slow
@@ -89,8 +90,9 @@ def _write(page: Any, uav: int, name: str) -> dict[str, str] | None:
 
 def _type_param(page: Any, uav: str, name: str, value: str) -> None:
     # every parameter fetched (the table grows, and is rebuilt, as values arrive)
+    n_params = len(CyclicPursuit.params) + len(OBC_PARAMS)
     wait(lambda: page.execute_script("return document.querySelectorAll('#params tr[data-param]')"
-                                     ".length;") == len(PURSUIT_PARAMS), 20, "every parameter")
+                                     ".length;") == n_params, 20, "every parameter")
     Select(page.find_element("id", "param-uav")).select_by_value(uav)
     field = wait(lambda: page.find_elements("css selector", f"input[data-param='{name}']"),
                  10, f"the {name} editor")[0]

@@ -48,12 +48,14 @@ def test_an_obc_decodes_its_neighbour_and_ground_stations_only():
     from obc import journal
     from obc.config import ObcConfig
     from obc.core import ObcCore
+    from obc.laws.base import LawContext
     from swarm import golden
 
     j = journal.read(Path(__file__).resolve().parent / "golden" / golden.GOLDEN_NAME
                      / "journal" / "uav-1.journal")
     obc = ObcCore(ObcConfig.from_dict(j.header["config"]))
-    neighbour = obc.config.neighbour_sysid
+    (neighbour,) = obc.law.listens_to(LawContext(obc.config.sysid, obc.config.n_uavs), obc.params)
+    assert neighbour == obc.config.sysid % obc.config.n_uavs + 1  # the paper's i + 1
 
     def heartbeat(sysid: int, kind: int) -> bytes:
         mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=1)

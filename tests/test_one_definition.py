@@ -26,11 +26,12 @@ from link import channel as radio_channel
 from link import geo, modes
 from link.config import LinkConfig
 from link.network import Network
-from obc import formation, guidance
+from obc import formation
 from obc.config import ObcConfig
 from obc.core import ObcCore
 from obc.journal import Channel, JournalWriter, Kind
-from obc.navigation import NavState
+from obc.laws.base import LawInputs, OwnState, TargetInfo
+from obc.laws.cyclic_pursuit import CyclicPursuit
 from sim.config import SimConfig, WindSettings
 from swarm import modes as swarm_modes
 from swarm import recorded, scenario
@@ -67,12 +68,11 @@ def test_the_ground_station_names_each_mode_as_the_obc_does() -> None:
 
 
 def test_every_mode_the_law_reports_is_on_the_wire_table() -> None:
-    p = guidance.GuidanceParams(rho=0.5, k=0.2, omega_max_radps=None, near_m=None,
-                                target_timeout_s=2.5)
-    nav = NavState(10.0, 0.0, 0.0, 100.0, 0.0, 15.0, 0.0, True)
-    sighting = guidance.Sighting(10.0, 1.0, 0.0, None)
-    seen = {guidance.update(nav, sighting, None, p, None).mode,
-            guidance.update(nav, None, None, p, None).mode}
+    law = CyclicPursuit()
+    params = {s.name: s.default for s in law.params}
+    own = OwnState(0.0, 0.0, 100.0, 0.0, 15.0, 0.0)
+    seen = {law.update(LawInputs(10.0, 1, 3, own, target, ()), params, None)[0].mode
+            for target in (TargetInfo(1.0, 0.0), TargetInfo())}
     assert seen == {"target-only", "hold"}
     assert seen <= set(modes.CUSTOM_MODE)
     assert _holding(r'"target-only"') == ["link/modes.py"]

@@ -18,6 +18,7 @@ from sitl_util import produced
 
 from link import fastmav
 from obc import journal
+from obc.config import ObcConfig
 from obc.journal import Channel, Kind
 from swarm import golden, replay, scenario, wiring
 
@@ -70,8 +71,12 @@ def test_golden_run_is_small_and_of_the_current_scenario_and_wiring() -> None:
     scn = wiring.with_designed_autopilot(wanted)
     for uav in range(1, N_UAVS + 1):
         header = journal.read(GOLDEN / "journal" / f"uav-{uav}.journal").header
-        wired = json.loads(json.dumps(wiring.obc_config(scn, uav, lockstep=True).to_dict()))
-        assert header["config"] == wired, f"UAV {uav}: OBC configuration changed: re-record"
+        # Decoded, so that a field added since with its default (the control law) reads as
+        # what the run flew.
+        wired = ObcConfig.from_dict(json.loads(json.dumps(
+            wiring.obc_config(scn, uav, lockstep=True).to_dict())))
+        assert ObcConfig.from_dict(header["config"]) == wired, \
+            f"UAV {uav}: OBC configuration changed: re-record"
         assert header["params"] == {} and header["format"] == journal.HEADER_FORMAT
 
 
@@ -103,5 +108,10 @@ def test_re_recording_gives_the_golden_outputs(tmp_path: Path) -> None:
     for uav in range(1, N_UAVS + 1):
         name = f"uav-{uav}.journal"
         fresh, kept = journal.read(out / "journal" / name), journal.read(GOLDEN / "journal" / name)
-        assert fresh.header == kept.header
+        # The configuration decoded (fields added since read as their defaults); the rest of
+        # the header as recorded.
+        assert ObcConfig.from_dict(fresh.header["config"]) == \
+            ObcConfig.from_dict(kept.header["config"])
+        assert {k: v for k, v in fresh.header.items() if k != "config"} == \
+            {k: v for k, v in kept.header.items() if k != "config"}
         assert produced(fresh) == produced(kept), f"UAV {uav}: outputs or events differ"

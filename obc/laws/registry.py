@@ -1,0 +1,85 @@
+"""Finding a control law by the name a scenario gives it.
+
+A name is one of three things, tried in this order:
+
+* a built-in law (:data:`BUILTIN`);
+* an entry point in the group ``swarm_hils.laws`` of any installed package
+  (``name = "pkg.mod:Class"``
+  under ``[project.entry-points."swarm_hils.laws"]`` in its ``pyproject.toml``);
+* ``package.module:Class``, imported as it is.
+
+:func:`load` returns a fresh instance and checks its declarations (:func:`check_declared`),
+so a law that declares a parameter twice or a rate that is not one of its parameters is
+refused when it is selected, not in flight.
+"""
+
+from __future__ import annotations
+
+import importlib
+from importlib import metadata
+
+from obc.laws.base import Law, LawError
+from obc.laws.cyclic_pursuit import CyclicPursuit
+from obc.params import ParamSpec
+
+ENTRY_POINT_GROUP = "swarm_hils.laws"
+DEFAULT = CyclicPursuit.name
+# name: "module:Class" of the laws that ship with swarm-hils (imported only when selected)
+BUILTIN: dict[str, str] = {
+    CyclicPursuit.name: "obc.laws.cyclic_pursuit:CyclicPursuit",
+    "dcf": "obc.laws.dcf:DistributedCircularFormation",
+}
+
+
+def installed() -> dict[str, str]:
+    """Every law that can be selected by a plain name: name -> ``module:Class``."""
+    found = dict(BUILTIN)
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        found.setdefault(ep.name, ep.value)
+    return found
+
+
+def target(name: str) -> str:
+    """The ``module:Class`` that `name` selects, or :class:`LawError` listing what exists."""
+    laws = installed()
+    if name in laws:
+        return laws[name]
+    if ":" in name:
+        return name
+    raise LawError(f"unknown control law {name!r}: one of {', '.join(sorted(laws))}, or "
+                   "package.module:Class")
+
+
+def load(name: str) -> Law:
+    """A fresh instance of the law `name` (:class:`LawError` saying why it cannot be)."""
+    where = target(name)
+    module_name, _, attr = where.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise LawError(f"control law {name!r}: cannot import {module_name} ({exc})") from None
+    cls = getattr(module, attr, None)
+    if cls is None:
+        raise LawError(f"control law {name!r}: {module_name} has no {attr}")
+    law = cls()
+    check_declared(law, name)
+    return law
+
+
+def check_declared(law: object, name: str) -> None:
+    """That `law` has what :class:`obc.laws.base.Law` asks, declared consistently."""
+    missing = [a for a in ("name", "summary", "params", "rate_param", "needs_target_position",
+                           "update", "listens_to", "initial_state", "idle_telemetry",
+                           "broadcast_rate_hz", "predicted") if not hasattr(law, a)]
+    if missing:
+        raise LawError(f"control law {name!r}: missing {', '.join(missing)} (subclass "
+                       "obc.laws.base.LawBase)")
+    params = law.params  # type: ignore[attr-defined]
+    if not all(isinstance(p, ParamSpec) for p in params):
+        raise LawError(f"control law {name!r}: params must be obc.params.ParamSpec")
+    names = [p.name for p in params]
+    if len(set(names)) != len(names):
+        raise LawError(f"control law {name!r}: a parameter is declared twice in {names}")
+    if law.rate_param not in names:  # type: ignore[attr-defined]
+        raise LawError(f"control law {name!r}: rate_param "
+                       f"{law.rate_param!r} is not one of its parameters")  # type: ignore[attr-defined]
