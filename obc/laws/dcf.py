@@ -309,23 +309,26 @@ def batch_update(east_m: Any, north_m: Any, course_rad: Any, ground_speed_mps: A
     east = np.asarray(east_m, dtype=float)
     n_uavs = east.shape[1]
 
-    def value(name: str) -> Any:
-        return np.broadcast_to(np.asarray(params[name], dtype=float), east.shape)
+    def value(name: str) -> Any:  # numpy's broadcasting does the rest (faster than views)
+        return np.asarray(params[name], dtype=float)
 
     centre = np.asarray(centre_en_m, dtype=float)
     phases = np.asarray(phases_rad, dtype=float)
     own_ids = np.arange(1, n_uavs + 1)
     links = []
     for slot in SLOTS:
-        ids = np.rint(value(neighbour_id_param(slot))).astype(np.int64)
+        ids = np.broadcast_to(np.rint(value(neighbour_id_param(slot))).astype(np.int64),
+                              east.shape)
         theta_j = np.take_along_axis(phases, np.clip(ids - 1, 0, n_uavs - 1), axis=1)
         used = (ids >= 1) & (ids <= n_uavs) & (ids != own_ids) & np.isfinite(theta_j)
+        if not used.any():
+            continue  # an empty slot everywhere adds nothing: skip its trigonometry
         links.append((np.where(used, theta_j, 0.0), used,
                       np.radians(value(neighbour_sigma_param(slot)))))
     omega, theta, _, _ = command(
         ops, east - centre[:, 0:1], np.asarray(north_m, dtype=float) - centre[:, 1:2],
         np.asarray(course_rad, dtype=float), np.asarray(ground_speed_mps, dtype=float), links,
-        gains(ops, value), np.broadcast_to(np.asarray(held_course_rate_radps, float), east.shape))
+        gains(ops, value), np.asarray(held_course_rate_radps, dtype=float))
     return omega, theta
 
 
@@ -369,7 +372,7 @@ def _wrap_deg(angle_deg: float) -> float:
 
 def _table_ids(params: Mapping[str, float]) -> Iterator[int]:
     for slot in SLOTS:
-        sysid = int(params[neighbour_id_param(slot)])
+        sysid = round(params[neighbour_id_param(slot)])
         if sysid != 0:
             yield sysid
 
@@ -377,7 +380,7 @@ def _table_ids(params: Mapping[str, float]) -> Iterator[int]:
 def _fresh_links(inputs: LawInputs, params: Mapping[str, float]) -> Iterator[Link]:
     timeout_ms = params["DCF_TIMEOUT"]
     for slot in SLOTS:
-        sysid = int(params[neighbour_id_param(slot)])
+        sysid = round(params[neighbour_id_param(slot)])
         if sysid == 0 or sysid == inputs.sysid:
             continue
         nb = inputs.neighbour(sysid)
@@ -395,7 +398,7 @@ def _equilibrium_phases(per_uav: list[Mapping[str, float]], s: float
     edges: dict[int, list[tuple[int, float]]] = {i: [] for i in range(1, n + 1)}
     for i, p in enumerate(per_uav, start=1):
         for slot in SLOTS:
-            j = int(p[neighbour_id_param(slot)])
+            j = round(p[neighbour_id_param(slot)])
             if 1 <= j <= n and j != i:
                 offset = s * math.radians(p[neighbour_sigma_param(slot)])  # theta_i - theta_j
                 edges[i].append((j, -offset))

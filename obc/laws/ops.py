@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 Fn = Callable[..., Any]
+TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True, slots=True)
@@ -24,13 +25,14 @@ class Ops:
     atan2: Fn
     maximum: Fn  # element-wise max of two
     where: Fn  # where(condition, if_true, if_false), element-wise
+    rint: Fn  # nearest whole number, halves to even
 
 
 def _pick(condition: bool, if_true: Any, if_false: Any) -> Any:
     return if_true if condition else if_false
 
 
-SCALAR = Ops(math.sqrt, math.sin, math.cos, math.atan2, max, _pick)
+SCALAR = Ops(math.sqrt, math.sin, math.cos, math.atan2, max, _pick, round)
 
 
 def array_ops() -> Ops:
@@ -42,11 +44,11 @@ def array_ops() -> Ops:
     """
     import numpy as np
 
-    return Ops(np.sqrt, np.sin, np.cos, np.arctan2, np.maximum, np.where)
+    return Ops(np.sqrt, np.sin, np.cos, np.arctan2, np.maximum, np.where, np.rint)
 
 
 def wrap_pi(ops: Ops, angle_rad: Any) -> Any:
-    """`angle_rad` mapped to [-pi, pi] (which end pi itself lands on is rounding).
+    """`angle_rad` mapped to [-pi, pi] (an odd multiple of pi lands on either end).
 
     Parameters
     ----------
@@ -59,4 +61,4 @@ def wrap_pi(ops: Ops, angle_rad: Any) -> Any:
     -------
     The same angle in [-pi, pi] rad.
     """
-    return ops.atan2(ops.sin(angle_rad), ops.cos(angle_rad))
+    return angle_rad - TWO_PI * ops.rint(angle_rad / TWO_PI)
