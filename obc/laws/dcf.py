@@ -122,7 +122,7 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("DCF_BROADTIME", 200.0, "ms", 50.0, 10000.0,
               "period of the own phase's broadcast (Paparazzi: 200)"),
     ParamSpec("DCF_RATE_HZ", 10.0, "Hz", 0.1, 50.0,
-              "update rate of the law (Paparazzi: its navigation rate)"),
+              "update rate of the law (Paparazzi: its navigation rate, 4 Hz)"),
     ParamSpec("GVF_KE", 1.0, "", 0.0, 5.0,
               "GVF gain k_e: pull toward the circle (Paparazzi's GVF_ELLIPSE_KE: 1)"),
     ParamSpec("GVF_KN", 1.0, "1/s", 0.0, 5.0,
