@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from groundstation import reshape
 from groundstation.paramclient import FetchParams, GetParam, ParamOp, SetParam
 from groundstation.swarmstate import SwarmState
+from obc.laws import registry
 from obc.paramdefs import param_specs
 from obc.params import ParamSpec
 
@@ -23,8 +24,12 @@ COMPACT_WIDTH = 110
 
 
 def known_specs() -> dict[str, ParamSpec]:
-    """Every parameter an OBC may have (6-DOF included), for units and meanings."""
-    return {s.name: s for s in param_specs("sixdof")}
+    """Every parameter an OBC may have (6-DOF included, every built-in law's), for units and
+    meanings; an OBC flying another law lists its own, which a ground station learns from it."""
+    specs: dict[str, ParamSpec] = {}
+    for law in registry.BUILTIN:
+        specs.update((s.name, s) for s in param_specs("sixdof", law=law))
+    return specs
 
 
 @dataclass

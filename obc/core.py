@@ -319,7 +319,7 @@ class ObcCore:
     def _on_law_error(self, exc: Exception) -> None:
         text = f"{type(exc).__name__}: {exc}"
         self._drop("law-error")
-        if text != self._law_error:  # once per distinct error, not at every update
+        if self._law_error is None:  # once when it starts failing, not at every update
             self._law_error = text
             self._event("law-error", law=self.config.law, error=text)
             self._law_status_owed = f"law {self.config.law} failed, holding: {text}"

@@ -54,7 +54,8 @@ class ObcProcess:
         if params_path is not None:
             raw, problems = read_values(params_path)
             # Only what the table accepts is restored (and journaled as the starting point).
-            persisted, refused = accepted_values(config.model, config.param_defaults, raw)
+            persisted, refused = accepted_values(config.model, config.param_defaults, raw,
+                                                config.law)
             for problem in problems + refused:
                 log.warning("%s", problem)
         self.core = ObcCore(config, persisted, signing_key)

@@ -70,6 +70,28 @@ def from_journals(run_dir: Path, n: int) -> list[Timeline] | None:
     return out
 
 
+def law_errors(run_dir: Path, n: int) -> list[dict[str, object]]:
+    """Every ``law-error`` event the OBCs journaled (the law raised; the UAV held its last
+    command), as events.json entries: sim time, UAV, law and error, in time order."""
+    from swarm.replay import ReplayError, journal_paths
+
+    out: list[dict[str, object]] = []
+    for uav in range(1, n + 1):
+        try:
+            paths = journal_paths(run_dir, uav)
+        except ReplayError:
+            continue
+        for path in paths:
+            try:
+                jr = journal.read(path)
+            except journal.JournalError:
+                continue
+            out += [{"sim_t": ev.get("t", rec.time_us * 1e-6), "event": "law-error", "uav": uav,
+                     "law": ev.get("law"), "error": ev.get("error")}
+                    for rec, ev in jr.events() if ev.get("event") == "law-error"]
+    return sorted(out, key=lambda e: float(e["sim_t"]))  # type: ignore[arg-type]
+
+
 def by_design(scn: Scenario, traj: Trajectory) -> list[Timeline]:
     """The modes of the in-process model: blind when the target cannot be seen."""
     a = scn.agents

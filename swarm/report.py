@@ -36,12 +36,14 @@ any mode but ``pursuit`` (:mod:`swarm.modes`).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from link.modes import BLIND, PURSUIT
 from obc import formation
+from obc.laws.base import Prediction
 from swarm import modes as modesmod
 from swarm.trajectory import Trajectory
 
@@ -85,13 +87,34 @@ def _smooth(x: np.ndarray, samples: int) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True)
+class LawPrediction:
+    """A control law other than the paper's, with its parameters (one mapping per UAV) and the
+    formation it predicts (None: it offers none, and the summary reports what was measured)."""
+
+    name: str
+    params: list[dict[str, float]]
+    prediction: Prediction | None
+
+    def analytic(self) -> dict[str, Any] | None:
+        p = self.prediction
+        if p is None:
+            return None
+        seps = None if p.separations_deg is None else list(p.separations_deg)
+        d = None if seps is None else formation.winding_of(np.radians(seps))
+        return {"law": self.name, "d": d, "separations_deg": seps, "radius_m": p.radius_m}
+
+
 def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], k: float,
             speed_mps: float, modes: list[modesmod.Timeline] | None = None,
-            sees_target: tuple[bool, ...] | None = None) -> dict[str, Any]:
+            sees_target: tuple[bool, ...] | None = None,
+            law: LawPrediction | None = None) -> dict[str, Any]:
     """The `analytic`, `measured` blocks of summary.json for a trajectory.
 
     `modes`: each UAV's pursuit-mode timeline (None: unknown, no mode shares and no mode
-    check); `sees_target`: which UAVs see the target by design (None: all).
+    check); `sees_target`: which UAVs see the target by design (None: all); `law`: a law other
+    than the paper's and what it predicts (None: the paper's law, whose equilibrium for the
+    measured winding d is the analytic column).
     """
     m = formation.measure(traj.east_m, traj.north_m, target_en)
     t = traj.time_s
@@ -140,7 +163,9 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
         settling_time = float(t[min(first, len(t) - 1)] - t[0])
 
     analytic: dict[str, Any] | None = None
-    if 1 <= d_final <= len(rho) - 1:
+    if law is not None:
+        analytic = law.analytic()
+    elif 1 <= d_final <= len(rho) - 1:
         eq = formation.equilibrium(rho, d_final, speed_mps, k)
         if eq.feasible:
             analytic = {
@@ -179,19 +204,21 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
                 reasons.append(f"the agents do not share one radius ({r_mean.min():.1f} to "
                                f"{r_mean.max():.1f} m)")
     if analytic is not None:
+        measured["radius_error_m"] = [float(r - analytic["radius_m"]) for r in r_mean]
+        r_err = np.abs(r_mean - analytic["radius_m"]) / analytic["radius_m"]
+    if analytic is not None and analytic["separations_deg"] is not None:
         sep_err = _sep_deviation_deg(s_mean, np.radians(analytic["separations_deg"]))
         measured["separation_error_deg"] = [float(x) for x in sep_err]
-        measured["radius_error_m"] = [float(r - analytic["radius_m"]) for r in r_mean]
         worst = int(np.argmax(sep_err))
-        r_err = np.abs(r_mean - analytic["radius_m"]) / analytic["radius_m"]
         if sep_err[worst] > MATCH_SEPARATION_DEG:
             reasons.append(f"separation {worst + 1} is {sep_err[worst]:.1f} deg off the analytic "
                            f"{analytic['separations_deg'][worst]:.1f} deg")
+    if analytic is not None:
         if r_err.max() > MATCH_RADIUS_FRAC:
             i = int(np.argmax(r_err))
             reasons.append(f"UAV {i + 1}'s radius {r_mean[i]:.1f} m is {100 * r_err[i]:.1f} % off "
                            f"the analytic {analytic['radius_m']:.2f} m")
-    elif settled:
+    elif settled and law is None:
         reasons.append(f"the paper has no equilibrium for these gains with d = {d_final}")
     if modes is not None:
         t0, t1 = float(t[0]), float(t[-1])
@@ -218,15 +245,19 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
 def summary(scenario_name: str, model: str, traj: Trajectory, target_en: tuple[float, float],
             rho: list[float], k: float, speed_mps: float, duration_s: float,
             extra: dict[str, Any] | None = None, modes: list[modesmod.Timeline] | None = None,
-            sees_target: tuple[bool, ...] | None = None) -> dict[str, Any]:
+            sees_target: tuple[bool, ...] | None = None,
+            law: LawPrediction | None = None) -> dict[str, Any]:
     result: dict[str, Any] = {
         "scenario": scenario_name,
         "model": model,
         "n": traj.n,
         "duration_s": duration_s,
     }
-    result.update(analyse(traj, target_en, rho, k, speed_mps, modes, sees_target))
-    result["gains"] = {"rho": list(rho), "k": k, "speed_mps": speed_mps}
+    result.update(analyse(traj, target_en, rho, k, speed_mps, modes, sees_target, law))
+    if law is None:
+        result["gains"] = {"rho": list(rho), "k": k, "speed_mps": speed_mps}
+    else:
+        result["law"] = {"name": law.name, "params": law.params}
     if extra:
         result.update(extra)
     return result

@@ -68,6 +68,23 @@ def _atomically(path: Path, write: Callable[[str], None]) -> None:
         raise
 
 
+def law_prediction(scn: Scenario) -> report.LawPrediction | None:
+    """The scenario's law and its predicted formation, or None for the paper's law (whose
+    analytic formation the report computes for the winding the swarm settles into)."""
+    from obc.laws import registry
+    from obc.paramdefs import param_specs
+    from swarm.wiring import param_defaults
+
+    name = scn.control.law
+    if name == registry.DEFAULT:
+        return None
+    law = registry.load(name)
+    own = {s.name for s in law.params}
+    params = [{s.name: s.default for s in param_specs(scn.model, param_defaults(scn, uav), name)
+               if s.name in own} for uav in range(1, scn.n + 1)]
+    return report.LawPrediction(name, params, law.predicted(scn.n, params))
+
+
 def write_summary(out: Path, scn: Scenario, traj: Trajectory,
                   extra: dict[str, Any] | None = None,
                   mode_timelines: list[modes.Timeline] | None = None, *,
@@ -84,7 +101,7 @@ def write_summary(out: Path, scn: Scenario, traj: Trajectory,
         mode_timelines = modes.by_design(scn, traj)
     s = report.summary(scn.name, scn.model, traj, scn.target_en_m, list(a.rho), a.k,
                        a.speed_mps, float(traj.time_s[-1]), extra, mode_timelines,
-                       tuple(a.sees_target))
+                       tuple(a.sees_target), law_prediction(scn))
     text = json.dumps(s, indent=2) + "\n"
     target = out / SUMMARY_FILE
     try:
@@ -122,6 +139,13 @@ def summarize(out: Path, scn: Scenario) -> dict[str, Any]:
     else:
         extra["interrupted"] = True  # the launcher never finished: the run was killed
     events = _json_or_none(out / EVENTS_FILE)
+    if isinstance(events, list) and not any(e.get("event") == "law-error" for e in events
+                                            if isinstance(e, dict)):
+        errors = modes.law_errors(out, scn.n)
+        if errors:  # what the OBCs journaled joins what the launcher saw, once
+            events = events + errors
+            _atomically(out / EVENTS_FILE, lambda p: Path(p).write_text(
+                json.dumps(events, indent=1), encoding="utf-8"))
     extra["supervision"] = {
         "restarts": (run_info or {}).get("restarts", {}) if isinstance(run_info, dict) else {},
         "events": events if isinstance(events, list) else [],
@@ -189,7 +213,8 @@ def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, Any]]:
         values, _ = read_values(layout.params(uav))
         if not values:
             continue
-        defaults = {s.name: s.default for s in param_specs(scn.model, param_defaults(scn, uav))}
+        defaults = {s.name: s.default for s in param_specs(scn.model, param_defaults(scn, uav),
+                                                                 scn.control.law)}
         changed = {name: {"scenario": defaults[name], "final": float(v)}
                    for name, v in values.items() if name in defaults
                    and not math.isclose(float(v), defaults[name], rel_tol=1e-6, abs_tol=1e-9)}
