@@ -77,6 +77,12 @@ class Channel(IntEnum):
     NONE = 3  # events
 
 
+# Members by value: indexing is ten times faster than calling the enum, which reading a
+# journal (millions of records) does twice a record.
+_KINDS = tuple(Kind)
+_CHANNELS = tuple(Channel)
+
+
 @dataclass(frozen=True)
 class Record:
     kind: Kind
@@ -421,9 +427,9 @@ class _V2Reader:
                 last_us += delta
                 pos += _SHORT.size
             kind = (tag & 0x0F) >> 2
-            if pos + length > end or kind > Kind.EVENT or tag & 0xE0:
+            if pos + length > end or kind >= len(_KINDS) or tag & 0xE0:
                 raise ValueError("a record runs past its block")
-            records.append(Record(Kind(kind), Channel(tag & 3), last_us,
+            records.append(Record(_KINDS[kind], _CHANNELS[tag & 3], last_us,
                                   raw[pos:pos + length]))
             pos += length
         if pos != end:

@@ -47,6 +47,13 @@ def changes(jr: journal.Journal) -> list[ModeChange]:
     return [c for rec, ev in jr.events() if (c := change_of(rec, ev)) is not None]
 
 
+def journal_timeline(jr: journal.Journal) -> Timeline:
+    """One journal's modes: ``init`` from its first record (an OBC starts, and restarts, in
+    it), then every change it journaled."""
+    start = [(jr.records[0].time_us * 1e-6, INIT)] if jr.records else []
+    return start + [(c.t_s, c.mode) for c in changes(jr)]
+
+
 def from_journals(run_dir: Path, n: int) -> list[Timeline] | None:
     """Every UAV's mode timeline from RUN/journal/uav-N[.rK].journal; None if a UAV has none."""
     from swarm.replay import ReplayError, journal_paths
@@ -63,9 +70,7 @@ def from_journals(run_dir: Path, n: int) -> list[Timeline] | None:
                 jr = journal.read(path)
             except journal.JournalError:
                 continue
-            if jr.records:
-                timeline.append((jr.records[0].time_us * 1e-6, INIT))  # a (re)started OBC
-            timeline += [(c.t_s, c.mode) for c in changes(jr)]
+            timeline += journal_timeline(jr)
         out.append(timeline)
     return out
 

@@ -7,12 +7,17 @@ reaches the recording too, and handed as plain data to
 
 A run counts as finished when the launcher wrote ``run.json`` (it does at the end) or when
 none of the processes named in ``endpoints.json`` is alive (a killed run).
+
+Reading is most of the time a recording takes to open (the journals of 7 OBCs over 1500 s
+hold 1.2 million records): :func:`load` tells a ``progress`` callback each file before it
+reads it, so the command line can say what it is reading.
 """
 
 from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +34,9 @@ from swarm import rundir
 from swarm.scenario import Scenario
 
 RADIO_BIN_S = 1.0
+# Told before each file is read: every file load() reads (truth.csv first, then the
+# journals) and the index of the one it is about to read.
+Progress = Callable[[Sequence[Path], int], None]
 
 
 def is_finished(run_dir: Path, endpoints: dict[str, Any] | None) -> bool:
@@ -48,12 +56,22 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def load(run_dir: Path, scn: Scenario) -> RecordedRun:
+def _quiet(files: Sequence[Path], i: int) -> None:
+    """No progress shown."""
+
+
+def load(run_dir: Path, scn: Scenario, progress: Progress = _quiet) -> RecordedRun:
     """Everything the page plays back (ValueError with a one-line reason if it cannot)."""
     from swarm.replay import ReplayError, journal_paths
     from swarm.trajectory import read_truth
 
-    traj = read_truth(run_dir / rundir.TRUTH_FILE, scn.n)
+    try:
+        paths = journal_paths(run_dir)
+    except ReplayError:
+        paths = []  # ground truth alone still plays
+    files = [run_dir / rundir.TRUTH_FILE, *paths]
+    progress(files, 0)
+    traj = read_truth(files[0], scn.n)
     n = scn.n
     initial: list[dict[str, float]] = [{"PUR_RHO": float(scn.agents.rho[i]),
                                         "PUR_K": float(scn.agents.k)} for i in range(n)]
@@ -62,12 +80,9 @@ def load(run_dir: Path, scn: Scenario) -> RecordedRun:
     events: list[dict[str, Any]] = []
     t_end = float(traj.time_s[-1])
     radio = np.zeros(int(t_end // RADIO_BIN_S) + 1)
-    try:
-        paths = journal_paths(run_dir)
-    except ReplayError:
-        paths = []  # ground truth alone still plays
     seen: set[int] = set()
-    for path in paths:
+    for i, path in enumerate(paths, start=1):
+        progress(files, i)
         try:
             j = journal.read(path)
         except journal.JournalError as exc:
@@ -88,16 +103,13 @@ def load(run_dir: Path, scn: Scenario) -> RecordedRun:
         else:
             initial[k].update({name: float(v) for name, v in restored.items()})
         seen.add(uav)
-        for rec in j.outputs():
-            b = int(rec.time_us * 1e-6 // RADIO_BIN_S)
-            if rec.channel == journal.Channel.RADIO and 0 <= b < len(radio):
-                radio[b] += len(rec.payload)
+        _add_radio_bytes(radio, j)
+        modes[k] += [(t, CUSTOM_MODE.get(m, 0)) for t, m in modesmod.journal_timeline(j)]
         for rec, ev in j.events():
             what = ev.get("event")
             t = float(ev.get("t", rec.time_us * 1e-6))
             change = modesmod.change_of(rec, ev)
             if change is not None:
-                modes[k].append((change.t_s, CUSTOM_MODE.get(change.mode, 0)))
                 events.append({"t": change.t_s, "uav": uav, "kind": "mode",
                                "text": f"mode {change.previous} -> {change.mode}"})
             elif what == "param":
@@ -126,6 +138,19 @@ def load(run_dir: Path, scn: Scenario) -> RecordedRun:
     return RecordedRun(f"{scn.name} (recorded, {run_dir})", geometry, traj.time_s, traj.east_m,
                        traj.north_m, traj.alt_m, traj.course_deg, traj.speed_mps, initial,
                        changes, modes, events, RADIO_BIN_S, radio)
+
+
+def _add_radio_bytes(bins: np.ndarray, j: journal.Journal) -> None:
+    """Add the bytes the OBC of `j` wrote to its radio to each RADIO_BIN_S bin of its time."""
+    out, radio = journal.Kind.OUTPUT, journal.Channel.RADIO
+    sent = [(r.time_us, len(r.payload)) for r in j.records
+            if r.kind == out and r.channel == radio]
+    if not sent:
+        return
+    time_us, size = np.array(sent, dtype=np.int64).T
+    b = (time_us * 1e-6 // RADIO_BIN_S).astype(np.int64)
+    inside = (b >= 0) & (b < len(bins))
+    bins += np.bincount(b[inside], weights=size[inside], minlength=len(bins))
 
 
 def _json_list(path: Path) -> list[dict[str, Any]]:

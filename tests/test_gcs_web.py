@@ -7,6 +7,7 @@ import asyncio
 import json
 import math
 import re
+import shutil
 import time
 from pathlib import Path
 
@@ -167,6 +168,30 @@ def test_a_recording_has_the_journals_gains_modes_and_radio(golden_recording: Re
                   and 10.0 <= r.time_us * 1e-6 < 11.0)
     assert golden_recording.frame(11.0)["load"]["bytes_per_s"] == pytest.approx(written)
     assert written > 0
+
+
+def test_a_recording_names_each_mode_from_the_first_sample() -> None:
+    """Every OBC of the golden run journaled its first record at 0 s and its first pursuit
+    step at 1 s: in between it is in init (link.modes), as swarm.modes.shares counts it."""
+    seen: list[tuple[list[str], int]] = []
+    run = recorded.load(GOLDEN, load_scenario(GOLDEN / "scenario.yaml"),
+                        lambda files, i: seen.append(([f.name for f in files], i)))
+    names = ["truth.csv", "uav-1.journal", "uav-2.journal", "uav-3.journal"]
+    assert seen == [(names, i) for i in range(4)]  # each file told before it is read
+    rec = Recording(run)
+
+    def modes_at(t: float) -> list[str]:
+        return [u["mode"] for u in rec.frame(t)["uavs"]]
+
+    assert modes_at(0.0) == modes_at(0.9) == ["init", "init", "init"]
+    assert modes_at(1.0) == modes_at(20.0) == ["pursuit", "pursuit", "blind"]
+
+
+def test_a_recording_without_journals_shows_no_mode(tmp_path: Path) -> None:
+    for name in ("scenario.yaml", "truth.csv"):
+        shutil.copy(GOLDEN / name, tmp_path / name)
+    rec = Recording(recorded.load(tmp_path, load_scenario(tmp_path / "scenario.yaml")))
+    assert [u["mode"] for u in rec.frame(5.0)["uavs"]] == ["-", "-", "-"]
 
 
 # -- the server ------------------------------------------------------------------------------------
@@ -359,7 +384,10 @@ def test_a_port_in_use_is_a_one_line_error() -> None:
     finally:
         busy.close()
     assert r.returncode == 2
-    assert r.stderr.count("\n") == 1 and f"--port {port}: cannot listen" in r.stderr, r.stderr
+    *reading, error = r.stderr.splitlines()  # what it read, then one line saying why not
+    assert f"--port {port}: cannot listen" in error, r.stderr
+    assert [line.split(" ")[2:4] for line in reading] == [["reading", str(GOLDEN) + ":"],
+                                                          ["read", "30"]], r.stderr
     r = gcs(str(GOLDEN), "--web", "--port", "70000", timeout=60)
     assert (r.returncode, r.stderr.strip()) == (2, "swarm gcs: --port 70000: must be 0..65535")
 

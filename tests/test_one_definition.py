@@ -103,7 +103,7 @@ def test_mode_events_are_read_from_journals_by_one_reader(tmp_path: Path) -> Non
     assert timelines[0][-1] == (pytest.approx(t_us * 1e-6), "hold")
     rec = recorded.load(run, scn)
     by_number = [[(t, modes.MODE_BY_CUSTOM[m]) for t, m in uav] for uav in rec.modes]
-    assert by_number == [[x for x in tl if x[1] != "init"] for tl in timelines]
+    assert by_number == timelines  # init from each journal's first record included
     assert any(e["text"] == "mode None -> hold" for e in rec.events)
 
 

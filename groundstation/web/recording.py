@@ -45,7 +45,8 @@ class RecordedRun:
     speed_mps: np.ndarray
     initial_params: list[dict[str, float]]  # per UAV (index 0 = UAV 1)
     param_changes: list[list[ParamChange]]  # per UAV, in time order
-    modes: list[list[tuple[float, int]]]  # per UAV: (t, MAVLink custom_mode), in time order
+    # per UAV: (t, MAVLink custom_mode), in time order; init from each journal's first record
+    modes: list[list[tuple[float, int]]]
     events: list[dict[str, Any]]  # {"t", "uav", "kind", "text"}, in time order
     radio_bin_s: float = 1.0
     radio_bytes: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per bin, all OBCs
@@ -101,7 +102,7 @@ class Recording:
                 u.params[ch.name] = ch.value
             modes = r.modes[k]
             j = bisect_right([m[0] for m in modes], t)
-            u.mode = modes[j - 1][1] if j else 0
+            u.mode = modes[j - 1][1] if j else None  # before its OBC's first record
             state.uavs[u.sysid] = u
         return state
 

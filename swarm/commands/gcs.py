@@ -21,9 +21,12 @@ every UAV, and prints the requested, predicted and measured formation side by si
 from __future__ import annotations
 
 import argparse
+import contextlib
+import gc
 import json
 import sys
 import time
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -353,6 +356,55 @@ def _is_loopback(host: str) -> bool:
         return False
 
 
+class _ReadingShown:
+    """What opening a recording reads, on stderr: the files and their size, a progress line
+    per file (on a terminal), then what was read and how long it took."""
+
+    def __init__(self, run_dir: Path) -> None:
+        from swarm.progress import ProgressLine
+
+        self.run_dir = run_dir
+        self.line = ProgressLine()
+        self.start_s = time.monotonic()
+        self.sizes: list[int] = []
+
+    def __call__(self, files: Sequence[Path], i: int) -> None:
+        if i == 0:
+            self.sizes = [_size(f) for f in files]
+            print(f"swarm gcs: reading {self.run_dir}: {files[0].name} and {len(files) - 1} "
+                  f"OBC journals ({sum(self.sizes) / 1e6:.1f} MB)", file=sys.stderr, flush=True)
+        done_mb = sum(self.sizes[:i]) / 1e6
+        self.line.show(f"swarm gcs: reading {files[i].name} ({i + 1} of {len(files)} files, "
+                       f"{done_mb:.0f} of {sum(self.sizes) / 1e6:.0f} MB read)", force=True)
+
+    def done(self, span_s: float, n: int) -> None:
+        self.line.done()
+        print(f"swarm gcs: read {span_s:g} s of {n} UAVs in "
+              f"{time.monotonic() - self.start_s:.1f} s", file=sys.stderr, flush=True)
+
+
+def _size(path: Path) -> int:
+    try:
+        return path.stat().st_size
+    except OSError:
+        return 0  # missing: reading it says so
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """The cyclic garbage collector off: reading a recording makes a million journal records
+    that hold no cycles, and the collector's passes over them were a third of the reading
+    time (2.6 s of CPU for the Table I run of 7 UAVs, 1.7 s without). Only used before the
+    web server's thread starts."""
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()
+
+
 def _recorded_face(run_dir: Path) -> Any | None:
     """The recording of a finished run, or None when the run is still flying."""
     from groundstation.web.recording import Recording
@@ -370,10 +422,16 @@ def _recorded_face(run_dir: Path) -> Any | None:
     else:
         _read_run_dir(run_dir)  # says what is missing
         return None
+    shown = _ReadingShown(run_dir)
     try:
-        return Recording(recorded.load(run_dir, scn))
+        with _collector_paused():
+            run = recorded.load(run_dir, scn, shown)
+        face = Recording(run)
     except (TruthFileError, ValueError) as exc:
+        shown.line.done()
         raise UsageError(f"{run_dir}: cannot play it back: {exc}") from None
+    shown.done(float(run.time_s[-1] - run.time_s[0]), run.n)
+    return face
 
 
 def _serve_web(args: argparse.Namespace, run_dir: Path | None) -> int:
