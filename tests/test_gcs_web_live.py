@@ -65,8 +65,8 @@ def swarm(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Rig, WebGc
 
 def _predicted_seps(page: Any) -> list[float]:
     cells = page.execute_script(
-        "return [...document.querySelectorAll('#formation tr.pred td')].map(c => c.textContent);")
-    return [float(c) for c in cells[1:-2]]  # name, f12..fn1, R, d
+        "return [...document.querySelectorAll('#formation td.pred')].map(c => c.textContent);")
+    return [float(c) for c in cells[:-2]]  # f12..fn1, R, d
 
 
 def _seen(page: Any) -> list[float]:

@@ -315,23 +315,28 @@ function sepHeads(n) {
   return h;
 }
 
+// The formation and plan tables have a row per UAV (its separation to the next, f12 ...
+// fn1, as the paper's f_i) and a column per quantity: they keep their width whatever the
+// swarm size, and fit the side column.
 function drawFormation(s) {
   const n = s.n || s.uavs.length;
   const tab = $("formation"); tab.replaceChildren();
   if (n < 2) return;
-  tab.append(el("tr", {}, el("th", { class: "l", text: "deg" }),
-    ...sepHeads(n).map((h) => el("th", { text: h })), el("th", { text: "R m" }), el("th", { text: "d" })));
-  const row = (name, seps, r, d, cls) => el("tr", { class: cls },
-    el("td", { class: "l", text: name }), ...seps.map((f) => el("td", { text: fmt(f, 2) })),
-    el("td", { text: fmt(r, 2) }), el("td", { text: d === null || d === undefined ? "-" : `${d}` }));
-  const blank = new Array(n).fill(null);
   const p = s.predicted, m = s.measured;
-  tab.append(row("predicted", p ? p.separations_deg : blank, p ? p.radius_m : null, p ? p.d : null, "pred"));
-  tab.append(row("measured", m ? m.separations_deg : blank, m ? m.radius_m : null, m ? m.d : null, "meas"));
-  if (p && m) {
-    tab.append(row("difference", m.separations_deg.map((f, i) => wrap180(f - p.separations_deg[i])),
-      m.radius_m - p.radius_m, null, "diff"));
-  }
+  tab.append(el("tr", {}, el("th", { class: "l", text: "" }), el("th", { text: "predicted" }),
+    el("th", { text: "measured" }), el("th", { text: "difference" })));
+  const row = (name, pv, mv, dv, text) => el("tr", {}, el("td", { class: "l", text: name }),
+    el("td", { class: "pred", text: text(pv) }), el("td", { class: "meas", text: text(mv) }),
+    el("td", { class: "diff", text: text(dv) }));
+  const num = (v) => fmt(v, 2);
+  sepHeads(n).forEach((h, i) => {
+    const pv = p ? p.separations_deg[i] : null, mv = m ? m.separations_deg[i] : null;
+    tab.append(row(`${h} deg`, pv, mv, p && m ? wrap180(mv - pv) : null, num));
+  });
+  tab.append(row("R m", p ? p.radius_m : null, m ? m.radius_m : null,
+    p && m ? m.radius_m - p.radius_m : null, num));
+  tab.append(row("d", p ? p.d : null, m ? m.d : null, null,
+    (d) => (d === null || d === undefined ? "-" : `${d}`)));
   $("formation-note").textContent = p ? `predicted: the equilibrium of the gains in force ` +
     `(rho_eq ${fmt(p.rho_eq, 4)}, k ${fmt(p.k, 4)} 1/s)` :
     "predicted: needs PUR_RHO and PUR_K of every UAV and a winding number";
@@ -359,19 +364,18 @@ function onPlan(m) {
     return;
   }
   const p = m.plan; S.preview = p; drawPreview();
-  const n = p.rho_new.length;
   const tab = el("table", { class: "grid" });
-  tab.append(el("tr", {}, el("th", { class: "l", text: "" }), ...sepHeads(n).map((h) => el("th", { text: h })),
-    el("th", { text: "R m" })));
-  tab.append(el("tr", {}, el("td", { class: "l", text: "requested" }),
-    ...p.requested_deg.map((f) => el("td", { text: fmt(f, 2) })), el("td", { text: fmt(p.radius_kept_m, 2) })));
-  tab.append(el("tr", {}, el("td", { class: "l", text: "predicted" }),
-    ...p.predicted.separations_deg.map((f) => el("td", { text: fmt(f, 2) })),
-    el("td", { text: fmt(p.predicted.radius_m, 2) })));
-  tab.append(el("tr", {}, el("td", { class: "l", text: "rho now" }),
-    ...p.rho_now.map((r) => el("td", { text: fmt(r, 4) })), el("td", {})));
-  tab.append(el("tr", {}, el("td", { class: "l", text: "rho new" }),
-    ...p.rho_new.map((r) => el("td", { text: fmt(r, 4) })), el("td", {})));
+  tab.append(el("tr", {}, el("th", { class: "l", text: "UAV" }), el("th", { class: "l", text: "" }),
+    el("th", { text: "requested" }), el("th", { text: "predicted" }), el("th", { text: "rho now" }),
+    el("th", { text: "rho new" })));
+  sepHeads(p.rho_new.length).forEach((h, i) => tab.append(el("tr", {},
+    el("td", { class: "l", text: `${i + 1}` }), el("td", { class: "l", text: `${h} deg` }),
+    el("td", { text: fmt(p.requested_deg[i], 2) }),
+    el("td", { text: fmt(p.predicted.separations_deg[i], 2) }),
+    el("td", { text: fmt(p.rho_now[i], 4) }), el("td", { text: fmt(p.rho_new[i], 4) }))));
+  tab.append(el("tr", {}, el("td", {}), el("td", { class: "l", text: "R m" }),
+    el("td", { text: fmt(p.radius_kept_m, 2) }), el("td", { text: fmt(p.predicted.radius_m, 2) }),
+    el("td", {}), el("td", {})));
   box.append(el("p", { class: "note", text: `${m.send ? "sent" : "preview"}: keeps R = ` +
     `${fmt(p.radius_kept_m, 2)} m (${p.radius_source}), k = ${fmt(p.k, 4)}, d = ${p.d}` }), tab);
 }
