@@ -118,6 +118,7 @@ def test_at_1280_pixels_the_tables_fit_and_modes_are_named_from_t0(
     with web_gcs(str(table1_run)) as gcs, browser(tmp_path / "p7", width=1280) as page:
         page.get(gcs.url)
         wait(lambda: _shown_t(page) is not None, 10, "the first recorded frame")
+        _assert_the_tables_fit(page)
         rows = page.execute_script(
             "return [...document.querySelectorAll('#formation tr')].map(r => "
             "[...r.children].map(c => c.textContent));")
@@ -126,7 +127,6 @@ def test_at_1280_pixels_the_tables_fit_and_modes_are_named_from_t0(
         assert rows[0] == ["", "predicted", "measured", "difference"]
         assert rows[1][1] == "110.10"  # Table I's analytic f12 (scenarios/paper-table1-d3.yaml)
         assert len(page.find_elements("css selector", "#table tr[data-uav]")) == n_table1
-        _assert_the_tables_fit(page)
         assert _uav_modes(page) == ["-"] * n_table1  # ground truth alone: no OBC, no mode
         screenshot(page, tmp_path / "table1-1280.png")
         assert console_errors(page) == []
