@@ -21,7 +21,7 @@ import yaml
 from link.config import LinkConfig
 from obc import formation
 from obc.autopilot import AUTOPILOT_PARAMS
-from obc.laws.cyclic_pursuit import CyclicPursuit
+from obc.laws import registry
 from obc.paramdefs import OBC_PARAMS
 from sim import sensor_config
 from swarm import bench_report, rundir, scenario
@@ -160,8 +160,10 @@ def test_every_documented_command_line_uses_real_commands_and_options() -> None:
 
 def test_every_parameter_is_in_the_parameter_table_with_its_range_and_unit() -> None:
     text = _text(DOCS / "parameters.md")
-    rows = {m.group(1): m.group(0) for m in re.finditer(r"^\| `([A-Z_]+)` \|.*$", text, re.M)}
-    specs = [*CyclicPursuit.params, *OBC_PARAMS, *AUTOPILOT_PARAMS]
+    rows = {m.group(1): m.group(0) for m in re.finditer(r"^\| `([A-Z0-9_]+)` \|.*$", text, re.M)}
+    specs = [*OBC_PARAMS, *AUTOPILOT_PARAMS]
+    for law in registry.BUILTIN:
+        specs += registry.load(law).params
     assert set(rows) == {s.name for s in specs}
     for s in specs:
         cells = [c.strip() for c in rows[s.name].strip("|").split("|")]

@@ -1,0 +1,41 @@
+"""The control laws the OBC can fly: list them, with their parameters.
+
+``swarm law list`` names every law a scenario can select with ``control.law`` (the built-ins and
+the entry points of group ``swarm_hils.laws`` of the installed packages) and where it comes
+from; ``swarm law params NAME`` prints a law's OBC parameters (name, default, unit, range,
+meaning), as ``docs/parameters.md`` does for the built-ins.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from obc.laws import registry
+from obc.laws.base import LawError
+from swarm.errors import UsageError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+    sub.add_parser("list", help="the laws installed, one a line")
+    q = sub.add_parser("params", help="one law's OBC parameters")
+    q.add_argument("name", help="a law's name, or package.module:Class")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.action == "list":
+        for name, where in sorted(registry.installed().items()):
+            try:
+                summary = registry.load(name).summary
+            except LawError as exc:
+                summary = f"(cannot be loaded: {exc})"
+            print(f"{name:16} {where:48} {summary}")
+        return 0
+    try:
+        law = registry.load(args.name)
+    except LawError as exc:
+        raise UsageError(str(exc)) from None
+    print(f"{law.name}: {law.summary}; updates at {law.rate_param}")
+    for s in law.params:
+        print(f"  {s.name:16} {s.default:>10g} {s.unit or '-':>8}  {s.lo:g} .. {s.hi:g}  {s.doc}")
+    return 0
