@@ -33,8 +33,9 @@ Model, per IEEE 802.15.4-2003 (the MAC and PHY under both XBee personalities):
   the destination's traffic, MAC-acknowledged) is back; without it the packet is sent again, up
   to MR times (``net_retries``), then fails with "network ACK failure".
 * Serial receive buffer: a request that does not fit in the radio's queue of requests waiting
-  for the air waits for room when the host honours CTS (``held_limit_bytes`` > 0, at most that
-  many bytes), and is dropped otherwise.
+  for the air (``queue_limit_bytes``) waits in the host for room when the host honours CTS
+  (``cts_flow_control``), and is dropped otherwise (DROPPED: no status, the frame never
+  reached the firmware whole).
 
 Not modelled: mesh routing of unicasts (every radio hears a destination directly or not at
 all), capture effect, fading beyond the independent loss draw.
@@ -223,7 +224,7 @@ class ChannelParams:
     loss_probability: float  # independent loss of each (frame, receiver), 0..1
     mac_retries: int  # unicast retries after a missing MAC acknowledgement (RR / MR)
     queue_limit_bytes: int  # a radio's serial receive buffer: requests waiting for the air
-    held_limit_bytes: int  # with CTS flow control, bytes that may wait for room; 0: drop
+    cts_flow_control: bool  # the host honours CTS: what does not fit waits; False: dropped
     tx_power_dbm: float  # every radio's power at start (AT PL changes one with set_node)
     cca_threshold_dbm: float  # every radio's CCA threshold at start (AT CA)
     csma_min_be: int  # every radio's initial backoff exponent at start (AT RN)
@@ -355,11 +356,11 @@ class Channel:
         ----------
         req
             The request; its outcome comes later through ``on_complete`` (DROPPED at once
-            when the serial buffer has no room and flow control cannot hold it).
+            when the serial receive buffer has no room and the host does not honour CTS).
         """
         s = req.src
         if self._held[s] or self._queued_bytes[s] + req.frame_bytes > self.params.queue_limit_bytes:
-            if self._held_bytes[s] + req.frame_bytes > self.params.held_limit_bytes:
+            if not self.params.cts_flow_control:
                 self.on_complete(req, DROPPED, 0, False)
                 return
             self._held[s].append(req)  # CTS de-asserted: the frame waits in the host
@@ -370,6 +371,20 @@ class Channel:
         self._queued_bytes[s] += req.frame_bytes
         if self._current[s] is None:
             self._next(s)
+
+    def held_bytes(self, i: int) -> int:
+        """Bytes of requests radio i's host holds back while CTS is de-asserted.
+
+        Parameters
+        ----------
+        i
+            Radio index, 0..n-1.
+
+        Returns
+        -------
+        The API frame bytes of the held requests (0 without flow control).
+        """
+        return self._held_bytes[i]
 
     def _next(self, s: int) -> None:
         q = self._queue[s]

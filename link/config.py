@@ -16,13 +16,19 @@ Defaults describe a network of XBee-PRO 802.15.4 ("S1") radios, in the open, lin
 * ``csma_min_be`` 0: RN default 0, "no delay between a request to transmit and the first
   iteration of CSMA-CA" (S2C 802.15.4 guide 90001500, "RN (Random Delay Slots)").
 * ``mac_retries`` 3: the 802.15.4 MAC's three retries (90001500, "RR (XBee Retries)").
-* ``serial_buffer_bytes`` 202: the DI buffer (v1.xEx, "Flow Control", 202 bytes); a received
-  packet that does not fit in the serial transmit buffer is dropped whole (XBee DigiMesh 2.4
-  manual, "Serial Transmit Buffer"). Both directions use this size.
+* ``serial_buffer_bytes`` (default: the firmware's): the serial buffers, 202 bytes on 802.15.4
+  (the DI buffer, v1.xEx "Flow Control") and 255 on DigiMesh (see
+  :data:`link.firmware.SERIAL_BUFFER_DIGIMESH`); a received packet that does not fit in the
+  serial transmit buffer is dropped whole (XBee DigiMesh 2.4 manual, "Serial Transmit Buffer").
+  Both directions use this size.
 * ``flow_control`` true: the host honours CTS (Digi's advice for bursts larger than the DI
-  buffer), so a frame that does not fit in the serial receive buffer waits instead of being lost;
-  at most ``HELD_BYTES_MAX`` wait (what a blocked writer's OS buffer would hold), beyond that
-  frames are dropped. With false, frames that do not fit are dropped (``di_overflow``).
+  buffer), so a frame that does not fit in the serial receive buffer waits in the host until
+  it does, and none is lost. With false the host ignores CTS: a frame that arrives when the
+  buffer has no room for it is dropped, unanswered (``di_overflow``), as the manuals say ("the
+  new data will be discarded"). A pty or a TCP socket has no CTS line: the emulator holds the
+  frames for the host, and stops reading a host that is more than ``HOST_BACKLOG_BYTES_MAX``
+  ahead of its radio, whose writes then block (docs/radio.md, "A host that writes faster than
+  the air").
 * ``baud`` 115200: BD=7. The factory default is 9600 (BD=3), too slow for MAVLink telemetry, so
   XBee telemetry links are normally set faster.
 
@@ -86,7 +92,11 @@ LIMITS: dict[str, tuple[float | None, float | None, str]] = {
     "tcp_base_port": (1, 65535, ""),
 }
 
-HELD_BYTES_MAX = 65536  # flow control: bytes of frames held back, at most
+# Bytes a host may be ahead of its radio (written but not yet through the serial line, or held
+# back by CTS) before the emulator stops reading its port: what an OS's serial driver buffers
+# for a writer before the write blocks. Not applied in lockstep, where each FEED's byte count
+# is read whole.
+HOST_BACKLOG_BYTES_MAX = 65536
 
 Position = tuple[float, float, float]  # east, north, up in metres (local frame)
 
@@ -112,7 +122,7 @@ class LinkConfig:
     mac_retries: int = 3
     cca_threshold_dbm: float = -44.0
     csma_min_be: int = 0
-    serial_buffer_bytes: int = 202
+    serial_buffer_bytes: int | None = None  # None: the firmware's (Personality)
     flow_control: bool = True
     seed: int = 0
     sync_timeout_s: float = 1.0
@@ -133,7 +143,8 @@ class LinkConfig:
             if f.name not in LIMITS:
                 continue
             value = getattr(self, f.name)
-            if value is None and f.name in ("feed_port", "tcp_base_port", "host_jitter_s"):
+            if value is None and f.name in ("feed_port", "tcp_base_port", "host_jitter_s",
+                                            "serial_buffer_bytes"):
                 continue
             lo, hi, unit = LIMITS[f.name]
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(

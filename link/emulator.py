@@ -8,8 +8,11 @@ closing and reopening its port never makes the master fail (EIO).
 
 One single-threaded selector loop; nothing blocks it: when a port's OS buffer is full, up to
 ``PORT_BUFFER_BYTES`` wait in the emulator and further frames are dropped and counted
-(``serial_overflow``). Link time is the wall clock until the sim feed (:mod:`link.feed`) arrives,
-then the feed's sim time, in lockstep or extrapolated in realtime. Statistics are written as JSON
+(``serial_overflow``). A host more than ``HOST_BACKLOG_BYTES_MAX`` ahead of its radio (bytes
+not yet through the modelled serial line or held back by CTS) is not read until the radio
+has taken half of them, so its writes block as a real serial port's would (not in lockstep).
+Link time is the wall clock until the sim feed (:mod:`link.feed`) arrives, then the feed's sim
+time, in lockstep or extrapolated in realtime. Statistics are written as JSON
 on exit and on SIGUSR1 (or :meth:`Emulator.request_stats`).
 """
 
@@ -32,7 +35,7 @@ from pathlib import Path
 
 from link import bytecount
 from link import feed as feedmod
-from link.config import LinkConfig
+from link.config import HOST_BACKLOG_BYTES_MAX, LinkConfig
 from link.firmware import address64
 from link.network import Network
 from link.stats import write_json
@@ -61,7 +64,7 @@ class RadioInfo:
 
 
 class _Endpoint:
-    __slots__ = ("kind", "node", "fd", "sock", "pending", "writing")
+    __slots__ = ("kind", "node", "fd", "sock", "pending", "writing", "paused")
 
     def __init__(self, kind: int, node: int, fd: int, sock: socket.socket | None = None) -> None:
         self.kind = kind
@@ -70,6 +73,7 @@ class _Endpoint:
         self.sock = sock
         self.pending = bytearray()
         self.writing = False
+        self.paused = False  # not read: its host is too far ahead of its radio
 
 
 class Emulator:
@@ -96,6 +100,7 @@ class Emulator:
         self._ptys: list[_Endpoint] = []
         self._slaves: list[int] = []
         self._tcp: list[_Endpoint | None] = [None] * n
+        self._paused: list[_Endpoint] = []
         self._listeners: list[socket.socket] = []
         self._feed_sock: socket.socket | None = None
         self._wake_r, self._wake_w = socket.socketpair()
@@ -303,6 +308,8 @@ class Emulator:
                 if lag > ns.max_lag_s:
                     ns.max_lag_s = lag
                 self._write_outputs(self.network.advance(now))
+        if self._paused:
+            self._resume_reading()
 
     # -- ports -----------------------------------------------------------------------------------
     def _read_endpoint(self, ep: _Endpoint, t_link: float, limit: int = READ_CHUNK,
@@ -329,7 +336,29 @@ class Emulator:
         i = ep.node
         self._read[i] = bytecount.add(self._read[i], len(data))
         self.network.host_write(i, t_link, data, ep.kind, frame)
+        if (self._mode != _LOCKSTEP and not ep.paused
+                and self.network.host_backlog_bytes(i) > HOST_BACKLOG_BYTES_MAX):
+            # what a serial driver does for a writer whose line is slower than its writes (or
+            # held by CTS): the host's next write blocks, once the port's OS buffer is full
+            ep.paused = True
+            self._paused.append(ep)
+            self.network.stats[i].host_paused += 1
+            self._apply_interest(ep)
         return len(data)
+
+    def _resume_reading(self) -> None:
+        """Read again the ports whose radio has taken half of what held them (all of them in
+        lockstep, where each FEED's count is read whole)."""
+        keep: list[_Endpoint] = []
+        for ep in self._paused:
+            if ep.fd >= 0 and self._mode != _LOCKSTEP and (
+                    self.network.host_backlog_bytes(ep.node) > HOST_BACKLOG_BYTES_MAX // 2):
+                keep.append(ep)
+                continue
+            ep.paused = False
+            if ep.fd >= 0:
+                self._apply_interest(ep)
+        self._paused = keep
 
     def _accept(self, i: int) -> None:
         lsock = self._listeners[i]
@@ -421,7 +450,7 @@ class Emulator:
         """
         key = ep.sock if ep.sock is not None else ep.fd
         events = 0
-        if self._mode != _LOCKSTEP and not self._await_lockstep:
+        if self._mode != _LOCKSTEP and not self._await_lockstep and not ep.paused:
             events |= selectors.EVENT_READ
         if ep.writing:
             events |= selectors.EVENT_WRITE

@@ -107,6 +107,9 @@ class Personality:
     # 4.256 ms at 250 kbps). DigiMesh: "125 bytes ... remaining space is 73 bytes for payload"
     # (90002277, "Maximum payload"), i.e. 52 header bytes.
     air_overhead_bytes: int
+    # The serial receive buffer (the frames waiting for the air), and the serial transmit
+    # buffer, bytes: see SERIAL_BUFFER_802 and SERIAL_BUFFER_DIGIMESH.
+    serial_buffer_bytes: int
     default_pan_id: int
     max_pan_id: int
     default_my16: int  # MY default: 0xFFFE = 16-bit addressing off (64-bit sources)
@@ -128,6 +131,17 @@ class Personality:
 # half at the sender before the data and half at the destination before the network ACK.
 # tests/test_link_throughput.py checks the figure and the other sizes against this budget.
 DIGIMESH_PROCESSING_S = 6.80e-3
+# Serial buffers. 802.15.4: "DI buffer size (202 bytes)"; CTS is de-asserted 17 bytes before it
+# is full and re-asserted with 34 bytes free (v1.xEx manual 90000982, "Flow Control").
+# DigiMesh: CTS is de-asserted at FT bytes in the serial receive buffer (default 0xBE = 190) and
+# re-asserted below FT - 16; FT goes up to 0xEE (90000991, "FT (Flow Control Threshold)"). The
+# guide states no size; Digi's guides that do keep 17 bytes above the highest FT (XBee-PRO 900HP:
+# "DI buffer size minus 0x11"; XBee Wi-Fi: 2100 bytes, FT at most 2083), so 0xEE + 17 = 255.
+# Frames are the model's unit: one that fits whole enters; with the host honouring CTS (it
+# stops within the 17 bytes of headroom) the rest of a frame that does not fit waits in the
+# host, and without it the frame is lost (the firmware discards a frame with bytes missing).
+SERIAL_BUFFER_802 = 202
+SERIAL_BUFFER_DIGIMESH = 0xEE + 17
 DEFAULT_NN = 3  # NN (Network Delay Slots) default
 DEFAULT_NH = 7  # NH (Network Hops) default: a TX request's broadcast radius 0 means NH
 DEFAULT_MR = 1  # MR (Mesh Unicast Retries) default
@@ -137,13 +151,15 @@ PERSONALITIES: dict[str, Personality] = {
     FIRMWARE_802: Personality(
         name=FIRMWARE_802, hardware_version=0x1842, firmware_version=0x10EF, max_payload=100,
         tx_types=frozenset((F.TX64, F.TX16)), status_type=F.TX_STATUS_802,
-        air_overhead_bytes=33, default_pan_id=0x3332, max_pan_id=0xFFFF,
+        air_overhead_bytes=33, serial_buffer_bytes=SERIAL_BUFFER_802, default_pan_id=0x3332,
+        max_pan_id=0xFFFF,
         default_my16=0xFFFE, default_mt=None,
     ),
     FIRMWARE_DIGIMESH: Personality(
         name=FIRMWARE_DIGIMESH, hardware_version=0x1842, firmware_version=0x8075,
         max_payload=73, tx_types=frozenset((F.TX_REQUEST,)), status_type=F.TX_STATUS,
-        air_overhead_bytes=60, default_pan_id=0x7FFF, max_pan_id=0x7FFF,
+        air_overhead_bytes=60, serial_buffer_bytes=SERIAL_BUFFER_DIGIMESH,
+        default_pan_id=0x7FFF, max_pan_id=0x7FFF,
         default_my16=0xFFFE, default_mt=3, processing_s=DIGIMESH_PROCESSING_S,
         network_ack=True,
     ),

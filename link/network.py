@@ -12,11 +12,13 @@ seeded function of the radio and the frame, so it does not depend on when or in 
 emulator happened to read the ports.
 
 Serial port: every byte takes ``10 / baud`` s (start, 8 data, stop bits) in each direction. A
-frame from the host is handled when its last byte has arrived; output frames queue behind each
-other in the radio's serial transmit buffer (``serial_buffer_bytes``); a received packet that
-does not fit is dropped whole (``rx_buffer`` loss), as the XBee does. Receive latency, jitter and
-latency spikes (see :mod:`link.config`) delay received packets before they enter that buffer,
-keeping each radio's receptions in order.
+frame from the host is handled when its last byte has arrived; a transmit request then waits
+in the serial receive buffer for the air (:meth:`link.channel.Channel.submit`: held back by
+CTS, or dropped without it, when it does not fit). Output frames queue behind each other in
+the radio's serial transmit buffer (``serial_buffer_bytes``, by default the firmware's); a
+received packet that does not fit is dropped whole (``rx_buffer`` loss), as the XBee does.
+Receive latency, jitter and latency spikes (see :mod:`link.config`) delay received packets
+before they enter that buffer, keeping each radio's receptions in order.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from link.channel import (
     RfRequest,
     Scheduler,
 )
-from link.config import HELD_BYTES_MAX, LinkConfig
+from link.config import LinkConfig
 from link.firmware import (
     DM_CCA_FAILURE,
     DM_DISCOVERY_NONE,
@@ -82,6 +84,9 @@ class Network:
         self.n = n
         self.personality = personality(config.firmware)
         self.is_802 = self.personality.name == FIRMWARE_802
+        self.serial_buffer_bytes = (self.personality.serial_buffer_bytes
+                                    if config.serial_buffer_bytes is None
+                                    else config.serial_buffer_bytes)
         self.sched = Scheduler(start_s)
         self.stats = [RadioStats(node=i + 1, address64=address64(i + 1)) for i in range(n)]
         self.netstats = NetworkStats()
@@ -101,8 +106,7 @@ class Network:
             reference_loss_db=config.reference_loss_db,
             reference_distance_m=config.reference_distance_m,
             loss_probability=config.loss_probability, mac_retries=config.mac_retries,
-            queue_limit_bytes=config.serial_buffer_bytes,
-            held_limit_bytes=HELD_BYTES_MAX if config.flow_control else 0,
+            queue_limit_bytes=self.serial_buffer_bytes, cts_flow_control=config.flow_control,
             tx_power_dbm=config.tx_power_dbm,
             cca_threshold_dbm=config.cca_threshold_dbm, csma_min_be=config.csma_min_be,
             processing_s=self.personality.processing_s,
@@ -161,6 +165,12 @@ class Network:
         for frame in found:
             done = start + max(frame.end - pos0, 0) * bt
             self.sched.at(done, self._on_host_frame, (i, frame.data))
+
+    def host_backlog_bytes(self, i: int) -> int:
+        """Bytes radio i's host wrote that the radio has not taken in yet: still on the serial
+        line (a pty or socket carries them faster than the baud) or held back by CTS."""
+        line = int((self._in_free[i] - self.sched.now) / self._byte_time[i])
+        return (line if line > 0 else 0) + self.channel.held_bytes(i)
 
     def _host_delay(self, i: int, period_s: float, number: int) -> float:
         """Radio i's host delay in frame `number`: a function of the seed, the radio and the
@@ -367,7 +377,7 @@ class Network:
         bt = self._byte_time[i]
         free = self._out_free[i]
         start = free if free > now else now
-        if droppable and (start - now) / bt + len(data) > self.config.serial_buffer_bytes:
+        if droppable and (start - now) / bt + len(data) > self.serial_buffer_bytes:
             return False
         due = start + len(data) * bt
         self._out_free[i] = due

@@ -34,8 +34,11 @@ class RadioStats:
     bytes_written: int = 0
     serial_overflow: int = 0  # frames dropped because the host's port was full / not read
     frames_in: int = 0  # valid API frames from the host
-    di_overflow: int = 0  # requests dropped: the serial receive buffer was full
-    cts_held: int = 0  # requests that waited for room in it (flow control)
+    # requests dropped, unanswered: they arrived when the serial receive buffer had no room and
+    # the host does not honour CTS (flow_control false)
+    di_overflow: int = 0
+    cts_held: int = 0  # requests that waited in the host for room in it (flow control)
+    host_paused: int = 0  # times the emulator stopped reading a host too far ahead of its radio
     # transmissions
     tx_requests: int = 0
     tx_payload_bytes: int = 0
@@ -96,7 +99,7 @@ def document(radios: list[RadioStats], network: NetworkStats,
     per = [r.to_dict() for r in radios]
     totals: dict[str, object] = {}
     for key in ("bytes_read", "bytes_written", "serial_overflow", "frames_in", "di_overflow",
-                "cts_held",
+                "cts_held", "host_paused",
                 "tx_requests", "tx_payload_bytes", "rf_frames", "rf_acks", "retries",
                 "cca_failures", "no_ack", "delivered", "rx_frames", "rx_payload_bytes",
                 "duplicates", "oversize", "at_commands"):
