@@ -174,7 +174,8 @@ SCENARIOS_MD = _text(DOCS / "scenarios.md")
 # keys the rig (and `swarm link`'s options) set; the page names them outside the table
 LINK_WIRING = {"feed_host", "feed_port", "tcp_host", "tcp_base_port"}
 # defaults the table says in words
-LINK_WORDS = {"host_jitter_s": ("half a sim frame", None), "positions": ("origin", {})}
+LINK_WORDS = {"host_jitter_s": ("half a sim frame", None), "positions": ("origin", {}),
+              "serial_buffer_bytes": ("the firmware's", None)}
 
 
 def _example() -> str:
