@@ -2,11 +2,12 @@
 
 The flood is Digi's own throughput test, 100 000 bytes at 115200 baud in full packets (90000991
 "DigiMesh throughput"; Digi KB 2176 for 802.15.4), written back to back with
-``send_data_async`` by a host whose serial port has no flow control. Every frame sent is
-accounted for: delivered to the other radio, dropped by the radio's serial receive buffer
-(``di_overflow``) or answered with a failed transmit status. How many are delivered is
-computed here independently, from the serial time of a frame, the time the radio needs per
-packet and the serial receive buffer's size in the firmware's manual.
+``send_data_async`` on a pty, which has no CTS line: the scenario's ``flow_control`` says
+whether the host is taken to honour CTS. Every frame sent is accounted for: delivered to the
+other radio, dropped by the radio's serial receive buffer (``di_overflow``) or answered with a
+failed transmit status. How many are delivered is computed here independently, from the
+serial time of a frame, the time the radio needs per packet and the serial receive buffer's
+size in the firmware's manual.
 """
 
 from __future__ import annotations
@@ -18,10 +19,12 @@ from pathlib import Path
 
 import pytest
 from digi.xbee.devices import DigiMeshDevice, Raw802Device, RemoteDigiMeshDevice, RemoteRaw802Device
+from digi.xbee.models.message import XBeeMessage
 from test_link_digi import addr, emulator
 
 from link import frames as F
 from link.config import LinkConfig
+from link.emulator import Emulator
 from link.firmware import address64
 from link.network import Network
 
@@ -112,7 +115,7 @@ def test_the_model_carries_a_flood_at_digis_rate(firmware: str, flow_control: bo
     assert kbps == pytest.approx(PUBLISHED_KBPS[firmware], rel=0.03)
 
 
-def _stats(emu, path: Path) -> dict:
+def _stats(emu: Emulator, path: Path) -> dict:
     emu.request_stats()
     for _ in range(50):
         time.sleep(0.05)
@@ -132,7 +135,7 @@ def test_a_flood_is_delivered_dropped_or_failed_as_the_manual_says(
         tmp_path: Path, firmware: str, flow_control: bool) -> None:
     """About 10 s of serial time per flood; 30 s for DigiMesh when CTS holds the host back."""
     cls, remote_cls, packets, size, header, buffer_bytes, per_packet_s = FLOODS[firmware]
-    got: list[float] = []
+    got: list[int] = []  # the packet numbers radio 2's host received, in order
     with emulator(tmp_path, 2, firmware=firmware, flow_control=flow_control) as emu:
         a = cls(str(tmp_path / "radio-1"), BAUD)
         b = cls(str(tmp_path / "radio-2"), BAUD)
@@ -141,9 +144,9 @@ def test_a_flood_is_delivered_dropped_or_failed_as_the_manual_says(
         try:
             lock = threading.Lock()
 
-            def on_data(msg: object) -> None:
+            def on_data(msg: XBeeMessage) -> None:
                 with lock:
-                    got.append(time.monotonic())
+                    got.append(int.from_bytes(msg.data[:4], "big"))
 
             b.add_data_received_callback(on_data)
             remote = remote_cls(a, addr(2))
@@ -172,6 +175,7 @@ def test_a_flood_is_delivered_dropped_or_failed_as_the_manual_says(
           f"{r1['host_paused']} times")
     assert len(got) + dropped + failed == packets
     assert r2["rx_frames"] == len(got) == r1["delivered"]
+    assert got == sorted(set(got))  # in order, none twice
     if flow_control:  # what does not fit waits in the host: nothing is lost
         assert dropped == 0 and r1["cts_held"] > 0
         assert len(got) == packets
