@@ -32,10 +32,9 @@ Model, per IEEE 802.15.4-2003 (the MAC and PHY under both XBee personalities):
   unicasts that end only when the destination's network ACK (a frame of its own, queued behind
   the destination's traffic, MAC-acknowledged) is back; without it the packet is sent again, up
   to MR times (``net_retries``), then fails with "network ACK failure".
-* Serial receive buffer: a request that does not fit in the radio's queue of requests waiting
-  for the air (``queue_limit_bytes``) waits in the host for room when the host honours CTS
-  (``cts_flow_control``), and is dropped otherwise (DROPPED: no status, the frame never
-  reached the firmware whole).
+* Serial receive buffer: the radio's queue of requests waiting for the air holds at most
+  ``queue_limit_bytes`` of API frames (:meth:`Channel.has_room`); ``on_room`` is called when
+  a request leaves it (what the host holds back or loses meanwhile is the network's).
 
 Not modelled: mesh routing of unicasts (every radio hears a destination directly or not at
 all), capture effect, fading beyond the independent loss draw.
@@ -78,7 +77,6 @@ GEOMETRY_PERIOD_S = 0.020
 OK = 0
 NO_ACK = 1
 CCA_FAILURE = 2
-DROPPED = 3  # did not fit in the serial receive buffer
 
 NOBODY = -1  # destination index of a unicast to an address no radio has
 
@@ -224,7 +222,6 @@ class ChannelParams:
     loss_probability: float  # independent loss of each (frame, receiver), 0..1
     mac_retries: int  # unicast retries after a missing MAC acknowledgement (RR / MR)
     queue_limit_bytes: int  # a radio's serial receive buffer: requests waiting for the air
-    cts_flow_control: bool  # the host honours CTS: what does not fit waits; False: dropped
     tx_power_dbm: float  # every radio's power at start (AT PL changes one with set_node)
     cca_threshold_dbm: float  # every radio's CCA threshold at start (AT CA)
     csma_min_be: int  # every radio's initial backoff exponent at start (AT RN)
@@ -244,6 +241,8 @@ class Channel:
         self.stats = stats
         self.on_receive = on_receive
         self.on_complete = on_complete
+        # called with a radio's index when a request left its serial receive buffer
+        self.on_room: Callable[[int], None] | None = None
         self._pos = np.zeros((n, 3))
         self._tx_power = np.full(n, float(params.tx_power_dbm))
         self._cca_thr = np.full(n, float(params.cca_threshold_dbm))
@@ -252,8 +251,6 @@ class Channel:
         self._min_be = [params.csma_min_be] * n
         self._queue: list[deque[RfRequest]] = [deque() for _ in range(n)]
         self._queued_bytes = [0] * n
-        self._held: list[deque[RfRequest]] = [deque() for _ in range(n)]
-        self._held_bytes = [0] * n
         self._current: list[RfRequest | None] = [None] * n
         self._active: list[_Tx] = []
         self._ack_air_s = ACK_BYTES * 8 / RF_BITRATE_BPS
@@ -355,36 +352,30 @@ class Channel:
         Parameters
         ----------
         req
-            The request; its outcome comes later through ``on_complete`` (DROPPED at once
-            when the serial receive buffer has no room and the host does not honour CTS).
+            The request, which :meth:`has_room` let in; its outcome comes later through
+            ``on_complete``.
         """
         s = req.src
-        if self._held[s] or self._queued_bytes[s] + req.frame_bytes > self.params.queue_limit_bytes:
-            if not self.params.cts_flow_control:
-                self.on_complete(req, DROPPED, 0, False)
-                return
-            self._held[s].append(req)  # CTS de-asserted: the frame waits in the host
-            self._held_bytes[s] += req.frame_bytes
-            self.stats[s].cts_held += 1
-            return
         self._queue[s].append(req)
         self._queued_bytes[s] += req.frame_bytes
         if self._current[s] is None:
             self._next(s)
 
-    def held_bytes(self, i: int) -> int:
-        """Bytes of requests radio i's host holds back while CTS is de-asserted.
+    def has_room(self, i: int, frame_bytes: int) -> bool:
+        """Whether an API frame fits in radio i's serial receive buffer now.
 
         Parameters
         ----------
         i
             Radio index, 0..n-1.
+        frame_bytes
+            The whole frame, delimiter to checksum, bytes.
 
         Returns
         -------
-        The API frame bytes of the held requests (0 without flow control).
+        True when the requests waiting for the air and the frame fit ``queue_limit_bytes``.
         """
-        return self._held_bytes[i]
+        return self._queued_bytes[i] + frame_bytes <= self.params.queue_limit_bytes
 
     def _next(self, s: int) -> None:
         q = self._queue[s]
@@ -393,13 +384,9 @@ class Channel:
             return
         req = q.popleft()
         self._queued_bytes[s] -= req.frame_bytes
-        held = self._held[s]
-        while held and self._queued_bytes[s] + held[0].frame_bytes <= self.params.queue_limit_bytes:
-            h = held.popleft()
-            self._held_bytes[s] -= h.frame_bytes
-            q.append(h)
-            self._queued_bytes[s] += h.frame_bytes
         self._current[s] = req
+        if req.frame_bytes and self.on_room is not None:
+            self.on_room(s)
         if self.params.processing_s:
             self.sched.at(self.sched.now + self.params.processing_s, self._begin, req)
         else:

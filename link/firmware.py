@@ -515,7 +515,7 @@ class RadioFirmware:
             frame_id=frame_id, payload=payload, broadcast=broadcast,
             dest64=None if dest16 is not None else dest64, dest16=dest16, ack=ack,
             pan_broadcast=self.p.name == FIRMWARE_802 and bool(options & OPT_BROADCAST_PAN),
-            frame_bytes=len(data) + 4, radius=radius,
+            frame_bytes=len(data) + F.FRAME_OVERHEAD_BYTES, radius=radius,
         )
         return res
 

@@ -50,6 +50,7 @@ UNKNOWN16 = 0xFFFE
 # firmware and gets its "payload too large" status, while a corrupt length field (up to 65535)
 # cannot swallow the frames that follow it.
 MAX_FRAME_DATA = 512
+FRAME_OVERHEAD_BYTES = 4  # around the frame data: start delimiter, 2 length bytes, checksum
 
 # Causes under which the parser counts what it drops.
 GARBAGE = "garbage"  # bytes outside any frame while in sync

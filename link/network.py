@@ -31,7 +31,6 @@ import numpy as np
 from link import frames as F
 from link.channel import (
     CCA_FAILURE,
-    DROPPED,
     NO_ACK,
     NOBODY,
     OK,
@@ -106,13 +105,17 @@ class Network:
             reference_loss_db=config.reference_loss_db,
             reference_distance_m=config.reference_distance_m,
             loss_probability=config.loss_probability, mac_retries=config.mac_retries,
-            queue_limit_bytes=self.serial_buffer_bytes, cts_flow_control=config.flow_control,
+            queue_limit_bytes=self.serial_buffer_bytes,
             tx_power_dbm=config.tx_power_dbm,
             cca_threshold_dbm=config.cca_threshold_dbm, csma_min_be=config.csma_min_be,
             processing_s=self.personality.processing_s,
         )
         self.channel = Channel(n, params, self.sched, random.Random(f"{config.seed}:channel"),
                                self.stats, self._on_receive, self._on_complete)
+        self.channel.on_room = self._release_held
+        # frames a host honouring CTS holds back: (frame data, its API frame bytes), in order
+        self._held: list[deque[tuple[bytes, int]]] = [deque() for _ in range(n)]
+        self._held_bytes = [0] * n
         self._rng = random.Random(f"{config.seed}:latency")
         self._host_key = random.Random(f"{config.seed}:host").getrandbits(64)
         self._positions = np.array([config.position_of(i + 1) for i in range(n)], dtype=float)
@@ -170,7 +173,7 @@ class Network:
         """Bytes radio i's host wrote that the radio has not taken in yet: still on the serial
         line (a pty or socket carries them faster than the baud) or held back by CTS."""
         line = int((self._in_free[i] - self.sched.now) / self._byte_time[i])
-        return (line if line > 0 else 0) + self.channel.held_bytes(i)
+        return (line if line > 0 else 0) + self._held_bytes[i]
 
     def _host_delay(self, i: int, period_s: float, number: int) -> float:
         """Radio i's host delay in frame `number`: a function of the seed, the radio and the
@@ -245,7 +248,30 @@ class Network:
                       if f.my16 < F.UNKNOWN16}
 
     def _on_host_frame(self, arg: tuple[int, bytes]) -> None:
+        """A whole frame reached radio i's serial receive buffer: in it, if it fits and
+        nothing is held back before it; otherwise the host (honouring CTS) holds it, or it is
+        lost unanswered (``di_overflow``) as the manuals say of an overflowing buffer."""
         i, data = arg
+        size = len(data) + F.FRAME_OVERHEAD_BYTES
+        if self._held[i] or not self.channel.has_room(i, size):
+            if self.config.flow_control:
+                self._held[i].append((data, size))
+                self._held_bytes[i] += size
+                self.stats[i].cts_held += 1
+            else:
+                self.stats[i].di_overflow += 1
+            return
+        self._handle_host_frame(i, data)
+
+    def _release_held(self, i: int) -> None:
+        """CTS again: what radio i's host held back comes in while it fits."""
+        held = self._held[i]
+        while held and self.channel.has_room(i, held[0][1]):
+            data, size = held.popleft()
+            self._held_bytes[i] -= size
+            self._handle_host_frame(i, data)
+
+    def _handle_host_frame(self, i: int, data: bytes) -> None:
         fw = self.fw[i]
         st = self.stats[i]
         st.frames_in += 1
@@ -348,9 +374,6 @@ class Network:
         st = self.stats[i]
         fw = self.fw[i]
         req: TxRequest = rf.handle  # type: ignore[assignment]
-        if outcome == DROPPED:
-            st.di_overflow += 1  # the bytes never fit in the radio: no status either
-            return
         discovery = DM_DISCOVERY_NONE
         if outcome == OK:
             status = ST802_SUCCESS if self.is_802 else DM_SUCCESS

@@ -34,10 +34,10 @@ class RadioStats:
     bytes_written: int = 0
     serial_overflow: int = 0  # frames dropped because the host's port was full / not read
     frames_in: int = 0  # valid API frames from the host
-    # requests dropped, unanswered: they arrived when the serial receive buffer had no room and
-    # the host does not honour CTS (flow_control false)
+    # frames lost before the firmware saw them, unanswered: they arrived when the serial receive
+    # buffer had no room and the host does not honour CTS (flow_control false)
     di_overflow: int = 0
-    cts_held: int = 0  # requests that waited in the host for room in it (flow control)
+    cts_held: int = 0  # frames that waited in the host for room in it (flow control)
     host_paused: int = 0  # times the emulator stopped reading a host too far ahead of its radio
     # transmissions
     tx_requests: int = 0

@@ -229,6 +229,26 @@ def test_requests_that_do_not_fit_the_serial_receive_buffer(flow_control: bool) 
         assert statuses(got[0]) == [1] * (8 - st.di_overflow)
 
 
+@pytest.mark.parametrize("flow_control", [False, True])
+def test_a_command_behind_frames_cts_holds_back_waits_its_turn(flow_control: bool) -> None:
+    # the same eight slow unicasts, then an AT command: with CTS the host's bytes go in in
+    # order, so the radio answers it once it took in unicast 8 (status 6 is back, 7 is on
+    # air), not when it was written; without CTS it finds room at once, behind the losses
+    net = Network(LinkConfig(flow_control=flow_control), 2)
+    for k in range(8):
+        write(net, 0, F.build_tx64(k + 1, 0x0013A200DEADBEEF, 0, b"q" * 100))
+    write(net, 0, F.build_at_command(9, "NI"))
+    got = frames_by_radio(net.run(), 2)
+    order = [d[1] for _, d in got[0]]  # frame ids, in the order the host got the answers
+    if flow_control:
+        assert order == [1, 2, 3, 4, 5, 6, 9, 7, 8]
+    else:  # answered within a few ms of its last byte (9 frames, 115200 baud)
+        written_s = (8 * (100 + 15) + 4 + 4) * 10 / 115200
+        (t_reply,) = [t for t, d in got[0] if d[0] == F.AT_RESPONSE]
+        assert written_s < t_reply < written_s + 0.005
+        assert len(order) == 9 - net.stats[0].di_overflow
+
+
 def test_unicast_to_an_out_of_range_peer_fails_after_three_retries() -> None:
     net = placed(2, {2: (5000.0, 0.0, 0.0)})
     unicast(net, 0, 2, b"hello?", fid=9)

@@ -266,8 +266,7 @@ def test_the_channel_takes_one_frozen_parameter_object() -> None:
     net = Network(cfg, 3)
     p = net.channel.params
     assert isinstance(p, radio_channel.ChannelParams)
-    assert (p.queue_limit_bytes, p.cts_flow_control, p.mac_retries, p.range_m) == (
-        300, False, 2, 700.0)
+    assert (p.queue_limit_bytes, p.mac_retries, p.range_m) == (300, 2, 700.0)
     assert p.air_overhead_bytes == net.personality.air_overhead_bytes
     with pytest.raises(dataclasses.FrozenInstanceError):
         p.range_m = 1.0  # type: ignore[misc]
