@@ -12,11 +12,13 @@ seeded function of the radio and the frame, so it does not depend on when or in 
 emulator happened to read the ports.
 
 Serial port: every byte takes ``10 / baud`` s (start, 8 data, stop bits) in each direction. A
-frame from the host is handled when its last byte has arrived; output frames queue behind each
-other in the radio's serial transmit buffer (``serial_buffer_bytes``); a received packet that
-does not fit is dropped whole (``rx_buffer`` loss), as the XBee does. Receive latency, jitter and
-latency spikes (see :mod:`link.config`) delay received packets before they enter that buffer,
-keeping each radio's receptions in order.
+frame from the host is handled when its last byte has arrived; a transmit request then waits
+in the serial receive buffer for the air (:meth:`link.channel.Channel.submit`: held back by
+CTS, or dropped without it, when it does not fit). Output frames queue behind each other in
+the radio's serial transmit buffer (``serial_buffer_bytes``, by default the firmware's); a
+received packet that does not fit is dropped whole (``rx_buffer`` loss), as the XBee does.
+Receive latency, jitter and latency spikes (see :mod:`link.config`) delay received packets
+before they enter that buffer, keeping each radio's receptions in order.
 """
 
 from __future__ import annotations
@@ -29,7 +31,6 @@ import numpy as np
 from link import frames as F
 from link.channel import (
     CCA_FAILURE,
-    DROPPED,
     NO_ACK,
     NOBODY,
     OK,
@@ -38,7 +39,7 @@ from link.channel import (
     RfRequest,
     Scheduler,
 )
-from link.config import HELD_BYTES_MAX, LinkConfig
+from link.config import LinkConfig
 from link.firmware import (
     DM_CCA_FAILURE,
     DM_DISCOVERY_NONE,
@@ -82,6 +83,9 @@ class Network:
         self.n = n
         self.personality = personality(config.firmware)
         self.is_802 = self.personality.name == FIRMWARE_802
+        self.serial_buffer_bytes = (self.personality.serial_buffer_bytes
+                                    if config.serial_buffer_bytes is None
+                                    else config.serial_buffer_bytes)
         self.sched = Scheduler(start_s)
         self.stats = [RadioStats(node=i + 1, address64=address64(i + 1)) for i in range(n)]
         self.netstats = NetworkStats()
@@ -101,14 +105,17 @@ class Network:
             reference_loss_db=config.reference_loss_db,
             reference_distance_m=config.reference_distance_m,
             loss_probability=config.loss_probability, mac_retries=config.mac_retries,
-            queue_limit_bytes=config.serial_buffer_bytes,
-            held_limit_bytes=HELD_BYTES_MAX if config.flow_control else 0,
+            queue_limit_bytes=self.serial_buffer_bytes,
             tx_power_dbm=config.tx_power_dbm,
             cca_threshold_dbm=config.cca_threshold_dbm, csma_min_be=config.csma_min_be,
             processing_s=self.personality.processing_s,
         )
         self.channel = Channel(n, params, self.sched, random.Random(f"{config.seed}:channel"),
                                self.stats, self._on_receive, self._on_complete)
+        self.channel.on_room = self._release_held
+        # frames a host honouring CTS holds back: (frame data, its API frame bytes), in order
+        self._held: list[deque[tuple[bytes, int]]] = [deque() for _ in range(n)]
+        self._held_bytes = [0] * n
         self._rng = random.Random(f"{config.seed}:latency")
         self._host_key = random.Random(f"{config.seed}:host").getrandbits(64)
         self._positions = np.array([config.position_of(i + 1) for i in range(n)], dtype=float)
@@ -161,6 +168,12 @@ class Network:
         for frame in found:
             done = start + max(frame.end - pos0, 0) * bt
             self.sched.at(done, self._on_host_frame, (i, frame.data))
+
+    def host_backlog_bytes(self, i: int) -> int:
+        """Bytes radio i's host wrote that the radio has not taken in yet: still on the serial
+        line (a pty or socket carries them faster than the baud) or held back by CTS."""
+        line = int((self._in_free[i] - self.sched.now) / self._byte_time[i])
+        return (line if line > 0 else 0) + self._held_bytes[i]
 
     def _host_delay(self, i: int, period_s: float, number: int) -> float:
         """Radio i's host delay in frame `number`: a function of the seed, the radio and the
@@ -235,7 +248,30 @@ class Network:
                       if f.my16 < F.UNKNOWN16}
 
     def _on_host_frame(self, arg: tuple[int, bytes]) -> None:
+        """A whole frame reached radio i's serial receive buffer: in it, if it fits and
+        nothing is held back before it; otherwise the host (honouring CTS) holds it, or it is
+        lost unanswered (``di_overflow``) as the manuals say of an overflowing buffer."""
         i, data = arg
+        size = len(data) + F.FRAME_OVERHEAD_BYTES
+        if self._held[i] or not self.channel.has_room(i, size):
+            if self.config.flow_control:
+                self._held[i].append((data, size))
+                self._held_bytes[i] += size
+                self.stats[i].cts_held += 1
+            else:
+                self.stats[i].di_overflow += 1
+            return
+        self._handle_host_frame(i, data)
+
+    def _release_held(self, i: int) -> None:
+        """CTS again: what radio i's host held back comes in while it fits."""
+        held = self._held[i]
+        while held and self.channel.has_room(i, held[0][1]):
+            data, size = held.popleft()
+            self._held_bytes[i] -= size
+            self._handle_host_frame(i, data)
+
+    def _handle_host_frame(self, i: int, data: bytes) -> None:
         fw = self.fw[i]
         st = self.stats[i]
         st.frames_in += 1
@@ -338,9 +374,6 @@ class Network:
         st = self.stats[i]
         fw = self.fw[i]
         req: TxRequest = rf.handle  # type: ignore[assignment]
-        if outcome == DROPPED:
-            st.di_overflow += 1  # the bytes never fit in the radio: no status either
-            return
         discovery = DM_DISCOVERY_NONE
         if outcome == OK:
             status = ST802_SUCCESS if self.is_802 else DM_SUCCESS
@@ -367,7 +400,7 @@ class Network:
         bt = self._byte_time[i]
         free = self._out_free[i]
         start = free if free > now else now
-        if droppable and (start - now) / bt + len(data) > self.config.serial_buffer_bytes:
+        if droppable and (start - now) / bt + len(data) > self.serial_buffer_bytes:
             return False
         due = start + len(data) * bt
         self._out_free[i] = due
