@@ -98,7 +98,12 @@ def law_errors(run_dir: Path, n: int) -> list[dict[str, object]]:
 
 
 def by_design(scn: Scenario, traj: Trajectory) -> list[Timeline]:
-    """The modes of the in-process model: blind when the target cannot be seen."""
+    """The modes of the in-process model: for the paper's law blind when the target cannot be
+    seen; another law flies as designed (``pursuit``) throughout, every agent heard."""
+    from obc.laws import registry
+
+    if scn.control.law != registry.DEFAULT:
+        return [[(float(traj.time_s[0]), PURSUIT)] for _ in range(traj.n)]
     a = scn.agents
     tx, ty = scn.target_en_m
     sees = np.asarray(a.sees_target, dtype=bool)[None, :].repeat(len(traj.time_s), axis=0)

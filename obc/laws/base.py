@@ -115,6 +115,23 @@ class Prediction:
 
 
 @dataclass(frozen=True, slots=True)
+class BatchInputs:
+    """What :meth:`Law.update_batch` is told: many runs of a swarm at the unicycle level, every
+    array (runs, n) unless noted, ideal sensors (true positions, nothing late but payloads)."""
+
+    time_s: float
+    east_m: Any  # every UAV's position: its own and, for the others, what it hears
+    north_m: Any
+    course_rad: Any  # CCW from east
+    ground_speed_mps: Any
+    target_bearing_rad: Any  # from the course; NaN where the UAV does not see the target
+    target_range_m: Any | None  # where the sensor ranges
+    target_en_m: Any | None  # (runs, 2), where the scenario gives the UAVs the target
+    payload: Any | None  # (runs, n, values): each UAV's last payload, NaN before its first
+    payload_age_s: float  # how old those payloads are (one update period)
+
+
+@dataclass(frozen=True, slots=True)
 class LawContext:
     """Who the law flies for: fixed for a flight."""
 
@@ -162,6 +179,12 @@ class Law(Protocol):
         """The formation the law settles into with these parameters, or None if it cannot say.
         A list holds each UAV's parameters."""
         ...
+
+    # Optional, for sweeps: the same law over numpy arrays of many runs at once,
+    #     update_batch(inputs: BatchInputs, params: {name: array (runs, n)}, state)
+    #         -> (course rates (runs, n), payloads (runs, n, values) or None, state)
+    # equal to update() of each UAV of each run (swarm.lawflight flies it; without it, the
+    # sweeps call update() UAV by UAV).
 
 
 class LawBase:

@@ -23,12 +23,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from link.hil import TELEMETRY_PHI_NAME, TELEMETRY_RHO_USED_NAME
 from link.modes import BLIND, HOLD, PURSUIT, TARGET_ONLY
 from obc import pursuit
-from obc.laws.base import LawBase, LawContext, LawInputs, LawOutput
+from obc.laws.base import BatchInputs, LawBase, LawContext, LawInputs, LawOutput
 from obc.params import ParamSpec
 
 PHI_NAME = TELEMETRY_PHI_NAME.decode()
@@ -104,6 +104,32 @@ class CyclicPursuit(LawBase):
         omega = pursuit.turn_rate(phi, params["PUR_K"], params["PUR_OMEGA_MAX"] or None)
         held = Held(float(phi), float(omega), float(rho))
         return _output(mode, held), held
+
+
+    def update_batch(self, inputs: BatchInputs, params: Mapping[str, Any], state: None
+                     ) -> tuple[Any, None, None]:
+        """:meth:`update` for every UAV of many runs (every neighbour heard, as at the unicycle
+        level; a UAV that does not see the target is blind)."""
+        import numpy as np
+
+        east, north, course = inputs.east_m, inputs.north_m, inputs.course_rad
+        nxt = np.roll(np.arange(east.shape[-1]), -1)
+        phi_n = pursuit.bearing(pursuit.line_of_sight(east, north, east[..., nxt],
+                                                      north[..., nxt]), course)
+        sees = np.isfinite(inputs.target_bearing_rad)
+        near = params["PUR_NEAR_M"]
+        scheduled = near > 0
+        rho = pursuit.effective_rho(params["PUR_RHO"], sees, inputs.target_range_m,
+                                    None) if inputs.target_range_m is None else np.where(
+            scheduled, pursuit.effective_rho(params["PUR_RHO"], sees, inputs.target_range_m,
+                                             np.where(scheduled, near, 1.0)),
+            pursuit.effective_rho(params["PUR_RHO"], sees))
+        phi = pursuit.virtual_leader_bearing(np.where(sees, inputs.target_bearing_rad, 0.0),
+                                             phi_n, rho)
+        omega = np.multiply(params["PUR_K"], phi)
+        omax = params["PUR_OMEGA_MAX"]
+        omega = np.where(omax > 0, np.minimum(omega, omax), omega)
+        return omega, None, None
 
 
 def next_uav(sysid: int, n_uavs: int) -> int:

@@ -66,7 +66,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from link.modes import HOLD, PURSUIT, TARGET_ONLY
-from obc.laws.base import LawBase, LawContext, LawInputs, LawOutput, Prediction
+from obc.laws.base import BatchInputs, LawBase, LawContext, LawInputs, LawOutput, Prediction
 from obc.laws.gvf import circle_course_rate
 from obc.laws.ops import SCALAR, Ops, array_ops, wrap_pi
 from obc.params import ParamSpec
@@ -254,6 +254,22 @@ class DistributedCircularFormation(LawBase):
             mode = PURSUIT if links else TARGET_ONLY
         held = Held(omega, radius, error)
         return _output(mode, held, (theta,)), held
+
+    def update_batch(self, inputs: BatchInputs, params: Mapping[str, Any], state: Any
+                     ) -> tuple[Any, Any, Any]:
+        """:meth:`update` for every UAV of many runs (:func:`batch_update`); the payloads
+        are the phases, the state the course rates held."""
+        import numpy as np
+
+        if inputs.target_en_m is None:
+            raise ValueError("DCF needs the target's position (the scenario gives it)")
+        phases = np.full(inputs.east_m.shape, np.nan) if inputs.payload is None \
+            else inputs.payload[..., 0]
+        phases = np.where(inputs.payload_age_s * 1e3 <= params["DCF_TIMEOUT"], phases, np.nan)
+        omega, theta = batch_update(inputs.east_m, inputs.north_m, inputs.course_rad,
+                                    inputs.ground_speed_mps, inputs.target_en_m, phases, params,
+                                    0.0 if state is None else state)
+        return omega, theta[..., None], omega
 
     def predicted(self, n_uavs: int, params: Mapping[str, float] | list[Mapping[str, float]]
                   ) -> Prediction | None:

@@ -37,10 +37,15 @@ from swarm.trajectory import Trajectory
 
 def batch_key(scn: Scenario) -> tuple[object, ...]:
     """What every run of one batch must share."""
+    from swarm import lawflight
+
     a = scn.agents
-    return (scn.n, scn.duration_s, scn.sim.step_s, scn.control.pursuit_rate_hz,
-            scn.sim.record_rate_hz, scn.target_en_m, scn.sim.vision_range_m,
-            a.range_schedule_near_m, a.omega_max_radps)
+    common = (scn.n, scn.duration_s, scn.sim.step_s, scn.control.pursuit_rate_hz,
+              scn.sim.record_rate_hz, scn.target_en_m, scn.sim.vision_range_m,
+              a.range_schedule_near_m, a.omega_max_radps)
+    if lawflight.calm_paper_law(scn):
+        return common
+    return (*common, scn.sim.vision_ranging, *lawflight.batch_key(scn))
 
 
 @dataclass
@@ -167,13 +172,17 @@ def trajectory(flown: Flown, r: int, scn: Scenario) -> Trajectory:
 def rows(scns: Sequence[Scenario]) -> list[dict[str, object]]:
     """The formation columns of every run: what `swarm simulate` would report for each (the
     same analysis, with the modes the in-process model flies by design)."""
-    flown = fly(scns)
+    from swarm import lawflight
+    from swarm.rundir import law_prediction
+
+    flown = fly(scns) if lawflight.calm_paper_law(scns[0]) else lawflight.fly(scns)
     closest_m, closest_s = closest_approach(flown.time_s, flown.east_m, flown.north_m)
     out = []
     for r, scn in enumerate(scns):
         traj = trajectory(flown, r, scn)
         a = scn.agents
         analysis = report.analyse(traj, scn.target_en_m, list(a.rho), a.k, a.speed_mps,
-                                  modes.by_design(scn, traj), tuple(a.sees_target))
+                                  modes.by_design(scn, traj), tuple(a.sees_target),
+                                  law_prediction(scn))
         out.append(unicycle_metrics(traj, analysis, (closest_m[r], closest_s[r])))
     return out

@@ -60,7 +60,8 @@ KEEP = ("rows", "all")
 UNICYCLE_PATHS = (
     "duration", "target", "agents.speed", "agents.k", "agents.rho", "agents.initial",
     "agents.sees_target", "agents.omega_max", "agents.range_schedule", "agents.n", "sim.step",
-    "sim.record_rate_hz", "sim.vision_range", "control.pursuit_rate_hz",
+    "sim.record_rate_hz", "sim.vision_range", "control.pursuit_rate_hz", "control.law",
+    "control.params", "wind.steady",
 )
 # Fields the sweep owns for rig runs: each run takes free ports of its own.
 RIG_OWNED_PREFIXES = ("ports",)
@@ -384,7 +385,7 @@ def _check_level(spec: SweepSpec, where: str, path: str) -> None:
     if spec.level == "unicycle" and path not in UNICYCLE_PATHS and path != "seed":
         raise ConfigError(spec.source, where, path,
                           "a path the unicycle level models (" + ", ".join(UNICYCLE_PATHS)
-                          + "); radio, wind, sensors and autopilot need level: rig")
+                          + "); radio, gusts, sensors and autopilot need level: rig")
     if spec.level == "rig" and path.split(".")[0] in RIG_OWNED_PREFIXES:
         raise ConfigError(spec.source, where, path,
                           "a scenario path other than ports.* (each rig run of a sweep takes "
