@@ -2,7 +2,8 @@
 
 File layout (all integers little-endian)::
 
-    b"SWJ2"  u32 header_len  header (UTF-8 JSON: the core's config and initial parameters)
+    b"SWJ2"  u32 header_len  header (UTF-8 JSON: the core's config and initial parameters,
+                                     and the provenance of the software that wrote it)
     u32 crc32(header)
     blocks: b"SWJb" u32 body_len u32 first_record u32 records u8 flags u32 crc  body
 
@@ -44,6 +45,9 @@ from typing import Any
 MAGIC_V1 = b"SWJ1"
 MAGIC = b"SWJ2"
 HEADER_FORMAT = 1  # the header's "format": what a reader of this code understands
+# Who wrote the journal (obc/provenance.py): stored in the header, read apart from it, so that
+# what a core is built from and what replay compares stay the same for journals without it.
+PROVENANCE_KEY = "provenance"
 BLOCK_SYNC = b"SWJb"
 NEW_SEGMENT = 0x01
 SEGMENT_RAW_BYTES = 1 << 16  # records per deflate stream: damage loses at most this much
@@ -95,10 +99,12 @@ class JournalWriter:
     stays readable, and the next block starts a new segment (the lost block's deflate output
     cannot be part of the stream a reader decodes)."""
 
-    def __init__(self, path: Path, header: dict[str, Any]) -> None:
+    def __init__(self, path: Path, header: dict[str, Any],
+                 provenance: dict[str, Any] | None = None) -> None:
         self.path = Path(path)
         self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        head = json.dumps(header, sort_keys=True).encode()
+        stored = header if provenance is None else {**header, PROVENANCE_KEY: provenance}
+        head = json.dumps(stored, sort_keys=True).encode()
         self._write(MAGIC + _U32.pack(len(head)) + head + _U32.pack(zlib.crc32(head)))
         self._raw = bytearray()
         self._pending = 0
@@ -211,6 +217,7 @@ class Journal:
     gaps: list[Gap] = dataclasses.field(default_factory=list)  # damage: unreadable stretches
     version: int = 2
     count: int = -1  # records read (the same as len(records) unless read without them)
+    provenance: dict[str, Any] | None = None  # who wrote it; None before journals said
 
     def __post_init__(self) -> None:
         if self.count < 0:
@@ -276,9 +283,13 @@ def read(path: Path, records: bool = True) -> Journal:
         header = json.loads(head)
     except ValueError:
         raise JournalError(f"{path}: header is not JSON") from None
+    provenance = header.pop(PROVENANCE_KEY, None) if isinstance(header, dict) else None
     if data[:4] == MAGIC_V1:
-        return _V1Reader(data, end + 4, header).read()
-    return _V2Reader(data, end + 4, header, records).read()
+        jr = _V1Reader(data, end + 4, header).read()
+    else:
+        jr = _V2Reader(data, end + 4, header, records).read()
+    jr.provenance = provenance if isinstance(provenance, dict) else None
+    return jr
 
 
 def _journal(header: dict[str, Any], records: list[Record], stopped: str | None,

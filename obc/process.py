@@ -25,6 +25,7 @@ from pathlib import Path
 import serial
 
 from link import bytecount, fastmav, hil
+from obc import provenance
 from obc.config import ObcConfig, ObcEndpoints
 from obc.core import ObcCore
 from obc.frameorder import FrameOrder
@@ -64,7 +65,7 @@ class ObcProcess:
         if journal_path is not None:
             header = {"config": config.to_dict(), "params": persisted,
                       "format": HEADER_FORMAT}
-            self.journal = JournalWriter(journal_path, header)
+            self.journal = JournalWriter(journal_path, header, provenance.current().to_dict())
         self.hil = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.hil.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         self.hil.bind(ends.hil_bind)

@@ -38,11 +38,29 @@ def _help_line(name: str) -> str:
     return text[start + 3 :].split("\n", 1)[0].strip().rstrip(".")
 
 
+class _Version(argparse.Action):
+    """``--version``: computed only when asked (it runs git once), not at every start."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, help="print the version and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object) -> None:
+        from obc.provenance import current
+
+        p = current()
+        commit = ("not a git checkout" if p.git_commit is None else f"git {p.git_commit}"
+                  + (", uncommitted changes" if p.git_dirty else ""))
+        print(f"swarm-hils {p.version} ({commit}; Python {p.python}, numpy {p.numpy}, "
+              f"pymavlink {p.pymavlink}, Dask {p.dask}; host {p.host})")
+        parser.exit()
+
+
 def build_parser(selected: str | None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="swarm",
         description="Software-in-the-loop MAVLink swarm stack (bearing-only formation control).",
     )
+    parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in _command_names():
         if selected is not None and name == selected:

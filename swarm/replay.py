@@ -55,7 +55,7 @@ from typing import Any
 
 from link import frames as xbee
 from link.hil import mavlink
-from obc import journal
+from obc import journal, provenance
 from obc.config import ObcConfig
 from obc.core import ObcCore
 from obc.journal import HEADER_FORMAT, Channel, Kind, Record
@@ -115,6 +115,8 @@ class JournalReplay:
     unverified: int = 0  # replayed records of the cut-off last input, never recorded
     divergence: Divergence | None = None
     unusable: str | None = None
+    recorded_by: str | None = None  # the version that wrote the journal, once its header is read
+    replayed_by: str = ""  # the version of this process
 
     @property
     def name(self) -> str:
@@ -129,6 +131,11 @@ class JournalReplay:
         return DAMAGED if self.gaps else IDENTICAL
 
     def line(self) -> str:
+        return self._outcome() + ("" if self.recorded_by is None else
+                                  f"; recorded by swarm-hils {self.recorded_by}, replayed by "
+                                  f"swarm-hils {self.replayed_by}")
+
+    def _outcome(self) -> str:
         if self.unusable is not None:
             return f"{self.name}: UNUSABLE: {self.unusable}"
         span = ("no frame" if self.first_frame_s is None else
@@ -262,12 +269,13 @@ def replay_journal(path: Path, key_source: KeySource | None = None) -> JournalRe
 
     `key_source` is asked for the signing key only when the journal's OBC required one.
     """
-    result = JournalReplay(Path(path))
+    result = JournalReplay(Path(path), replayed_by=provenance.current().version)
     try:
         jr = journal.read(path)
     except journal.JournalError as exc:
         result.unusable = str(exc)
         return result
+    result.recorded_by = provenance.version_of(jr.provenance)
     result.records = len(jr.records)
     result.stopped = jr.stopped
     result.gaps = list(jr.gaps)
