@@ -37,13 +37,14 @@ from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
-from obc import formation
+from obc import formation, provenance
 from obc.process import WRITE_FAILED
 from swarm import rundir
 from swarm.errors import Interrupted, UsageError, UserError
 from swarm.progress import ProgressLine
 from swarm.runlayout import RunLayout, config_files
 from swarm.scenario import Scenario
+from swarm.steal import StealMeter
 from swarm.syscalls import sched_setattr_number
 from swarm.wiring import Resolved, RunOptions, gcs_node
 
@@ -709,27 +710,32 @@ def _supervised(sup: Supervisor, after_stop: Callable[[], None] | None = None
     signal.signal(signal.SIGINT, on_interrupt)
     signal.signal(signal.SIGTERM, on_interrupt)
     wall0 = time.monotonic()
-    try:
-        sup.start()
-        sup.supervise(progress)
-    except KeyboardInterrupt:
-        sup._event("interrupted")
-    finally:
-        progress.done()
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        sup.stop_all()
-        if after_stop is not None:
-            after_stop()
-        signal.signal(signal.SIGINT, previous)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    with StealMeter() as steal:
+        try:
+            sup.start()
+            sup.supervise(progress)
+        except KeyboardInterrupt:
+            sup._event("interrupted")
+        finally:
+            progress.done()
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            sup.stop_all()
+            if after_stop is not None:
+                after_stop()
+            signal.signal(signal.SIGINT, previous)
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
     wall = time.monotonic() - wall0
-    return finish(sup, wall)
+    return finish(sup, wall, steal.fraction)
 
 
-def finish(sup: Supervisor, wall_s: float) -> dict[str, Any]:
+def finish(sup: Supervisor, wall_s: float, steal_share: float | None = None) -> dict[str, Any]:
+    """run.json and sim-result.json, then summary.json; `steal_share`: of this host's CPU
+    time over the run (swarm.steal), for the summary's realtime verdict."""
     out = sup.layout.root
     run_info = {
         "mode": "lockstep" if sup.opts.lockstep else f"realtime x{sup.opts.speed_factor:g}",
+        "provenance": provenance.current().to_dict(),
+        "steal_share": steal_share,
         "wall_time_s": wall_s,
         "processes": {name: {"pid": c.pid, "exit_code": c.returncode}
                       | ({} if sup.remote is None else {"worker": sup.remote.worker_of(name)})

@@ -12,7 +12,8 @@ from typing import Any
 
 import yaml
 
-from swarm import modes, report
+from obc import provenance
+from swarm import modes, realtime, report
 from swarm.scenario import Scenario, link_to_dict
 from swarm.trajectory import Trajectory
 
@@ -75,11 +76,14 @@ def write_summary(out: Path, scn: Scenario, traj: Trajectory,
     """summary.json and the plots from a trajectory; returns the summary. RunDirWriteError
     (with the summary) when one of them cannot be written.
 
+    `extra`: more blocks of the summary (``provenance`` defaults to this process's).
     `mode_timelines`: each UAV's pursuit modes (from its journals); None: the in-process
     model's, by design (:func:`swarm.modes.by_design`), or unknown with `modes_by_design`
     false (no mode shares, no mode check).
     """
     a = scn.agents
+    # what made the run: this process, unless `extra` says (a run directory's run.json)
+    extra = {"provenance": provenance.current().to_dict(), **(extra or {})}
     if mode_timelines is None and modes_by_design:
         mode_timelines = modes.by_design(scn, traj)
     s = report.summary(scn.name, scn.model, traj, scn.target_en_m, list(a.rho), a.k,
@@ -130,6 +134,10 @@ def summarize(out: Path, scn: Scenario) -> dict[str, Any]:
     sim_result = _json_or_none(out / SIM_RESULT_FILE)
     if sim_result is not None:
         extra["sim"] = sim_result
+    extra.setdefault("provenance", None)  # the run's, not this process's: unknown before runs said
+    counters = sim_result.get("counters") if isinstance(sim_result, dict) else None
+    extra["realtime"] = realtime.judge(extra.get("mode") == "lockstep", counters, scn.n,
+                                       extra.pop("steal_share", None)).to_dict()
     link_stats = _json_or_none(out / LINK_STATS_FILE)
     if link_stats is not None:
         extra["link"] = link_stats

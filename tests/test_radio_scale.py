@@ -19,7 +19,6 @@ import random
 import numpy as np
 import pytest
 import yaml
-from machine_util import STEAL_MAX, StealMeter
 
 from link import frames as F
 from link.capacity import plan
@@ -35,9 +34,8 @@ PERIOD_S = 0.5
 # machine 50 realtime OBCs at full speed answer 1.1-3.5 % late when nothing else runs, enough
 # collisions to break the formation in three of five runs; at half speed none is late and none
 # collides. A busy loop taking 0.15 of a core makes it 13 % (42 frames missed) at full speed and
-# d = 6 for 4: that is 50 on-board computers sharing two cores, not the radio.
-LATE_MAX = 0.05
-MISSED_MAX = 0.005  # of the frames: the sim itself fell behind
+# d = 6 for 4: that is 50 on-board computers sharing two cores, not the radio. Whether a run
+# kept up is the run's own verdict (summary.json's realtime block, swarm/realtime.py).
 
 
 def _two_senders_one_frame(seed: int, periods: int = 300) -> tuple[list[int], int]:
@@ -155,8 +153,7 @@ def _scenario(tmp_path, n: int, duration: float, rate_hz: float, firmware: str =
 def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: float) -> dict:
     path, d = _scenario(tmp_path, n, duration, rate_hz)
     out = tmp_path / "run"
-    with StealMeter() as steal:
-        r = swarm("run", str(path), *mode, "--out", str(out), "--quiet", timeout=1500)
+    r = swarm("run", str(path), *mode, "--out", str(out), "--quiet", timeout=1500)
     assert r.returncode == 0, r.stderr
     assert "cannot carry" not in r.stderr  # the rate fits: each UAV has a frame of its own
     assert_no_process_left(out)
@@ -170,12 +167,9 @@ def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: floa
           f"{s['analytic']['radius_m']:.2f}), lost {lost}, delivered "
           f"{s['link']['totals'].get('delivered')}, RTF {s['sim']['rtf']:.2f}, missed frames "
           f"{s['sim']['counters'].get('missed_frames')}, lateness {s['sim'].get('lateness_ms')}")
-    counters = s["sim"]["counters"]
-    missed = counters.get("missed_frames", 0)
-    late = counters.get("late_answers", 0)
-    late_share = late / max(1, n * counters["frames"])
-    machine = (f"{missed} frames missed, {late_share:.1%} of OBC answers late, steal "
-               f"{steal.fraction:.1%}")
+    rt = s["realtime"]
+    machine = (f"{rt['missed_frames']} frames missed, {rt['late_answer_share']:.1%} of OBC "
+               f"answers late, steal {rt['steal_share']}")
     print(machine)
     wrong = []
     if m["d"] != d:
@@ -194,9 +188,7 @@ def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: floa
         wrong.append(f"separation error {max(m['separation_error_deg'])} deg")
     if not np.allclose(m["radius_m"], s["analytic"]["radius_m"], rtol=0.02):
         wrong.append(f"radii {m['radius_m']}, analytic {s['analytic']['radius_m']}")
-    behind = (missed > MISSED_MAX * counters["frames"] or late_share > LATE_MAX
-              or steal.fraction > STEAL_MAX)
-    if wrong and "--realtime" in mode and behind:
+    if wrong and rt["held"] is False:
         # a realtime rig that did not keep up, or a machine whose host took its time, says
         # nothing about the radio (the OBCs' writes bunch up whenever the rig falls behind)
         pytest.skip(f"the machine did not keep up in realtime: {machine}: {wrong[0]}")
@@ -223,7 +215,7 @@ def test_30_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path
 
 @pytest.mark.slow
 def test_50_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    # half speed: fifty OBC processes on two cores answer on time (see LATE_MAX)
+    # half speed: fifty OBC processes on two cores answer on time (see swarm/realtime.py)
     _scale_run(tmp_path, 50, ["--realtime", "--speed", "0.5"], 75, 1.0)
 
 

@@ -60,6 +60,7 @@ VOLATILE = [
     r"wall_time_s", r"sim\.wall_s", r"sim\.rtf",  # wall-clock durations and speed
     r"processes\.[\w-]+\.pid", r"supervision\.events\[\d+\]\.(pid|wall_s)",  # pids, wall stamps
     r"link\.wall_time_s",
+    r"(realtime\.)?steal_share",  # the CPU time the machine's host took over the run
     # how many reads an OBC's radio bytes took (the same bytes, compared below)
     r"journals\.uav-\d\.(records|detail)",
 ]
@@ -99,9 +100,9 @@ def test_two_lockstep_runs_of_one_scenario_are_the_same(twin_runs: tuple[Path, P
     same link time), in order; each tlog (written from the journals) but for a constant offset
     of its time stamps (wall-clock epoch at the run's start + sim time); summary.json and the
     other JSON files except for wall-clock durations and speeds (run wall_time_s, sim wall_s
-    and rtf, the radio network's wall_time_s), process ids, the wall-clock stamps of
-    supervision events, how many reads the radio bytes took, and the OBCs' exit statistics
-    (wall-clock-dependent counts such as radio sync timeouts).
+    and rtf, the radio network's wall_time_s), the host's steal share, process ids, the
+    wall-clock stamps of supervision events, how many reads the radio bytes took, and the OBCs'
+    exit statistics (wall-clock-dependent counts such as radio sync timeouts).
 
     What makes radio delivery reproducible: in lockstep each OBC reads exactly the RADIO_RX
     count of its frame from its radio, and the radio network reads each OBC's port only when

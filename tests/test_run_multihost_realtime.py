@@ -24,11 +24,11 @@ from pathlib import Path
 import pytest
 import yaml
 from cluster_util import hosts_or_skip
-from machine_util import STEAL_MAX, StealMeter
 
 from swarm.bench_rig import RigSpec, scenario
 from swarm.netns import ROOT, start_cluster, worker_env
 from swarm.placement import host_of
+from swarm.realtime import STEAL_MAX
 
 N_UAVS = 30
 SIM_S = 120.0
@@ -45,10 +45,9 @@ def test_thirty_uavs_in_realtime_over_three_hosts_keep_the_frame_schedule(tmp_pa
     out = tmp_path / "run"
     try:
         scheduler, _ = start_cluster(hosts, tmp_path, env)
-        with StealMeter() as steal:
-            proc = hosts.run("sched", [sys.executable, "-m", "swarm.cli", "run", str(path),
-                                       "--realtime", "--out", str(out), "--quiet", "--scheduler",
-                                       scheduler], timeout=600, cwd=ROOT, env=env)
+        proc = hosts.run("sched", [sys.executable, "-m", "swarm.cli", "run", str(path),
+                                   "--realtime", "--out", str(out), "--quiet", "--scheduler",
+                                   scheduler], timeout=600, cwd=ROOT, env=env)
         assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     finally:
         hosts.__exit__(None, None, None)
@@ -60,13 +59,15 @@ def test_thirty_uavs_in_realtime_over_three_hosts_keep_the_frame_schedule(tmp_pa
     assert per_host == [15, 15], per_host
     result = json.loads((out / "sim-result.json").read_text())
     counters, lateness = result["counters"], result["lateness_ms"]
+    # over the run, from /proc/stat (one for every namespace): the launcher's measure
+    steal = json.loads((out / "summary.json").read_text())["realtime"]["steal_share"] or 0.0
     frames = int(SIM_S * 50)
     print(f"{N_UAVS} UAVs over two hosts, realtime 1x: lateness p50 {lateness['p50']:.3f} ms, "
           f"p99 {lateness['p99']:.3f} ms, max {lateness['max']:.2f} ms; steal "
-          f"{steal.fraction:.1%}; counters {counters}")
+          f"{steal:.1%}; counters {counters}")
     within = counters["missed_frames"] == 0 and lateness["p99"] < P99_MAX_MS
-    if not within and steal.fraction > STEAL_MAX:
-        pytest.skip(f"the hypervisor took {steal.fraction:.1%} of the CPU during the run "
+    if not within and steal > STEAL_MAX:
+        pytest.skip(f"the hypervisor took {steal:.1%} of the CPU during the run "
                     f"(steal): {counters['missed_frames']} frames missed, p99 "
                     f"{lateness['p99']:.2f} ms")
     assert counters["frames"] >= frames - 1 and counters["timeouts"] == 0, counters

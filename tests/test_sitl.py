@@ -24,6 +24,7 @@ from sitl_util import ROOT, assert_no_process_left, scenario_copy, swarm
 from obc import formation
 from obc.journal import Channel, Kind
 from obc.journal import read as read_journal
+from swarm.realtime import ADVICE
 
 pytestmark = pytest.mark.slow
 
@@ -117,11 +118,13 @@ def test_realtime_faster_than_the_machine_can_says_so_and_still_completes(tmp_pa
     sim = json.loads((out / "summary.json").read_text())["sim"]
     missed = sim["counters"]["missed_frames"]
     assert 0 < missed <= sim["counters"]["frames"] == 1000
+    realtime = json.loads((out / "summary.json").read_text())["realtime"]
+    assert realtime["held"] is False and realtime["missed_frames"] == missed
+    assert realtime["reason"].startswith(f"{missed} of 1000 frames went out more than a frame "
+                                         "period late (more than 0.1%)")
     warning = [line for line in proc.stderr.splitlines() if "did not keep up" in line]
-    assert warning == [f"swarm run: warning: realtime x500 did not keep up: {missed} of 1000 "
-                       "frames went out more than a frame period late (p99 "
-                       f"{sim['lateness_ms']['p99']:.1f} ms, max {sim['lateness_ms']['max']:.1f} "
-                       "ms); try fewer UAVs, a lower --speed or --lockstep"]
+    assert warning == [f"swarm run: warning: realtime x500 did not keep up: "
+                       f"{realtime['reason']}; {ADVICE}"]
 
 
 def _modes(journal_path: Path) -> Counter:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from swarm import rundir, scenario
 from swarm.errors import UsageError
+from swarm.realtime import ADVICE
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -83,13 +84,10 @@ def run(args: argparse.Namespace) -> int:
           + (f"; restarts: {restarts}" if restarts else "")
           + ("; INTERRUPTED" if summary["interrupted"] else ""))
     print(f"run directory: {out}")
-    counters = sim.get("counters", {})
-    if counters.get("missed_frames") and sim.get("lateness_ms"):
-        late = sim["lateness_ms"]
-        print(f"swarm run: warning: realtime x{speed:g} did not keep up: "
-              f"{counters['missed_frames']} of {counters.get('frames', 0)} frames went out more "
-              f"than a frame period late (p99 {late['p99']:.1f} ms, max {late['max']:.1f} ms); "
-              "try fewer UAVs, a lower --speed or --lockstep", file=sys.stderr)
+    verdict = summary.get("realtime") or {}
+    if verdict.get("held") is False:
+        print(f"swarm run: warning: realtime x{speed:g} did not keep up: {verdict['reason']}; "
+              f"{ADVICE}", file=sys.stderr)
     if summary["interrupted"]:
         return 130
     sim_exit = summary["processes"].get("sim", {}).get("exit_code")
