@@ -1,6 +1,7 @@
 """Monte Carlo sweeps: many runs over starts, gains, wind and radio loss, on Dask.
 
     swarm sweep SWEEP.yaml [--out DIR] [--workers N] [--scheduler tcp://HOST:8786] [--resume]
+                           [--allow-mixed]
     swarm sweep rerun SWEEP_DIR RUN_ID [--out DIR]
 
 The first flies every run of the sweep file (this machine's cores through a Dask LocalCluster,
@@ -28,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://HOST:8786")
     p.add_argument("--resume", action="store_true",
                    help="fly only the runs missing from --out's runs.csv")
+    p.add_argument("--allow-mixed", action="store_true",
+                   help="with --resume: fly the missing runs also when the rows there were "
+                   "flown by another version of swarm-hils (each row names its version)")
     p.add_argument("--batch", type=int, help="unicycle runs flown together per task")
     p.add_argument("--quiet", action="store_true", help="no progress line")
 
@@ -47,6 +51,8 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.scheduler is not None:
         raise UsageError("--workers is for the local cluster; the --scheduler's cluster has "
                          "its own workers")
+    if args.allow_mixed and not args.resume:
+        raise UsageError("--allow-mixed goes with --resume: a new sweep has no rows to mix with")
     if args.resume and args.out is None:
         raise UsageError("--resume needs --out: the sweep directory to complete")
     spec = spec_mod.load(args.sweep)
@@ -54,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
     line = ProgressLine(enabled=False if args.quiet else None)
     started = time.perf_counter()
     rows = engine.execute(spec, out, workers=args.workers, scheduler=args.scheduler,
-                          resume=args.resume, batch=args.batch, show=line.show)
+                          resume=args.resume, batch=args.batch, show=line.show,
+                          allow_mixed=args.allow_mixed)
     wall = time.perf_counter() - started
     line.done()
     stats = results.write(out, spec, rows, wall)

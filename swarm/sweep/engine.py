@@ -23,6 +23,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
+
+from obc import provenance
 from swarm.errors import Interrupted, UsageError, UserError
 from swarm.sweep import rows as rows_mod
 from swarm.sweep import spec as spec_mod
@@ -87,16 +90,32 @@ def prepare_dir(spec: SweepSpec, out: Path, resume: bool) -> rows_mod.RowLog:
     out.mkdir(parents=True, exist_ok=True)
     resolved = out / SWEEP_FILE
     log = rows_mod.RowLog(out / RUNS_FILE, rows_mod.columns(spec.varied_paths))
+    started_by = provenance.current().to_dict()
     if resolved.exists():
         old = spec_mod.load(resolved)
         if old.to_dict() != spec.to_dict():
             raise UsageError(f"{out}: holds another sweep ({resolved} differs from "
                              f"{spec.source}); use another --out")
-        if log.path.exists() and log.path.stat().st_size > 0 and not resume:
-            raise UsageError(f"{out}: already holds runs of this sweep; add --resume to fly "
-                             "the missing ones, or use another --out")
-    spec_mod.write_resolved(spec, resolved)
+        if log.path.exists() and log.path.stat().st_size > 0:
+            if not resume:
+                raise UsageError(f"{out}: already holds runs of this sweep; add --resume to "
+                                 "fly the missing ones, or use another --out")
+            # what started the sweep stays what sweep.yaml names; each row names its own
+            started_by = (yaml.safe_load(resolved.read_text(encoding="utf-8")) or {}).get(
+                "provenance")
+    spec_mod.write_resolved(spec, resolved, started_by)
     return log
+
+
+def check_versions(out: Path, done: dict[str, dict[str, Any]], allow_mixed: bool) -> None:
+    """Refuse to add runs of this version to rows flown by another, unless `allow_mixed`."""
+    this = provenance.current().version
+    others = sorted({r.get("version") or provenance.UNKNOWN for r in done.values()} - {this})
+    if others and not allow_mixed:
+        raise UsageError(f"{out}: its runs were flown by swarm-hils {', '.join(others)}; this "
+                         f"is swarm-hils {this}: add --allow-mixed to fly the missing ones "
+                         "with it (runs.csv's version column names the version of each row), "
+                         "or use another --out")
 
 
 def _connect(scheduler: str | None, workers: int) -> tuple[Any, Any]:
@@ -131,8 +150,10 @@ def default_workers() -> int:
 
 def execute(spec: SweepSpec, out: Path, *, workers: int | None = None,
             scheduler: str | None = None, resume: bool = False, batch: int | None = None,
-            show: Callable[[str], None] | None = None) -> dict[str, dict[str, Any]]:
-    """Fly every run not yet in ``runs.csv``; returns every row, by run id."""
+            show: Callable[[str], None] | None = None, allow_mixed: bool = False
+            ) -> dict[str, dict[str, Any]]:
+    """Fly every run not yet in ``runs.csv``; returns every row, by run id. `allow_mixed`:
+    also when rows of another version are there (see :func:`check_versions`)."""
     from distributed import as_completed
 
     from swarm.sweep import tasks as task_fns
@@ -142,6 +163,9 @@ def execute(spec: SweepSpec, out: Path, *, workers: int | None = None,
         done = log.read()
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    check_versions(out, done, allow_mixed)
+    if log.older:  # the columns added since, null in the old rows, before rows are appended
+        log.rewrite_sorted(done)
     nworkers = workers or default_workers()
     todo = plan(spec, set(done), nworkers, batch)
     tally = Tally(spec.total_runs(), done=len(done), done_at_start=len(done),
@@ -220,7 +244,7 @@ def _error_rows(spec: SweepSpec, task: Task, exc: BaseException, tries: int
         except Exception:  # the run cannot even be rebuilt here: keep what is known of it
             row.update(run_id=spec_mod.run_id(cid, idx), cell=cid, index=idx,
                        seed=spec.seed_of(cid, idx))
-        row.update(error=text)
+        row.update(error=text, version=provenance.current().version)
         out.append(row)
     return out
 

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from obc import provenance
 from swarm.sweep.spec import SweepSpec
 
 CELLS_FILE = "cells.json"
@@ -100,7 +101,9 @@ def table(stats: list[dict[str, Any]]) -> str:
 def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
           wall_s: float | None = None) -> list[dict[str, Any]]:
     stats = cell_stats(spec, rows)
-    (out / CELLS_FILE).write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
+    made_by = provenance.current().to_dict()  # each cell's document says what computed it
+    (out / CELLS_FILE).write_text(json.dumps([s | {"provenance": made_by} for s in stats],
+                                             indent=2) + "\n", encoding="utf-8")
     header = [f"# Sweep {spec.name}", "",
               f"Level `{spec.level}`, seed {spec.seed}, {spec.runs} runs per cell, "
               f"{len(stats)} cells, base scenario `{spec.base_source}`."]

@@ -21,9 +21,12 @@ from typing import Any
 from swarm.sweep.metrics import METRIC_COLUMNS
 
 KEY_COLUMNS = ("run_id", "cell", "index", "seed")
-META_COLUMNS = ("wall_s", "worker", "error")
+# `version`: the swarm-hils that flew the row (obc/provenance.py); `realtime_held`: rig level,
+# summary.json's realtime verdict (null in lockstep)
+META_COLUMNS = ("wall_s", "worker", "version", "realtime_held", "error")
 # Columns that depend on where and when a run was flown, not on the run itself.
-CIRCUMSTANTIAL = ("wall_s", "worker")
+CIRCUMSTANTIAL = ("wall_s", "worker", "version", "realtime_held")
+_TEXT_COLUMNS = ("run_id", "cell", "worker", "version", "error")
 
 
 def columns(varied_paths: Sequence[str]) -> list[str]:
@@ -40,7 +43,7 @@ def encode(row: dict[str, Any], cols: Sequence[str]) -> str:
 def _encode_value(col: str, value: Any) -> str:
     if value is None:
         return ""
-    if col in ("run_id", "cell", "worker", "error"):
+    if col in _TEXT_COLUMNS:
         return str(value)
     return json.dumps(value)
 
@@ -48,7 +51,7 @@ def _encode_value(col: str, value: Any) -> str:
 def _decode_value(col: str, text: str) -> Any:
     if text == "":
         return None
-    if col in ("run_id", "cell", "worker", "error"):
+    if col in _TEXT_COLUMNS:
         return text
     return json.loads(text)
 
@@ -59,9 +62,11 @@ class RowLog:
     def __init__(self, path: Path, cols: Sequence[str]) -> None:
         self.path = path
         self.cols = list(cols)
+        self.older = False  # the file has fewer columns (written before some were added)
 
     def read(self) -> dict[str, dict[str, Any]]:
-        """Every complete row, by run id (a torn last line is cut off the file)."""
+        """Every complete row, by run id (a torn last line is cut off the file). A file of
+        an older version, some columns missing, reads with them null (:attr:`older`)."""
         if not self.path.exists():
             return {}
         data = self.path.read_bytes()
@@ -74,15 +79,17 @@ class RowLog:
         if not lines:
             return {}
         header = next(csv.reader([lines[0]]))
-        if header != self.cols:
+        if not set(header) <= set(self.cols) or "run_id" not in header:
             raise ValueError(f"{self.path}: its columns are not this sweep's "
                              f"({', '.join(header)})")
+        self.older = header != self.cols
         out = {}
         for values in csv.reader(lines[1:]):
-            if len(values) != len(self.cols):
+            if len(values) != len(header):
                 continue
             try:
-                row = {c: _decode_value(c, v) for c, v in zip(self.cols, values, strict=True)}
+                row = dict.fromkeys(self.cols) | {
+                    c: _decode_value(c, v) for c, v in zip(header, values, strict=True)}
             except ValueError:
                 continue
             out[row["run_id"]] = row

@@ -233,6 +233,7 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
     fixed = tuple(_path_values(top.take_raw("set", None), source, "set"))
     vary_raw = top.take_raw("vary", None)
     cells_raw = top.take_raw("cells", None)
+    top.take_raw("provenance", None)  # a resolved sweep.yaml says what started it (engine.py)
     top.finish()
 
     grid: list[tuple[str, tuple[Any, ...]]] = []
@@ -485,6 +486,9 @@ def _crc(values: tuple[tuple[str, Any], ...]) -> int:
     return zlib.crc32(json.dumps(canon, sort_keys=True, default=str).encode())
 
 
-def write_resolved(spec: SweepSpec, path: Path) -> None:
+def write_resolved(spec: SweepSpec, path: Path, provenance: dict[str, Any] | None = None
+                   ) -> None:
+    """sweep.yaml; with `provenance`, what started the sweep (read apart, by the engine)."""
+    extra = {} if provenance is None else {"provenance": provenance}
     path.write_text(f"# the sweep as resolved from {spec.source}\n"
-                    + yaml.safe_dump(spec.to_dict(), sort_keys=False), encoding="utf-8")
+                    + yaml.safe_dump(spec.to_dict() | extra, sort_keys=False), encoding="utf-8")

@@ -23,6 +23,7 @@ from typing import Any
 
 import yaml
 
+from obc import provenance
 from swarm.freeports import free_udp_block
 from swarm.launcher import die_with_parent
 from swarm.sweep.metrics import closest_approach, fallback_share_of, metrics
@@ -72,7 +73,7 @@ def fly_unicycle(spec: SweepSpec, keys: list[tuple[str, int]]) -> list[dict[str,
     for run, m in zip(runs, measured, strict=True):
         row = key_row(spec, run)
         row.update(m or {})
-        row.update(wall_s=wall, worker=where, error=None)
+        row.update(wall_s=wall, worker=where, version=provenance.current().version, error=None)
         out.append(row)
     return out
 
@@ -121,6 +122,7 @@ def rig_row(spec: SweepSpec, run: RunSpec, run_dir: Path) -> tuple[dict[str, Any
     row = key_row(spec, run)
     row.update(metrics(summary, closest_approach(traj.time_s, traj.east_m, traj.north_m),
                        fallback_share_of(summary)))
+    row["realtime_held"] = (summary.get("realtime") or {}).get("held")
     return row, summary
 
 
@@ -138,5 +140,6 @@ def fly_rig(spec: SweepSpec, cell_id: str, index: int, keep: bool) -> dict[str, 
             with tarfile.open(fileobj=buf, mode="w:gz") as tar:
                 tar.add(run_dir, arcname=run.run_id)
             archive = buf.getvalue()
-    row.update(wall_s=time.perf_counter() - started, worker=worker_name(), error=None)
+    row.update(wall_s=time.perf_counter() - started, worker=worker_name(),
+               version=provenance.current().version, error=None)
     return {"row": row, "summary": summary, "archive": archive}
