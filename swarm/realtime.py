@@ -14,8 +14,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-# Of the frames. Five-minute realtime runs that kept up missed 0-1 of 15 000 (0.007 %); the
-# 30-UAV run at 2.7 % steal missed 11 of 6000 (0.18 %), 50 UAVs at 1x up to 6 of 3750 (0.16 %).
+# Of the frames. Realtime runs that kept up missed none of 3000-15 000, at N = 100 one of 3000
+# (0.03 %, an isolated stall); the 30-UAV run at 2.7 % steal missed 11 of 6000 (0.18 %), and
+# 50 UAVs at 1x, whose formation broke, up to 6 of 3750 (0.16 %).
 MISSED_MAX = 0.001
 # Of the OBCs' answers (frames x UAVs). 50 UAVs at 1x, whose formation broke in three of five
 # runs, had 1.1-3.5 % late; 30 UAVs over two hosts that kept the frame schedule 0.002-0.49 %;

@@ -131,13 +131,8 @@ class JournalReplay:
         return DAMAGED if self.gaps else IDENTICAL
 
     def line(self) -> str:
-        return self._outcome() + ("" if self.recorded_by is None else
-                                  f"; recorded by swarm-hils {self.recorded_by}, replayed by "
-                                  f"swarm-hils {self.replayed_by}")
-
-    def _outcome(self) -> str:
         if self.unusable is not None:
-            return f"{self.name}: UNUSABLE: {self.unusable}"
+            return f"{self.name}: UNUSABLE: {self.unusable}" + self._versions()
         span = ("no frame" if self.first_frame_s is None else
                 f"sim time {self.first_frame_s:.3f}-{self.last_frame_s:.3f} s")
         i = self.inputs
@@ -161,6 +156,7 @@ class JournalReplay:
                 text += f", {self.skipped} at the ends of the damage skipped"
         else:
             text = f"{self.name}: identical: {counts}, {self.frames} frames, {span}"
+        text += self._versions()
         if self.stopped is not None:
             text += f"; the journal stops early ({self.stopped}): replayed up to there"
         elif not self.complete:
@@ -168,6 +164,14 @@ class JournalReplay:
         if self.unverified:
             text += f"; {self.unverified} replayed records of the last input never recorded"
         return text
+
+
+    def _versions(self) -> str:
+        """The version that recorded the journal beside this one (once its header is read)."""
+        if self.recorded_by is None:
+            return ""
+        return (f"; recorded by swarm-hils {self.recorded_by}, replayed by swarm-hils "
+                f"{self.replayed_by}")
 
 
 def _plural(count: int, word: str) -> str:

@@ -89,6 +89,7 @@ def _realtime_block(run: Run) -> dict:
     s = run.summary()
     counters = s["sim"]["counters"]
     rt = s["realtime"]
+    print(f"realtime verdict: {rt}; counters {counters}")
     # the verdict's figures are the sim's own counts
     assert rt["missed_frames"] == counters["missed_frames"]
     assert rt["late_answer_share"] == pytest.approx(

@@ -8,7 +8,8 @@ new OBC core built by the current code from the journal's header; every output (
 sim time, bytes), every core event and the final drop counters must be what was recorded
 (the contract is in swarm/replay.py). One line per journal: `identical` with its records,
 frames and sim time span; or `DIVERGED` with the first difference: sim time, channel,
-message, field, recorded and replayed value; or `DAMAGED`; or `UNUSABLE` and why. A journal
+message, field, recorded and replayed value; or `DAMAGED`; or `UNUSABLE` and why. Each line
+also names the version that recorded the journal beside the one replaying it. A journal
 with a torn tail (killed run, truncated file: the last record incomplete, nothing readable
 after it) is replayed as far as it is readable, and the line says where and why it stops. A
 damaged journal (an unreadable stretch with readable records after it) is replayed up to the
