@@ -252,6 +252,9 @@ def test_a_rig_sweep_keeps_rows_and_summaries_or_with_keep_all_the_run_directori
     summary = json.loads((kept / "summary.json").read_text())
     assert json.loads((out / "summaries" / "c00-00000.json").read_text()) == summary
     assert summary["measured"]["d"] == row["d"] and summary["duration_s"] == 10
+    # the rig level flies lockstep: no realtime verdict; the worker's version flew the row
+    assert row["realtime_held"] is None and summary["realtime"]["reason"] == "lockstep"
+    assert row["version"] == summary["provenance"]["version"]
     assert (kept / "logs" / "sim.log").exists()
     for f in ("truth.csv", "journal/uav-1.journal", "journal/uav-3.journal", "link-stats.json"):
         assert (kept / f).stat().st_size > 0, f
