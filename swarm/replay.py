@@ -55,7 +55,7 @@ from typing import Any
 
 from link import frames as xbee
 from link.hil import mavlink
-from obc import journal
+from obc import journal, provenance
 from obc.config import ObcConfig
 from obc.core import ObcCore
 from obc.journal import HEADER_FORMAT, Channel, Kind, Record
@@ -115,6 +115,8 @@ class JournalReplay:
     unverified: int = 0  # replayed records of the cut-off last input, never recorded
     divergence: Divergence | None = None
     unusable: str | None = None
+    recorded_by: str | None = None  # the version that wrote the journal, once its header is read
+    replayed_by: str = ""  # the version of this process
 
     @property
     def name(self) -> str:
@@ -130,7 +132,7 @@ class JournalReplay:
 
     def line(self) -> str:
         if self.unusable is not None:
-            return f"{self.name}: UNUSABLE: {self.unusable}"
+            return f"{self.name}: UNUSABLE: {self.unusable}" + self._versions()
         span = ("no frame" if self.first_frame_s is None else
                 f"sim time {self.first_frame_s:.3f}-{self.last_frame_s:.3f} s")
         i = self.inputs
@@ -154,6 +156,7 @@ class JournalReplay:
                 text += f", {self.skipped} at the ends of the damage skipped"
         else:
             text = f"{self.name}: identical: {counts}, {self.frames} frames, {span}"
+        text += self._versions()
         if self.stopped is not None:
             text += f"; the journal stops early ({self.stopped}): replayed up to there"
         elif not self.complete:
@@ -161,6 +164,14 @@ class JournalReplay:
         if self.unverified:
             text += f"; {self.unverified} replayed records of the last input never recorded"
         return text
+
+
+    def _versions(self) -> str:
+        """The version that recorded the journal beside this one (once its header is read)."""
+        if self.recorded_by is None:
+            return ""
+        return (f"; recorded by swarm-hils {self.recorded_by}, replayed by swarm-hils "
+                f"{self.replayed_by}")
 
 
 def _plural(count: int, word: str) -> str:
@@ -262,12 +273,13 @@ def replay_journal(path: Path, key_source: KeySource | None = None) -> JournalRe
 
     `key_source` is asked for the signing key only when the journal's OBC required one.
     """
-    result = JournalReplay(Path(path))
+    result = JournalReplay(Path(path), replayed_by=provenance.current().version)
     try:
         jr = journal.read(path)
     except journal.JournalError as exc:
         result.unusable = str(exc)
         return result
+    result.recorded_by = provenance.version_of(jr.provenance)
     result.records = len(jr.records)
     result.stopped = jr.stopped
     result.gaps = list(jr.gaps)
