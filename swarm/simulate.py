@@ -2,11 +2,13 @@
 
 The pursuit law is the OBC's own (:mod:`obc.pursuit`), sampled at the scenario's pursuit rate
 and held in between, exactly as the on-board computer applies it; the airframes are the sim's
-RK4 unicycle kernel. Bearings come from true positions (ideal sensors).
+RK4 unicycle kernel. Bearings come from true positions (ideal sensors). Another control law, or
+a steady wind, is flown by :mod:`swarm.lawflight` through the law object the OBC runs.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterator
 
 import numpy as np
@@ -75,10 +77,20 @@ def step_counts(scn: Scenario, duration_s: float) -> tuple[int, int, int]:
 
 def simulate(scn: Scenario, duration_s: float | None = None,
              progress: Callable[[float], None] | None = None) -> Trajectory:
-    """Integrate the scenario; `progress(sim_time_s)` is called every recorded sample."""
+    """Integrate the scenario; `progress(sim_time_s)` is called every recorded sample (at the
+    end only for a law other than the paper's, or in wind: :mod:`swarm.lawflight`)."""
     from sim import unicycle  # the compiled kernel: not loaded by the sweep's fast path
+    from swarm import lawflight
 
     duration = scn.duration_s if duration_s is None else duration_s
+    if not lawflight.calm_paper_law(scn):
+        from swarm.sweep.fast import trajectory
+
+        flown_scn = dataclasses.replace(scn, duration_s=duration)
+        traj = trajectory(lawflight.fly([flown_scn], batch=False), 0, flown_scn)
+        if progress is not None:
+            progress(float(traj.time_s[-1]))
+        return traj
     step = scn.sim.step_s
     total, every_pursuit, _ = step_counts(scn, duration)
 
