@@ -19,7 +19,7 @@ from sweep_util import intrinsic, read_rows
 
 from swarm import modes, report
 from swarm.simulate import simulate
-from swarm.sweep import rows
+from swarm.sweep import rows, stats
 from swarm.sweep import spec as spec_mod
 from swarm.sweep.metrics import METRIC_COLUMNS, unicycle_metrics
 
@@ -94,6 +94,14 @@ def test_fast_path_rows_equal_swarm_simulate_run_by_run(tmp_path):
     cells = json.loads((out / "cells.json").read_text())
     assert [c["runs"] for c in cells] == [12, 12]
     assert sum(c["settled"] for c in cells) == settled
+    for c in cells:  # every share with its Wilson interval; the median inside its bootstrap's
+        assert c["p_settled_ci"] == list(stats.wilson(c["settled"], 12))
+        for d in c["d"].values():
+            assert d["share_ci"] == list(stats.wilson(d["runs"], 12))
+        mine = [r for r in got.values() if r["cell"] == c["cell"]]
+        assert c["closer_than_m"]["5"]["runs"] == sum(r["min_distance_m"] < 5 for r in mine)
+        lo, hi = c["settling_time_median_ci_s"]
+        assert lo <= c["settling_time_median_s"] <= hi
     for f in ("summary.md", "d-distribution.png", "settling-time.png"):
         assert (out / f).stat().st_size > 0
     # The sweep's run time is the rows' own, not the last invocation's (which may be a --resume).

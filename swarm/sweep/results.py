@@ -4,7 +4,14 @@ For each cell: the runs flown and failed, P(settled) (the share of flown runs wh
 settled), the distribution of the winding number d over the settled runs with the analytic
 radius of each d, the median and 90th percentile settling time, the worst separation and radius
 errors of the settled runs against the analytic formation of their d, the smallest distance
-between two UAVs over every run (and which run), and the mean share of time in a fallback mode.
+between two UAVs over every run (and which run), its median over the runs and the share of runs
+closer than 1 m and 5 m, and the mean share of time in a fallback mode.
+
+Every proportion carries its 95 % Wilson score interval, every median and p90 a percentile
+bootstrap interval (:mod:`swarm.sweep.stats`) from a generator seeded by the sweep's seed and
+the cell's key, so the same rows always give the same summary. The smallest distance over all
+runs is an extreme and has no interval of its own (a bootstrap of a minimum never goes below
+it); the shares under the thresholds say how often runs come that close.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from swarm.sweep import stats as st
 from swarm.sweep.spec import SweepSpec
 
 CELLS_FILE = "cells.json"
@@ -24,6 +32,8 @@ SUMMARY_FILE = "summary.md"
 D_PLOT = "d-distribution.png"
 SETTLING_PLOT = "settling-time.png"
 HEATMAP_PLOT = "p-settled.png"
+CLOSE_THRESHOLDS_M = (1.0, 5.0)
+BOOTSTRAP_DOMAIN = 2  # tells the bootstrap's generator of a cell from its runs' seeds
 
 
 def _quantile(values: list[float], q: float) -> float | None:
@@ -35,11 +45,21 @@ def _worst(values: list[float | None]) -> float | None:
     return max(present) if present else None
 
 
+def proportion(k: int, n: int) -> dict[str, Any]:
+    """k of n as runs, share and Wilson interval."""
+    return {"runs": k, "share": k / n if n else None, "share_ci": _ci(st.wilson(k, n))}
+
+
+def _ci(ci: tuple[float, float] | None) -> list[float] | None:
+    return None if ci is None else list(ci)
+
+
 def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for cell in spec.cells():
         mine = [r for r in rows.values() if r["cell"] == cell.id]
         flown = [r for r in mine if not r.get("error")]
+        rng = np.random.default_rng([spec.seed, cell.key, BOOTSTRAP_DOMAIN])
         settled = [r for r in flown if r["settled"]]
         ds = Counter(int(r["d"]) for r in settled)
         radius_of: dict[int, float | None] = {}
@@ -50,22 +70,31 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
         times = [float(r["settling_time_s"]) for r in settled
                  if r["settling_time_s"] is not None]
         closest = min(flown, key=lambda r: r["min_distance_m"], default=None)
+        distances = [float(r["min_distance_m"]) for r in flown]
         shares = [r["fallback_share"] for r in flown if r.get("fallback_share") is not None]
+        p_settled = proportion(len(settled), len(flown))
         out.append({
             "cell": cell.id,
             "values": dict(cell.values),
             "runs": len(mine),
             "failed": len(mine) - len(flown),
             "settled": len(settled),
-            "p_settled": len(settled) / len(flown) if flown else None,
-            "d": {str(d): {"runs": ds[d], "share": ds[d] / len(flown),
+            "p_settled": p_settled["share"],
+            "p_settled_ci": p_settled["share_ci"],
+            "d": {str(d): {**proportion(ds[d], len(flown)),
                            "analytic_radius_m": radius_of[d]} for d in sorted(ds)},
             "settling_time_median_s": _quantile(times, 0.5),
+            "settling_time_median_ci_s": _ci(st.bootstrap_quantile(times, 0.5, rng)),
             "settling_time_p90_s": _quantile(times, 0.9),
+            "settling_time_p90_ci_s": _ci(st.bootstrap_quantile(times, 0.9, rng)),
             "worst_sep_error_deg": _worst([r["sep_error_deg"] for r in settled]),
             "worst_radius_error_m": _worst([r["radius_error_m"] for r in settled]),
             "min_distance_m": None if closest is None else closest["min_distance_m"],
             "min_distance_run": None if closest is None else closest["run_id"],
+            "min_distance_median_m": _quantile(distances, 0.5),
+            "min_distance_median_ci_m": _ci(st.bootstrap_quantile(distances, 0.5, rng)),
+            "closer_than_m": {f"{t:g}": proportion(sum(x < t for x in distances), len(flown))
+                              for t in CLOSE_THRESHOLDS_M},
             "fallback_share_mean": float(np.mean(shares)) if shares else None,
         })
     return out
@@ -79,21 +108,44 @@ def _fmt(x: Any, spec: str = ".1f") -> str:
     return format(x, spec)
 
 
+def share_text(share: float | None, ci: list[float] | None) -> str:
+    """``60% (39-78)``: a share and its 95 % interval, in per cent."""
+    if share is None or ci is None:
+        return "-"
+    return f"{100 * share:.0f}% ({100 * ci[0]:.0f}-{100 * ci[1]:.0f})"
+
+
+def value_text(x: float | None, ci: list[float] | None, spec: str = ".0f") -> str:
+    """``197 (150-260)``: an estimate and its 95 % interval."""
+    if x is None or ci is None:
+        return "-"
+    return f"{_fmt(x, spec)} ({_fmt(ci[0], spec)}-{_fmt(ci[1], spec)})"
+
+
 def table(stats: list[dict[str, Any]]) -> str:
-    """The per-cell table, as Markdown (readable as plain text too)."""
-    head = ("| cell | values | runs | failed | P(settled) | d: share (R m) | settling p50 / p90 s "
-            "| worst sep err deg | worst R err m | closest m | fallback |")
-    lines = [head, "|" + "---|" * 11]
+    """The per-cell table, as Markdown (readable as plain text too); every share and median
+    with its 95 % interval in parentheses."""
+    close = [f"{t:g}" for t in CLOSE_THRESHOLDS_M]
+    head = ("| cell | values | runs | failed | P(settled) | d: share (R m) | settling p50 s "
+            "| settling p90 s | worst sep err deg | worst R err m | closest m | closest p50 m | "
+            + " | ".join(f"closer than {t} m" for t in close) + " | fallback |")
+    lines = [head, "|" + "---|" * (13 + len(close))]
     for s in stats:
         values = ", ".join(f"{k} = {json.dumps(v)}" for k, v in s["values"].items()) or "base"
-        ds = " ".join(f"{d}: {v['share']:.1%} ({_fmt(v['analytic_radius_m'], '.2f')})"
+        ds = " ".join(f"{d}: {share_text(v['share'], v['share_ci'])} "
+                      f"[R {_fmt(v['analytic_radius_m'], '.2f')}]"
                       for d, v in s["d"].items()) or "-"
+        closer = " | ".join(share_text(s["closer_than_m"][t]["share"],
+                                       s["closer_than_m"][t]["share_ci"]) for t in close)
         lines.append(
             f"| {s['cell']} | {values} | {s['runs']} | {s['failed']} | "
-            f"{_fmt(s['p_settled'], '.1%')} | {ds} | {_fmt(s['settling_time_median_s'], '.0f')}"
-            f" / {_fmt(s['settling_time_p90_s'], '.0f')} | {_fmt(s['worst_sep_error_deg'], '.3f')}"
-            f" | {_fmt(s['worst_radius_error_m'], '.3f')} | {_fmt(s['min_distance_m'], '.1f')} | "
-            f"{_fmt(s['fallback_share_mean'], '.1%')} |")
+            f"{share_text(s['p_settled'], s['p_settled_ci'])} | {ds} | "
+            f"{value_text(s['settling_time_median_s'], s['settling_time_median_ci_s'])} | "
+            f"{value_text(s['settling_time_p90_s'], s['settling_time_p90_ci_s'])} | "
+            f"{_fmt(s['worst_sep_error_deg'], '.3f')} | {_fmt(s['worst_radius_error_m'], '.3f')}"
+            f" | {_fmt(s['min_distance_m'], '.1f')} | "
+            f"{value_text(s['min_distance_median_m'], s['min_distance_median_ci_m'], '.1f')} | "
+            f"{closer} | {_fmt(s['fallback_share_mean'], '.1%')} |")
     return "\n".join(lines)
 
 
