@@ -104,6 +104,12 @@ def test_fast_path_rows_equal_swarm_simulate_run_by_run(tmp_path):
         assert lo <= c["settling_time_median_s"] <= hi
     for f in ("summary.md", "d-distribution.png", "settling-time.png"):
         assert (out / f).stat().st_size > 0
+    # `swarm sweep report` writes the same cells.json again from runs.csv alone.
+    first = (out / "cells.json").read_text()
+    (out / "cells.json").unlink()
+    again = swarm("sweep", "report", str(out))
+    assert again.returncode == 0, again.stderr
+    assert (out / "cells.json").read_text() == first
     # The sweep's run time is the rows' own, not the last invocation's (which may be a --resume).
     run_wall_s = sum(row["wall_s"] for row in got.values())
     assert f"took {run_wall_s:.0f} s of wall time in all" in (out / "summary.md").read_text()

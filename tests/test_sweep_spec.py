@@ -158,3 +158,27 @@ def test_at_level_rig_each_run_has_a_radio_seed_of_its_own_unless_the_file_sets_
     assert {r.scenario.link.seed for r in fixed.runs_of(fixed.cells()[0])} == {42}
     unicycle = spec_mod.from_mapping(sweep())
     assert {r.scenario.link.seed for r in unicycle.runs_of(unicycle.cells()[0])} == {0}
+
+
+def test_the_base_scenario_is_named_relative_to_the_sweep_file(tmp_path):
+    (tmp_path / "scn").mkdir()
+    (tmp_path / "sweeps").mkdir()
+    (tmp_path / "scn" / "base.yaml").write_text(
+        (ROOT / "scenarios" / "paper-fig6-three.yaml").read_text())
+    path = tmp_path / "sweeps" / "x.yaml"
+    path.write_text(yaml.safe_dump(sweep(base="../scn/base.yaml")))
+    s = spec_mod.load(path)
+    assert s.base_source == "../scn/base.yaml"
+    spec_mod.write_resolved(s, tmp_path / "sweep.yaml")
+    text = (tmp_path / "sweep.yaml").read_text()
+    assert str(tmp_path) not in text and "base_source: ../scn/base.yaml" in text
+    assert spec_mod.load(tmp_path / "sweep.yaml").to_dict() == s.to_dict()
+
+
+def test_shipped_results_name_no_folder_of_the_machine_that_ran_them():
+    for d in (ROOT / "sweeps" / "results").iterdir():
+        for name in ("summary.md", "sweep.yaml", "cells.json"):
+            text = (d / name).read_text()
+            assert "/work/" not in text and "/home/" not in text and "/tmp/" not in text, (
+                d.name, name)
+        assert spec_mod.load(d / "sweep.yaml").base_source.startswith("../scenarios/")

@@ -2,11 +2,13 @@
 
     swarm sweep SWEEP.yaml [--out DIR] [--workers N] [--scheduler tcp://HOST:8786] [--resume]
     swarm sweep rerun SWEEP_DIR RUN_ID [--out DIR]
+    swarm sweep report SWEEP_DIR
 
 The first flies every run of the sweep file (this machine's cores through a Dask LocalCluster,
 or the Dask cluster at --scheduler), appending each finished run's row to DIR/runs.csv, and ends
 with cells.json, summary.md, the plots and the per-cell table. The second turns one row into an
-ordinary run directory (logs, journals, plots) and checks that it reproduces the row.
+ordinary run directory (logs, journals, plots) and checks that it reproduces the row. The third
+writes cells.json, summary.md and the plots again from runs.csv, flying nothing.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from swarm.progress import ProgressLine
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("sweep", help="a sweep YAML file, or `rerun` followed by SWEEP_DIR RUN_ID")
+    p.add_argument("sweep", help="a sweep YAML file, `rerun` followed by SWEEP_DIR RUN_ID, or "
+                   "`report` followed by SWEEP_DIR")
     p.add_argument("rest", nargs="*", help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, help="sweep directory (default runs/sweep-NAME-TIME); "
                    "for rerun, the run directory")
@@ -35,6 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.sweep == "rerun":
         return _rerun(args)
+    if args.sweep == "report":
+        return _report(args)
     if args.rest:
         raise UsageError(f"unexpected arguments {' '.join(args.rest)!r} after the sweep file")
     from swarm.sweep import engine, results
@@ -62,6 +67,18 @@ def run(args: argparse.Namespace) -> int:
     failed = sum(1 for r in rows.values() if r.get("error"))
     print(f"{len(rows)} runs ({failed} failed); this invocation took {wall:.1f} s of wall time; "
           f"sweep directory: {out}")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    if len(args.rest) != 1:
+        raise UsageError("usage: swarm sweep report SWEEP_DIR")
+    from swarm.sweep import engine, results
+
+    sweep_dir = Path(args.rest[0])
+    spec, rows = engine.read_dir(sweep_dir)
+    print(results.table(results.write(sweep_dir, spec, rows)))
+    print(f"{len(rows)} runs; cells.json, summary.md and the plots written again in {sweep_dir}")
     return 0
 
 

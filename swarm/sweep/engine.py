@@ -99,6 +99,25 @@ def prepare_dir(spec: SweepSpec, out: Path, resume: bool) -> rows_mod.RowLog:
     return log
 
 
+def open_dir(sweep_dir: Path, strict: bool = False) -> tuple[SweepSpec, rows_mod.RowLog]:
+    """The sweep of a sweep directory and its rows' log (not strict: an older runs.csv's
+    columns are read by its own header)."""
+    resolved = sweep_dir / SWEEP_FILE
+    if not resolved.is_file():
+        raise UsageError(f"{sweep_dir}: not a sweep directory (no {SWEEP_FILE})")
+    spec = spec_mod.load(resolved)
+    return spec, rows_mod.RowLog(sweep_dir / RUNS_FILE, rows_mod.columns(spec.varied_paths))
+
+
+def read_dir(sweep_dir: Path) -> tuple[SweepSpec, dict[str, dict[str, Any]]]:
+    """The sweep of a sweep directory and every row recorded in it."""
+    spec, log = open_dir(sweep_dir)
+    try:
+        return spec, log.read(strict=False)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def _connect(scheduler: str | None, workers: int) -> tuple[Any, Any]:
     """(client, cluster or None)."""
     import dask

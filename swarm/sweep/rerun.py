@@ -16,8 +16,7 @@ from typing import Any
 
 from swarm import rundir
 from swarm.errors import UsageError
-from swarm.sweep import engine, rows
-from swarm.sweep import spec as spec_mod
+from swarm.sweep import engine
 from swarm.sweep.metrics import METRIC_COLUMNS, unicycle_metrics
 from swarm.sweep.tasks import fly_rig_into, key_row, rig_row
 
@@ -48,17 +47,13 @@ class Rerun:
 
 
 def rerun(sweep_dir: Path, rid: str, out: Path | None) -> Rerun:
-    resolved = sweep_dir / engine.SWEEP_FILE
-    if not resolved.is_file():
-        raise UsageError(f"{sweep_dir}: not a sweep directory (no {engine.SWEEP_FILE})")
-    spec = spec_mod.load(resolved)
+    spec, log = engine.open_dir(sweep_dir)
     try:
         run = spec.find(rid)
     except KeyError:
         cells = ", ".join(c.id for c in spec.cells())
         raise UsageError(f"{rid}: no such run in {sweep_dir} (run ids are CELL-INDEX with "
                          f"cells {cells} and indices 00000..{spec.runs - 1:05d})") from None
-    log = rows.RowLog(sweep_dir / engine.RUNS_FILE, rows.columns(spec.varied_paths))
     recorded = log.read().get(rid) if log.path.exists() else None
     target = out or Path("runs") / f"{spec.name}-{rid}-{time.strftime('%Y%m%d-%H%M%S')}"
     if spec.level == "rig":

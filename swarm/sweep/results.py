@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from swarm.sweep import stats as st
-from swarm.sweep.spec import SweepSpec
+from swarm.sweep.spec import INLINE_BASE, SweepSpec
 
 CELLS_FILE = "cells.json"
 SUMMARY_FILE = "summary.md"
@@ -155,7 +155,8 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
     (out / CELLS_FILE).write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
     header = [f"# Sweep {spec.name}", "",
               f"Level `{spec.level}`, seed {spec.seed}, {spec.runs} runs per cell, "
-              f"{len(stats)} cells, base scenario `{spec.base_source}`."]
+              f"{len(stats)} cells, base scenario `{spec.base_source}`"
+              + ("." if spec.base_source == INLINE_BASE else " (relative to the sweep file).")]
     run_walls = [float(r["wall_s"]) for r in rows.values() if r.get("wall_s") not in (None, "")]
     if run_walls:
         total_s = sum(run_walls)

@@ -60,8 +60,10 @@ class RowLog:
         self.path = path
         self.cols = list(cols)
 
-    def read(self) -> dict[str, dict[str, Any]]:
-        """Every complete row, by run id (a torn last line is cut off the file)."""
+    def read(self, strict: bool = True) -> dict[str, dict[str, Any]]:
+        """Every complete row, by run id (a torn last line is cut off the file). Not strict:
+        a file of an older version with other columns is read by its own header, and a
+        column it lacks is null in every row."""
         if not self.path.exists():
             return {}
         data = self.path.read_bytes()
@@ -74,18 +76,18 @@ class RowLog:
         if not lines:
             return {}
         header = next(csv.reader([lines[0]]))
-        if header != self.cols:
+        if header != self.cols and (strict or "run_id" not in header):
             raise ValueError(f"{self.path}: its columns are not this sweep's "
                              f"({', '.join(header)})")
         out = {}
         for values in csv.reader(lines[1:]):
-            if len(values) != len(self.cols):
+            if len(values) != len(header):
                 continue
             try:
-                row = {c: _decode_value(c, v) for c, v in zip(self.cols, values, strict=True)}
+                row = {c: _decode_value(c, v) for c, v in zip(header, values, strict=True)}
             except ValueError:
                 continue
-            out[row["run_id"]] = row
+            out[row["run_id"]] = {**dict.fromkeys(self.cols), **row}
         return out
 
     def append(self, rows: Iterable[dict[str, Any]]) -> None:

@@ -38,6 +38,7 @@ from __future__ import annotations
 import copy
 import itertools
 import json
+import os
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,6 +66,7 @@ UNICYCLE_PATHS = (
 # Fields the sweep owns for rig runs: each run takes free ports of its own.
 RIG_OWNED_PREFIXES = ("ports",)
 LINK_SEED_DOMAIN = 1  # tells the radio's seed of a run from its scenario seed
+INLINE_BASE = "(inline)"
 
 
 @dataclass(frozen=True)
@@ -113,7 +115,7 @@ class SweepSpec:
     name: str
     source: str  # the sweep file (or "<memory>")
     base: dict[str, Any]  # the base scenario's mapping, as written
-    base_source: str  # where relative paths of the base scenario are resolved from
+    base_source: str  # the base scenario file relative to the sweep file, or "(inline)"
     level: str
     seed: int
     runs: int  # per cell
@@ -173,7 +175,7 @@ class SweepSpec:
             _set_path(mapping, "link.seed", int(link_seq.generate_state(1)[0]), self.source)
         _apply_n(mapping)
         where = f"{self.source} (cell {cell.id}: {cell.label()}; run {index})"
-        scn = _build(mapping, where, self.base_source)
+        scn = _build(mapping, where)
         return RunSpec(cell, index, seed, scn, mapping, drawn)
 
     def runs_of(self, cell: Cell) -> list[RunSpec]:
@@ -272,10 +274,14 @@ def _base(value: object, source: str, folder: Path | None) -> tuple[dict[str, An
         data = load_yaml(text, str(path))
         if not isinstance(data, dict):
             raise ConfigError(str(path), "(top level)", data, "a scenario mapping")
-        return data, str(path)
+        _anchor_key_file(data, path.parent)
+        # named relative to the sweep file: a results directory names no folder of this machine
+        named = value if folder is None else os.path.relpath(path, folder)
+        return data, Path(named).as_posix()
     if isinstance(value, dict):
-        where = source if folder is None else str(folder / "(inline base)")
-        return copy.deepcopy(value), where
+        base = copy.deepcopy(value)
+        _anchor_key_file(base, folder or Path.cwd())
+        return base, INLINE_BASE
     raise ConfigError(source, "base", MISSING if value is MISSING else value,
                       "a scenario file path (relative to the sweep file) or an inline scenario "
                       "mapping")
@@ -371,7 +377,7 @@ def _check(spec: SweepSpec) -> None:
             shown = "; ".join(f"{p} = {json.dumps(v)}" for p, v in variant.items())
             where = f"{spec.source} (cell {cell.id}: {cell.label()}" + (
                 f"; drawn {shown})" if shown else ")")
-            scn = _build(mapping, where, spec.base_source)
+            scn = _build(mapping, where)
             if scn.model not in level_needs_model:
                 raise ConfigError(where, "model", scn.model,
                                   f"a model flown at level {spec.level!r} "
@@ -402,15 +408,18 @@ def _extreme_variants(spec: SweepSpec) -> list[dict[str, Any]]:
     return variants
 
 
-def _build(mapping: dict[str, Any], where: str, base_source: str) -> Scenario:
-    # A relative signing key file resolves from the base scenario's folder, as it would when
-    # that file is run by itself.
-    signing = mapping.get("signing")
+def _build(mapping: dict[str, Any], where: str) -> Scenario:
+    return scenario_mod.from_mapping(copy.deepcopy(mapping), where)
+
+
+def _anchor_key_file(base: dict[str, Any], folder: Path) -> None:
+    """A relative signing key file resolves from the base scenario's folder, as it would when
+    that file is run by itself: made absolute once, so the resolved sweep.yaml keeps it."""
+    signing = base.get("signing")
     if isinstance(signing, dict) and isinstance(signing.get("key_file"), str):
         key = Path(signing["key_file"])
         if not key.is_absolute():
-            signing["key_file"] = str(Path(base_source).resolve().parent / key)
-    return scenario_mod.from_mapping(copy.deepcopy(mapping), where)
+            signing["key_file"] = str(folder.resolve() / key)
 
 
 # -- paths and draws ---------------------------------------------------------------------------
@@ -486,5 +495,6 @@ def _crc(values: tuple[tuple[str, Any], ...]) -> int:
 
 
 def write_resolved(spec: SweepSpec, path: Path) -> None:
-    path.write_text(f"# the sweep as resolved from {spec.source}\n"
+    path.write_text(f"# the sweep as resolved from {Path(spec.source).name}; base_source is "
+                    "relative to it\n"
                     + yaml.safe_dump(spec.to_dict(), sort_keys=False), encoding="utf-8")

@@ -1,4 +1,4 @@
-# the sweep as resolved from sweeps/rig-sixdof-wind-loss.yaml
+# the sweep as resolved from rig-sixdof-wind-loss.yaml; base_source is relative to it
 name: rig-sixdof-wind-loss
 level: rig
 seed: 1
@@ -31,7 +31,7 @@ base:
     api_mode: 1
     baud: 115200
     range_m: 1500
-base_source: /work/main/sweeps/../scenarios/paper-fig7-sixdof.yaml
+base_source: ../scenarios/paper-fig7-sixdof.yaml
 set:
   duration: 800
 vary:
