@@ -3,12 +3,15 @@
     swarm sweep SWEEP.yaml [--out DIR] [--workers N] [--scheduler tcp://HOST:8786] [--resume]
     swarm sweep rerun SWEEP_DIR RUN_ID [--out DIR]
     swarm sweep report SWEEP_DIR
+    swarm sweep compare SWEEP_DIR[:CELL] SWEEP_DIR[:CELL]
 
 The first flies every run of the sweep file (this machine's cores through a Dask LocalCluster,
 or the Dask cluster at --scheduler), appending each finished run's row to DIR/runs.csv, and ends
 with cells.json, summary.md, the plots and the per-cell table. The second turns one row into an
 ordinary run directory (logs, journals, plots) and checks that it reproduces the row. The third
-writes cells.json, summary.md and the plots again from runs.csv, flying nothing.
+writes cells.json, summary.md and the plots again from runs.csv, flying nothing. The fourth
+prints the differences of two cells' figures with their intervals and exact-test p-values, and
+whether the data resolve each.
 """
 
 from __future__ import annotations
@@ -16,14 +19,19 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from swarm.errors import UsageError
 from swarm.progress import ProgressLine
 
+if TYPE_CHECKING:
+    from swarm.sweep.compare import Side
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("sweep", help="a sweep YAML file, `rerun` followed by SWEEP_DIR RUN_ID, or "
-                   "`report` followed by SWEEP_DIR")
+    p.add_argument("sweep", help="a sweep YAML file, `rerun` followed by SWEEP_DIR RUN_ID, "
+                   "`report` followed by SWEEP_DIR, or `compare` followed by two "
+                   "SWEEP_DIR[:CELL]")
     p.add_argument("rest", nargs="*", help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, help="sweep directory (default runs/sweep-NAME-TIME); "
                    "for rerun, the run directory")
@@ -40,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
         return _rerun(args)
     if args.sweep == "report":
         return _report(args)
+    if args.sweep == "compare":
+        return _compare(args)
     if args.rest:
         raise UsageError(f"unexpected arguments {' '.join(args.rest)!r} after the sweep file")
     from swarm.sweep import engine, results
@@ -79,6 +89,35 @@ def _report(args: argparse.Namespace) -> int:
     spec, rows = engine.read_dir(sweep_dir)
     print(results.table(results.write(sweep_dir, spec, rows)))
     print(f"{len(rows)} runs; cells.json, summary.md and the plots written again in {sweep_dir}")
+    return 0
+
+
+def _side(arg: str) -> Side:
+    """SWEEP_DIR[:CELL] as one side of a comparison (the only cell when CELL is left out)."""
+    from swarm.sweep import engine, results
+    from swarm.sweep.compare import Side
+
+    folder, _, cell_id = arg.rpartition(":") if ":" in arg and not Path(arg).exists() else (
+        arg, "", "")
+    spec, rows = engine.read_dir(Path(folder))
+    cells = {c.id: c for c in spec.cells()}
+    if not cell_id and len(cells) == 1:
+        cell_id = next(iter(cells))
+    if cell_id not in cells:
+        raise UsageError(f"{arg}: name a cell of {folder} as {folder}:CELL, one of "
+                         + ", ".join(f"{c.id} ({c.label()})" for c in cells.values()))
+    stats = next(s for s in results.cell_stats(spec, rows) if s["cell"] == cell_id)
+    cell = cells[cell_id]
+    return Side(f"{folder}:{cell_id} ({cell.label()})", stats,
+                [r for r in rows.values() if r["cell"] == cell_id], spec.seed, cell.key)
+
+
+def _compare(args: argparse.Namespace) -> int:
+    if len(args.rest) != 2:
+        raise UsageError("usage: swarm sweep compare SWEEP_DIR[:CELL] SWEEP_DIR[:CELL]")
+    from swarm.sweep.compare import report
+
+    print(report(_side(args.rest[0]), _side(args.rest[1])))
     return 0
 
 

@@ -109,10 +109,12 @@ def _fmt(x: Any, spec: str = ".1f") -> str:
 
 
 def share_text(share: float | None, ci: list[float] | None) -> str:
-    """``60% (39-78)``: a share and its 95 % interval, in per cent."""
+    """``60% (39-78)``: a share and its 95 % interval, in per cent (a tenth of a per cent when
+    the interval is narrower than 5 points: ``100.0% (99.6-100.0)``)."""
     if share is None or ci is None:
         return "-"
-    return f"{100 * share:.0f}% ({100 * ci[0]:.0f}-{100 * ci[1]:.0f})"
+    f = ".1f" if ci[1] - ci[0] < 0.05 else ".0f"
+    return f"{100 * share:{f}}% ({100 * ci[0]:{f}}-{100 * ci[1]:{f}})"
 
 
 def value_text(x: float | None, ci: list[float] | None, spec: str = ".0f") -> str:
