@@ -17,6 +17,7 @@ whether the data resolve each.
 from __future__ import annotations
 
 import argparse
+import re
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -97,8 +98,8 @@ def _side(arg: str) -> Side:
     from swarm.sweep import engine, results
     from swarm.sweep.compare import Side
 
-    folder, _, cell_id = arg.rpartition(":") if ":" in arg and not Path(arg).exists() else (
-        arg, "", "")
+    named = re.fullmatch(r"(.+):(c\d+)", arg)  # cell ids are c00, c01, ...
+    folder, cell_id = (named.group(1), named.group(2)) if named else (arg, "")
     spec, rows = engine.read_dir(Path(folder))
     cells = {c.id: c for c in spec.cells()}
     if not cell_id and len(cells) == 1:
