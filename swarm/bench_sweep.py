@@ -58,7 +58,7 @@ def unicycle(runs: int, simulate_runs: int, workers: int | None = None) -> dict[
         if len(rows) != runs or any(r.get("error") for r in rows.values()):
             raise RuntimeError("the benchmark sweep did not fly every run")
 
-        plan = engine.plan(spec, set(), nworkers, None)
+        plan = engine.plan(spec, {}, nworkers, None)
         started = time.perf_counter()
         with concurrent.futures.ProcessPoolExecutor(nworkers) as pool:
             done = list(pool.map(tasks.fly_unicycle, [spec] * len(plan),

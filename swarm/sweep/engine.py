@@ -68,9 +68,12 @@ class Task:
         return f"{spec_mod.run_id(*first)}..{spec_mod.run_id(*last)}"
 
 
-def plan(spec: SweepSpec, done: set[str], workers: int, batch: int | None) -> list[Task]:
-    """The tasks still to run, in (cell, index) order."""
-    missing = [(c.id, i) for c in spec.cells() for i in range(spec.runs)
+def plan(spec: SweepSpec, done: dict[str, dict[str, Any]], workers: int, batch: int | None
+         ) -> list[Task]:
+    """The tasks still to run, in (cell, index) order: the runs each cell needs given the rows
+    done (all of them, or with `until` the next step's)."""
+    needed = spec.needed(done)
+    missing = [(c.id, i) for c in spec.cells() for i in range(needed[c.id])
                if spec_mod.run_id(c.id, i) not in done]
     if spec.level == "rig":
         return [Task((k,)) for k in missing]
@@ -162,8 +165,8 @@ def execute(spec: SweepSpec, out: Path, *, workers: int | None = None,
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     nworkers = workers or default_workers()
-    todo = plan(spec, set(done), nworkers, batch)
-    tally = Tally(spec.total_runs(), done=len(done), done_at_start=len(done),
+    todo = plan(spec, done, nworkers, batch)
+    tally = Tally(sum(spec.needed(done).values()), done=len(done), done_at_start=len(done),
                   failed=sum(1 for r in done.values() if r.get("error")))
     if not todo:
         return done
@@ -196,22 +199,25 @@ def execute(spec: SweepSpec, out: Path, *, workers: int | None = None,
             show(tally.line(spec.name))
 
     try:
-        pending = as_completed([submit(t) for t in todo])
-        for fut in pending:
-            task = by_future.pop(fut)
-            try:
-                result = fut.result()
-            except Exception as exc:  # a run that fails must not stop the sweep
-                if tries[task.name] < TRIES:
-                    pending.add(submit(task))
+        while todo:  # with `until`, each wave's rows decide the next wave
+            pending = as_completed([submit(t) for t in todo])
+            for fut in pending:
+                task = by_future.pop(fut)
+                try:
+                    result = fut.result()
+                except Exception as exc:  # a run that fails must not stop the sweep
+                    if tries[task.name] < TRIES:
+                        pending.add(submit(task))
+                    else:
+                        record(_error_rows(spec, task, exc, tries[task.name]))
+                    continue
+                if spec.level == "rig":
+                    _store_rig(out, result, keep)
+                    record([result["row"]])
                 else:
-                    record(_error_rows(spec, task, exc, tries[task.name]))
-                continue
-            if spec.level == "rig":
-                _store_rig(out, result, keep)
-                record([result["row"]])
-            else:
-                record(result)
+                    record(result)
+            todo = plan(spec, done, nworkers, batch)
+            tally.total = sum(spec.needed(done).values())
     except KeyboardInterrupt:
         raise Interrupted(f"interrupted: {len(done)} of {tally.total} runs done and kept in "
                           f"{log.path}; run again with --resume to fly the rest") from None

@@ -151,12 +151,23 @@ def table(stats: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def runs_text(spec: SweepSpec, stats: list[dict[str, Any]]) -> str:
+    """How many runs per cell, and with `until` why that many."""
+    if spec.until is None:
+        return f"{spec.runs} runs per cell"
+    u = spec.until
+    counts = sorted({s["runs"] for s in stats})
+    return (f"runs per cell added {u.step} at a time from {u.min} to at most {u.max} until "
+            f"P(settled)'s 95 % interval was within +-{u.halfwidth:g} "
+            f"({', '.join(map(str, counts))} runs)")
+
+
 def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
           wall_s: float | None = None) -> list[dict[str, Any]]:
     stats = cell_stats(spec, rows)
     (out / CELLS_FILE).write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
     header = [f"# Sweep {spec.name}", "",
-              f"Level `{spec.level}`, seed {spec.seed}, {spec.runs} runs per cell, "
+              f"Level `{spec.level}`, seed {spec.seed}, {runs_text(spec, stats)}, "
               f"{len(stats)} cells, base scenario `{spec.base_source}`"
               + ("." if spec.base_source == INLINE_BASE else " (relative to the sweep file).")]
     run_walls = [float(r["wall_s"]) for r in rows.values() if r.get("wall_s") not in (None, "")]

@@ -7,7 +7,7 @@ the level that flies each run, a seed, the number of runs per cell and the axes:
     base: ../scenarios/paper-table1-d3.yaml
     level: unicycle          # or rig
     seed: 1
-    runs: 1000               # per cell
+    runs: 1000               # per cell, or {until: {p_settled_halfwidth: 0.03}, min, max, step}
     set: {duration: 1500}    # optional: dotted paths fixed for every run
     vary:                    # dotted scenario paths
       agents.initial: {random: {half_width: 300}}   # a draw per run
@@ -51,6 +51,8 @@ from link import hil
 from swarm import scenario as scenario_mod
 from swarm.scenario import Scenario
 from swarm.schema import MISSING, ConfigError, Section, load_yaml
+from swarm.sweep import schedule
+from swarm.sweep.schedule import Until
 
 LEVELS = ("unicycle", "rig")
 DRAW_KINDS = ("random", "uniform", "choice")
@@ -118,12 +120,13 @@ class SweepSpec:
     base_source: str  # the base scenario file relative to the sweep file, or "(inline)"
     level: str
     seed: int
-    runs: int  # per cell
+    runs: int  # per cell (with `until`, the most a cell may have)
     fixed: tuple[tuple[str, Any], ...]  # `set:`
     grid: tuple[tuple[str, tuple[Any, ...]], ...]  # list axes, in file order
     explicit_cells: tuple[tuple[tuple[str, Any], ...], ...]  # `cells:`
     draws: tuple[Draw, ...]
     keep: str = "rows"
+    until: Until | None = None  # add runs per cell until P(settled) is precise enough
 
     # -- cells and runs ---------------------------------------------------------------------
     def cells(self) -> list[Cell]:
@@ -146,7 +149,12 @@ class SweepSpec:
         return paths
 
     def total_runs(self) -> int:
+        """Every run the sweep may fly (with `until`, each cell at its most)."""
         return len(self.cells()) * self.runs
+
+    def needed(self, rows: dict[str, dict[str, Any]]) -> dict[str, int]:
+        """The runs each cell needs, given the rows so far (:mod:`swarm.sweep.schedule`)."""
+        return schedule.targets([c.id for c in self.cells()], self.runs, self.until, rows)
 
     def _sequence(self, cell: Cell, index: int) -> np.random.SeedSequence:
         return np.random.SeedSequence([self.seed, cell.key, index])
@@ -195,7 +203,8 @@ class SweepSpec:
         for d in self.draws:
             vary[d.path] = {d.kind: list(d.spec) if d.kind != "random" else dict(d.spec)}
         out: dict[str, Any] = {"name": self.name, "level": self.level, "seed": self.seed,
-                               "runs": self.runs, "keep": self.keep, "base": self.base,
+                               "runs": self.until.to_dict() if self.until else self.runs,
+                               "keep": self.keep, "base": self.base,
                                "base_source": self.base_source}
         if self.fixed:
             out["set"] = dict(self.fixed)
@@ -230,7 +239,7 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
     base_source = top.take_str("base_source", base_source)
     level = top.take_str("level", "unicycle", choices=LEVELS)
     seed = top.take_int("seed", 0, lo=0)
-    runs = top.take_int("runs", 1, lo=1)
+    runs, until = schedule.parse_runs(top.take_raw("runs", 1), source)
     keep = top.take_str("keep", "rows", choices=KEEP)
     fixed = tuple(_path_values(top.take_raw("set", None), source, "set"))
     vary_raw = top.take_raw("vary", None)
@@ -256,7 +265,7 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
     explicit = _explicit_cells(cells_raw, source)
     draws.sort(key=lambda d: d.path)  # the draws' order fixes each run's random stream
     spec = SweepSpec(name, source, base, base_source, level, seed, runs, fixed, tuple(grid),
-                     explicit, tuple(draws), keep)
+                     explicit, tuple(draws), keep, until)
     _check(spec)
     return spec
 
