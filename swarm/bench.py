@@ -76,6 +76,8 @@ class Plan:
     rss_s: float
     sweep_runs: int = 1000  # unicycle fast-path runs (Table I, 1500 s each)
     sweep_simulate_runs: int = 5  # the same runs by `swarm simulate`, one process each
+    boundary_runs: int = 100  # per probe of the boundary search (and per grid cell)
+    boundary_steps: int = 6
     rig_sweep_runs: int = 20
     rig_sweep_s: float = 20.0  # simulated seconds of each rig run of the sweep
     rig_alone_s: float = 60.0  # the run timed alone and as a sweep task
@@ -112,6 +114,7 @@ def make_plan(quick: bool, ns: Iterable[int] | None = None,
         link_radios=100, link_s=2.0 if quick else 10.0,
         rss_n=3, rss_s=4.0 if quick else 10.0,
         sweep_runs=40 if quick else 1000, sweep_simulate_runs=1 if quick else 5,
+        boundary_runs=10 if quick else 100, boundary_steps=2 if quick else 6,
         rig_sweep_runs=2 if quick else 20, rig_sweep_s=5.0 if quick else 20.0,
         rig_alone_s=5.0 if quick else 60.0,
         # quick: N = 4 and 8 spread over hosts fly 20-30x real time: 60 s of sim time gives
@@ -432,6 +435,13 @@ class Suite:
             self.doc["sweep_unicycle_runs_per_s"] = res["sweep_unicycle_runs_per_s"]
             self.doc["simulate_runs_per_s"] = res["simulate_runs_per_s"]
             self.report("sweep", None, res)
+        try:
+            found = bench_sweep.boundary(p.boundary_runs, p.boundary_steps)
+        except (RuntimeError, OSError, ValueError) as exc:
+            self._error("sweep", "boundary", exc)
+        else:
+            self.doc["sweep_boundary"] = found
+            self.report("sweep", "boundary", found)
         try:
             rig = bench_sweep.rig(p.rig_sweep_runs, p.rig_sweep_s, p.rig_alone_s)
         except (RuntimeError, OSError, ValueError, subprocess.SubprocessError) as exc:

@@ -34,6 +34,10 @@ def _pct(part: float, whole: float) -> str:
     return f"{100 * part / whole:.0f} %" if whole > 0 else "-"
 
 
+def _num(x: float | None) -> str:
+    return "-" if x is None else f"{x:.4g}"
+
+
 def row(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> str:
     """One line of the running table."""
     return f"{section:<10} {key or '-':>4}  {row_text(section, key, entry, doc)}"
@@ -81,6 +85,15 @@ def row_text(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> 
                 f"{e['simulate_runs_per_s']:.2f} runs/s (x{e['speedup_vs_simulate']:.0f}), "
                 f"simulate() {e['simulate_fn_runs_per_s']:.2f} runs/s "
                 f"(x{e['speedup_vs_simulate_fn']:.0f})")
+    elif section == "sweep" and key == "boundary":
+        e = entry
+        text = (f"{e['path']} boundary ({e['sweep']}, {e['steps']} steps, {e['runs_per_cell']} "
+                f"runs per cell): bisection {e['search_runs']} runs in {e['search_cells']} "
+                f"cells, crossing {_num(e['search_crossing'])} +- "
+                f"{_num(e['search_halfwidth'])}; uniform grid {e['grid_runs']} runs in "
+                f"{e['grid_cells']} cells, crossing {_num(e['grid_crossing'])} +- "
+                f"{_num(e['grid_halfwidth'])}; at the search's precision a grid flies "
+                f"{_num(e['grid_runs_equal_precision'])} runs")
     elif section == "sweep":
         e = entry
         text = (f"{e['runs']} rig runs of {e['sim_s']:g} s ({e['scenario']}) in "
@@ -196,6 +209,9 @@ def markdown(doc: dict[str, Any]) -> str:
                     f"{om['hwm_mb_max']:.1f} MB) |")
     if "sweep" in doc:
         rows.append(f"| sweep, unicycle fast path | {row_text('sweep', None, doc['sweep'], doc)} |")
+    if "sweep_boundary" in doc:
+        rows.append(f"| sweep, boundary search | "
+                    f"{row_text('sweep', 'boundary', doc['sweep_boundary'], doc)} |")
     if "rig_sweep" in doc:
         rows.append(f"| sweep, rig runs | {row_text('sweep', 'rig', doc['rig_sweep'], doc)} |")
     if rows:
@@ -317,6 +333,8 @@ def rows(doc: dict[str, Any]) -> list[str]:
         out.append(row("obc_rss", str(doc["obc_memory"]["n"]), doc["obc_memory"], doc))
     if "sweep" in doc:
         out.append(row("sweep", None, doc["sweep"], doc))
+    if "sweep_boundary" in doc:
+        out.append(row("sweep", "boundary", doc["sweep_boundary"], doc))
     if "rig_sweep" in doc:
         out.append(row("sweep", "rig", doc["rig_sweep"], doc))
     out += [row(e["section"], e["n"], {"error": e["error"]}, doc) for e in doc.get("errors", [])]

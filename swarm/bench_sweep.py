@@ -6,6 +6,9 @@
   (the alternative engine, measured for the comparison), and a few runs of the same scenarios by
   calling ``swarm simulate`` once per run (a subprocess each, as a shell loop does) and by its
   ``simulate()`` in one process;
+* boundary: the shipped boundary search ``sweeps/fig6-gain-boundary.yaml`` (bisection on k),
+  and the uniform grid of the same spacing and runs per cell, each with its logistic fit: the
+  runs each flies, and the width of each crossing's interval;
 * rig: a sweep of short 3-UAV 6-DOF rig runs (``paper-fig7-sixdof``): the share of the
   machine's CPU kept busy over the sweep (from ``/proc/stat``), and the engine's overhead per
   run (a task's wall time against the same run started alone with ``swarm run``).
@@ -30,6 +33,7 @@ from swarm.bench_rig import read_machine_busy_s
 ROOT = Path(__file__).resolve().parents[1]
 TABLE1 = ROOT / "scenarios" / "paper-table1-d3.yaml"
 SIXDOF3 = ROOT / "scenarios" / "paper-fig7-sixdof.yaml"
+GAIN_BOUNDARY = ROOT / "sweeps" / "fig6-gain-boundary.yaml"
 
 
 def _sweep(tmp: Path, name: str, base: Path, level: str, runs: int,
@@ -92,6 +96,54 @@ def unicycle(runs: int, simulate_runs: int, workers: int | None = None) -> dict[
         "simulate_fn_runs_per_s": simulate_runs / fn_wall,
         "speedup_vs_simulate": sweep_rate / cli_rate,
         "speedup_vs_simulate_fn": sweep_rate / (simulate_runs / fn_wall),
+    }
+
+
+def boundary(runs: int, steps: int, workers: int | None = None) -> dict[str, Any]:
+    """The boundary search against the uniform grid of its final spacing, `runs` per cell."""
+    from swarm.sweep import boundary as boundary_mod
+    from swarm.sweep import engine, results
+    from swarm.sweep import spec as spec_mod
+
+    data = yaml.safe_load(GAIN_BOUNDARY.read_text(encoding="utf-8"))
+    data["base"] = str((GAIN_BOUNDARY.parent / data["base"]).resolve())
+    data["runs"] = runs
+    (path, axis), = ((p, v) for p, v in data["vary"].items() if "boundary" in v)
+    axis["boundary"]["steps"] = steps
+    searched = spec_mod.from_mapping(data)
+    b = searched.boundary
+    assert b is not None
+    with tempfile.TemporaryDirectory(prefix="swarm-bench-boundary-") as tmp_s:
+        tmp = Path(tmp_s)
+        started = time.perf_counter()
+        rows = engine.execute(searched, tmp / "search", workers=workers)
+        search_wall = time.perf_counter() - started
+        found = results.boundary_stats(searched, rows, results.cell_stats(searched, rows))[0]
+        data["vary"][path] = list(b.values())
+        grid = spec_mod.from_mapping(data)
+        started = time.perf_counter()
+        grid_rows = engine.execute(grid, tmp / "grid", workers=workers)
+        grid_wall = time.perf_counter() - started
+    cells = results.cell_stats(grid, grid_rows)
+    x0 = found["fit"]["x0"] if found["fit"] else (b.lo + b.hi) / 2
+    grid_fit = boundary_mod.fit([s["values"][path] for s in cells], [s["settled"] for s in cells],
+                                [s["runs"] - s["failed"] for s in cells], b.level, x0)
+
+    def half(ci: Any) -> float | None:
+        return None if ci is None else (ci[1] - ci[0]) / 2
+
+    return {
+        "sweep": GAIN_BOUNDARY.name, "path": path, "steps": steps, "runs_per_cell": runs,
+        "search_runs": len(rows), "search_cells": len(found["probes"]),
+        "search_wall_s": search_wall, "search_crossing": found["crossing"],
+        "search_halfwidth": half(found["crossing_ci"]),
+        "grid_runs": len(grid_rows), "grid_cells": len(cells), "grid_wall_s": grid_wall,
+        "grid_crossing": None if grid_fit is None else grid_fit.crossing,
+        "grid_halfwidth": None if grid_fit is None else half(grid_fit.crossing_ci),
+        "runs_ratio": len(grid_rows) / len(rows),
+        # an interval's half width goes as 1 / sqrt(runs): the grid's runs for the search's
+        "grid_runs_equal_precision": None if grid_fit is None or not found["crossing_ci"]
+        else len(grid_rows) * (half(grid_fit.crossing_ci) / half(found["crossing_ci"])) ** 2,
     }
 
 

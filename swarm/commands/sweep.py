@@ -73,8 +73,7 @@ def run(args: argparse.Namespace) -> int:
                           resume=args.resume, batch=args.batch, show=line.show)
     wall = time.perf_counter() - started
     line.done()
-    stats = results.write(out, spec, rows, wall)
-    print(results.table(stats))
+    print(results.write(out, spec, rows, wall))
     failed = sum(1 for r in rows.values() if r.get("error"))
     print(f"{len(rows)} runs ({failed} failed); this invocation took {wall:.1f} s of wall time; "
           f"sweep directory: {out}")
@@ -88,7 +87,7 @@ def _report(args: argparse.Namespace) -> int:
 
     sweep_dir = Path(args.rest[0])
     spec, rows = engine.read_dir(sweep_dir)
-    print(results.table(results.write(sweep_dir, spec, rows)))
+    print(results.write(sweep_dir, spec, rows))
     print(f"{len(rows)} runs; cells.json, summary.md and the plots written again in {sweep_dir}")
     return 0
 

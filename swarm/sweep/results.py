@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from swarm.sweep import boundary as boundary_mod
 from swarm.sweep import stats as st
 from swarm.sweep.spec import INLINE_BASE, SweepSpec
 
@@ -32,6 +33,7 @@ SUMMARY_FILE = "summary.md"
 D_PLOT = "d-distribution.png"
 SETTLING_PLOT = "settling-time.png"
 HEATMAP_PLOT = "p-settled.png"
+BOUNDARY_FILE = "boundary.json"
 CLOSE_THRESHOLDS_M = (1.0, 5.0)
 BOOTSTRAP_DOMAIN = 2  # tells the bootstrap's generator of a cell from its runs' seeds
 
@@ -58,6 +60,8 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
     out = []
     for cell in spec.cells():
         mine = [r for r in rows.values() if r["cell"] == cell.id]
+        if not mine and spec.boundary is not None:
+            continue  # a value the boundary search did not need
         flown = [r for r in mine if not r.get("error")]
         rng = np.random.default_rng([spec.seed, cell.key, BOOTSTRAP_DOMAIN])
         settled = [r for r in flown if r["settled"]]
@@ -151,6 +155,62 @@ def table(stats: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def boundary_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]],
+                   stats: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each boundary search: its probes, bisection's bracket, the logistic fit and its
+    crossing, and the runs a uniform grid of the bracket's spacing would have flown."""
+    b = spec.boundary
+    if b is None:
+        return []
+    by_cell = {s["cell"]: s for s in stats}
+    out = []
+    for label, search, probes in spec.searches(rows):
+        flown = [(j, by_cell[probes[j].id]) for j in sorted(set(search.probes))
+                 if probes[j].id in by_cell]
+        xs = [b.value(j) for j, _ in flown]
+        settled = [s["settled"] for _, s in flown]
+        runs = [s["runs"] - s["failed"] for _, s in flown]
+        bracket = None if search.bracket is None else [b.value(j) for j in search.bracket]
+        x0 = (b.lo + b.hi) / 2 if bracket is None else sum(bracket) / 2
+        f = boundary_mod.fit(xs, settled, runs, b.level, x0)
+        total = sum(s["runs"] for _, s in flown)
+        out.append({
+            "search": label, "path": b.path, "p_settled": b.level, "done": search.done,
+            "bracket": bracket,
+            "crossing": None if f is None else f.crossing,
+            "crossing_ci": None if f is None or f.crossing_ci is None else list(f.crossing_ci),
+            "fit": None if f is None else {"x0": f.x0, "a": f.a, "b": f.b,
+                                           "cov": [list(r) for r in f.cov]},
+            "probes": [{"cell": s["cell"], "value": x, "runs": n, "settled": k,
+                        "p_settled": s["p_settled"], "p_settled_ci": s["p_settled_ci"]}
+                       for (_, s), x, k, n in zip(flown, xs, settled, runs, strict=True)],
+            "runs": total,
+            "uniform_grid_runs": (b.last + 1) * math.ceil(total / max(1, len(flown))),
+        })
+    return out
+
+
+def boundary_text(found: list[dict[str, Any]]) -> str:
+    """One sentence per boundary search."""
+    lines = []
+    for f in found:
+        where = f"{f['path']} at P(settled) = {f['p_settled']:g}" + (
+            f" ({f['search']})" if f["search"] != "(base)" else "")
+        if f["bracket"] is None:
+            lines.append(f"Boundary of {where}: not crossed between the ends of the range "
+                         f"({f['runs']} runs).")
+            continue
+        lo, hi = f["bracket"]
+        fitted = ("no logistic fit (the outcomes are separated)" if f["crossing_ci"] is None
+                  else f"fitted logistic crossing {f['crossing']:.4g} (95 %: "
+                  f"{f['crossing_ci'][0]:.4g}-{f['crossing_ci'][1]:.4g})")
+        state = "" if f["done"] else " (search not finished)"
+        lines.append(f"Boundary of {where}: between {lo:.4g} and {hi:.4g} by bisection{state}; "
+                     f"{fitted}; {f['runs']} runs in {len(f['probes'])} cells, where a uniform "
+                     f"grid of that spacing flies {f['uniform_grid_runs']}.")
+    return "\n".join(lines)
+
+
 def runs_text(spec: SweepSpec, stats: list[dict[str, Any]]) -> str:
     """How many runs per cell, and with `until` why that many."""
     if spec.until is None:
@@ -163,9 +223,14 @@ def runs_text(spec: SweepSpec, stats: list[dict[str, Any]]) -> str:
 
 
 def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
-          wall_s: float | None = None) -> list[dict[str, Any]]:
+          wall_s: float | None = None) -> str:
+    """Write cells.json, summary.md (boundary.json with a boundary axis) and the plots;
+    return the table and the boundary sentences, as summary.md shows them."""
     stats = cell_stats(spec, rows)
+    found = boundary_stats(spec, rows, stats)
     (out / CELLS_FILE).write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
+    if found:
+        (out / BOUNDARY_FILE).write_text(json.dumps(found, indent=2) + "\n", encoding="utf-8")
     header = [f"# Sweep {spec.name}", "",
               f"Level `{spec.level}`, seed {spec.seed}, {runs_text(spec, stats)}, "
               f"{len(stats)} cells, base scenario `{spec.base_source}`"
@@ -178,10 +243,10 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
     if wall_s is not None:
         # On --resume the invocation flew only the missing runs: its time is not the sweep's.
         header.append(f"The last `swarm sweep` of this directory took {wall_s:.1f} s of wall time.")
-    (out / SUMMARY_FILE).write_text("\n".join(header) + "\n\n" + table(stats) + "\n",
-                                    encoding="utf-8")
+    body = table(stats) + ("\n\n" + boundary_text(found) if found else "")
+    (out / SUMMARY_FILE).write_text("\n".join(header) + "\n\n" + body + "\n", encoding="utf-8")
     plot(out, spec, rows, stats)
-    return stats
+    return body
 
 
 def plot(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],

@@ -51,7 +51,9 @@ from link import hil
 from swarm import scenario as scenario_mod
 from swarm.scenario import Scenario
 from swarm.schema import MISSING, ConfigError, Section, load_yaml
+from swarm.sweep import boundary as boundary_mod
 from swarm.sweep import schedule
+from swarm.sweep.boundary import Boundary
 from swarm.sweep.schedule import Until
 
 LEVELS = ("unicycle", "rig")
@@ -127,10 +129,16 @@ class SweepSpec:
     draws: tuple[Draw, ...]
     keep: str = "rows"
     until: Until | None = None  # add runs per cell until P(settled) is precise enough
+    boundary: Boundary | None = None  # an axis searched for P(settled)'s crossing of a level
 
     # -- cells and runs ---------------------------------------------------------------------
+    def axes(self) -> list[tuple[str, tuple[Any, ...]]]:
+        """The grid axes and, last, the boundary axis with every value it may probe."""
+        extra = [(self.boundary.path, self.boundary.values())] if self.boundary else []
+        return list(self.grid) + extra
+
     def cells(self) -> list[Cell]:
-        grids = [[(path, v) for v in values] for path, values in self.grid]
+        grids = [[(path, v) for v in values] for path, values in self.axes()]
         explicit = list(self.explicit_cells) or [()]
         out = []
         for combo in itertools.product(*grids):
@@ -142,7 +150,7 @@ class SweepSpec:
     @property
     def varied_paths(self) -> list[str]:
         """The paths that differ between runs: grid axes, cell entries and draws."""
-        paths: list[str] = [p for p, _ in self.grid]
+        paths: list[str] = [p for p, _ in self.axes()]
         for cell in self.explicit_cells:
             paths += [p for p, _ in cell if p not in paths]
         paths += [d.path for d in self.draws if d.path not in paths]
@@ -153,8 +161,45 @@ class SweepSpec:
         return len(self.cells()) * self.runs
 
     def needed(self, rows: dict[str, dict[str, Any]]) -> dict[str, int]:
-        """The runs each cell needs, given the rows so far (:mod:`swarm.sweep.schedule`)."""
-        return schedule.targets([c.id for c in self.cells()], self.runs, self.until, rows)
+        """The runs each cell needs, given the rows so far (:mod:`swarm.sweep.schedule`); with
+        a boundary axis, only the cells its searches have asked for."""
+        counts = schedule.targets([c.id for c in self.cells()], self.runs, self.until, rows)
+        if self.boundary is None:
+            return counts
+        out = dict.fromkeys(counts, 0)
+        for _, search, probes in self.searches(rows, counts):
+            for j in search.probes:
+                out[probes[j].id] = counts[probes[j].id]
+        return out
+
+    def searches(self, rows: dict[str, dict[str, Any]], counts: dict[str, int] | None = None
+                 ) -> list[tuple[str, boundary_mod.Search, dict[int, Cell]]]:
+        """Each boundary search (one per combination of the other axes' values): its label,
+        where bisection stands given the rows, and its cells by grid index."""
+        b = self.boundary
+        if b is None:
+            return []
+        counts = counts or schedule.targets([c.id for c in self.cells()], self.runs,
+                                            self.until, rows)
+        groups: dict[str, dict[int, Cell]] = {}
+        values = b.values()
+        for cell in self.cells():
+            others = tuple((p, v) for p, v in cell.values if p != b.path)
+            label = ", ".join(f"{p} = {json.dumps(v)}" for p, v in others) or "(base)"
+            groups.setdefault(label, {})[values.index(dict(cell.values)[b.path])] = cell
+        by_cell: dict[str, list[dict[str, Any]]] = {}
+        for r in rows.values():
+            by_cell.setdefault(r["cell"], []).append(r)
+
+        def p_of(cell: Cell) -> float | None:
+            mine = by_cell.get(cell.id, [])
+            if not set(range(counts[cell.id])) <= {int(r["index"]) for r in mine}:
+                return None
+            flown = [r for r in mine if not r.get("error") and r["index"] < counts[cell.id]]
+            return sum(bool(r["settled"]) for r in flown) / len(flown) if flown else 0.0
+
+        return [(label, boundary_mod.bisect(b, lambda j, g=probes: p_of(g[j])), probes)
+                for label, probes in groups.items()]
 
     def _sequence(self, cell: Cell, index: int) -> np.random.SeedSequence:
         return np.random.SeedSequence([self.seed, cell.key, index])
@@ -208,6 +253,8 @@ class SweepSpec:
                                "base_source": self.base_source}
         if self.fixed:
             out["set"] = dict(self.fixed)
+        if self.boundary:
+            vary[self.boundary.path] = self.boundary.to_dict()
         out["vary"] = vary
         if self.explicit_cells:
             out["cells"] = [dict(c) for c in self.explicit_cells]
@@ -248,9 +295,15 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
 
     grid: list[tuple[str, tuple[Any, ...]]] = []
     draws: list[Draw] = []
+    searched: list[Boundary] = []
     for path, value in _path_values(vary_raw, source, "vary"):
         where = f"vary.{path}"
-        if isinstance(value, list):
+        if isinstance(value, dict) and list(value) == ["boundary"]:
+            if searched:
+                raise ConfigError(source, where, value, "one boundary axis per sweep (vary."
+                                  f"{searched[0].path} is one already)")
+            searched.append(boundary_mod.parse(path, value["boundary"], source, where))
+        elif isinstance(value, list):
             if not value:
                 raise ConfigError(source, where, value, "a non-empty list of values (a grid "
                                   "axis) or a draw {random: ...}, {uniform: [lo, hi]}, "
@@ -259,13 +312,13 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
         elif isinstance(value, dict) and len(value) == 1 and next(iter(value)) in DRAW_KINDS:
             draws.append(_parse_draw(path, value, source, where))
         else:
-            raise ConfigError(source, where, value, "a non-empty list of values (a grid axis) "
-                              "or a draw {random: {half_width: W}}, {uniform: [lo, hi]}, "
-                              "{choice: [...]}")
+            raise ConfigError(source, where, value, "a non-empty list of values (a grid axis), "
+                              "a draw {random: {half_width: W}}, {uniform: [lo, hi]}, "
+                              "{choice: [...]}, or {boundary: {lo, hi, p_settled, steps}}")
     explicit = _explicit_cells(cells_raw, source)
     draws.sort(key=lambda d: d.path)  # the draws' order fixes each run's random stream
     spec = SweepSpec(name, source, base, base_source, level, seed, runs, fixed, tuple(grid),
-                     explicit, tuple(draws), keep, until)
+                     explicit, tuple(draws), keep, until, searched[0] if searched else None)
     _check(spec)
     return spec
 
@@ -355,10 +408,14 @@ def _explicit_cells(value: object, source: str) -> tuple[tuple[tuple[str, Any], 
 
 def _check(spec: SweepSpec) -> None:
     """Every path allowed at the level, every cell's scenario valid at each draw's extremes."""
-    paths = ([("set", p) for p, _ in spec.fixed] + [("vary", p) for p, _ in spec.grid]
+    paths = ([("set", p) for p, _ in spec.fixed] + [("vary", p) for p, _ in spec.axes()]
              + [("vary", d.path) for d in spec.draws]
              + [(f"cells[{i}]", p) for i, c in enumerate(spec.explicit_cells) for p, _ in c])
-    grid_paths = {p for p, _ in spec.grid} | {p for c in spec.explicit_cells for p, _ in c}
+    grid_paths = {p for p, _ in spec.axes()} | {p for c in spec.explicit_cells for p, _ in c}
+    if spec.boundary and spec.boundary.path in (
+            {p for p, _ in spec.grid} | {p for c in spec.explicit_cells for p, _ in c}):
+        raise ConfigError(spec.source, f"vary.{spec.boundary.path}", spec.boundary.to_dict(),
+                          "a boundary axis that no grid axis or cell also sets")
     for d in spec.draws:
         if d.path in grid_paths:
             raise ConfigError(spec.source, f"vary.{d.path}", d.spec,
