@@ -90,6 +90,9 @@ def test_a_real_sweep_finds_the_gain_where_the_sampled_law_stops_settling(tmp_pa
 
     results.write(tmp_path / "s", spec, got)
     found = json.loads((tmp_path / "s" / "boundary.json").read_text())[0]
+    assert (tmp_path / "s" / "boundary.png").stat().st_size > 0
+    assert "Boundary of agents.k at P(settled) = 0.5: between 1.062 and 1.125" in (
+        tmp_path / "s" / "summary.md").read_text()
     values = sorted(p["value"] for p in found["probes"])
     assert values == [1.0, 1.0625, 1.125, 1.25, 1.5, 2.0]  # both ends, then 4 midpoints
     assert {r["agents.k"] for r in got.values()} == set(values)  # no other value flown

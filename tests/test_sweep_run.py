@@ -102,14 +102,18 @@ def test_fast_path_rows_equal_swarm_simulate_run_by_run(tmp_path):
         assert c["closer_than_m"]["5"]["runs"] == sum(r["min_distance_m"] < 5 for r in mine)
         lo, hi = c["settling_time_median_ci_s"]
         assert lo <= c["settling_time_median_s"] <= hi
-    for f in ("summary.md", "d-distribution.png", "settling-time.png"):
+    written = ("summary.md", "d-distribution.png", "settling-time.png", "p-settled-intervals.png",
+               "closest-approach.png", "end-centre.png")
+    for f in written:
         assert (out / f).stat().st_size > 0
-    # `swarm sweep report` writes the same cells.json again from runs.csv alone.
+    # `swarm sweep report` writes the same cells.json and every plot again from runs.csv alone.
     first = (out / "cells.json").read_text()
-    (out / "cells.json").unlink()
+    for f in ("cells.json", *written):
+        (out / f).unlink()
     again = swarm("sweep", "report", str(out))
     assert again.returncode == 0, again.stderr
     assert (out / "cells.json").read_text() == first
+    assert all((out / f).stat().st_size > 0 for f in written)
     # The sweep's run time is the rows' own, not the last invocation's (which may be a --resume).
     run_wall_s = sum(row["wall_s"] for row in got.values())
     assert f"took {run_wall_s:.0f} s of wall time in all" in (out / "summary.md").read_text()
@@ -124,7 +128,8 @@ def test_fast_path_rows_equal_swarm_simulate_run_by_run(tmp_path):
     from swarm.sweep.metrics import fallback_share_of, metrics
 
     from_file = metrics(summary, (got[rid]["min_distance_m"], got[rid]["min_distance_time_s"]),
-                        fallback_share_of(summary))
+                        fallback_share_of(summary),
+                        (got[rid]["end_centre_east_m"], got[rid]["end_centre_north_m"]))
     for col in METRIC_COLUMNS:
         assert close(from_file[col], got[rid][col]), (col, from_file[col], got[rid][col])
 

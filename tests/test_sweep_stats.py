@@ -86,3 +86,4 @@ def test_bootstrap_difference_of_medians_covers_the_true_shift():
         widths.append(hi - lo)
     assert 0.88 <= covered / trials <= 0.99
     assert np.median(widths) == pytest.approx(2 * 1.96 * math.sqrt(2 / n), rel=0.2)
+

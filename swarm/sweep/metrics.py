@@ -1,8 +1,10 @@
 """What a sweep keeps of one run: the row of ``runs.csv``.
 
 The formation figures come from :func:`swarm.report.analyse` (the same analysis as every
-``summary.json``); the closest approach of two UAVs and the share of time in a fallback mode
-are computed here, from the trajectory.
+``summary.json``); the closest approach of two UAVs, the share of time in a fallback mode and
+where the formation's centre ended (the mean position of every UAV over the summary's trailing
+window: a circle's centre once it has turned through whole orbits, and the drift in wind) are
+computed here, from the trajectory.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from swarm.trajectory import Trajectory
 
 METRIC_COLUMNS = ("d", "settled", "settling_time_s", "sep_error_deg", "radius_error_m",
                   "radius_m", "analytic_radius_m", "min_distance_m", "min_distance_time_s",
-                  "fallback_share")
+                  "fallback_share", "end_centre_east_m", "end_centre_north_m")
 
 
 def closest_approach(time_s: np.ndarray, east_m: np.ndarray, north_m: np.ndarray
@@ -42,8 +44,18 @@ def closest_approach(time_s: np.ndarray, east_m: np.ndarray, north_m: np.ndarray
     return np.sqrt(best), time_s[when] - time_s[0]
 
 
+def end_centre(traj: Trajectory) -> tuple[float, float]:
+    """The mean position of every UAV over the analysis' trailing window (east, north m)."""
+    from swarm.report import WINDOW_FRAC, WINDOW_MIN_S
+
+    t = traj.time_s
+    window = max(WINDOW_MIN_S, WINDOW_FRAC * float(t[-1] - t[0]))
+    last = t >= t[-1] - window
+    return float(traj.east_m[last].mean()), float(traj.north_m[last].mean())
+
+
 def metrics(summary: dict[str, Any], closest: tuple[float, float],
-            fallback_share: float | None) -> dict[str, Any]:
+            fallback_share: float | None, centre: tuple[float, float]) -> dict[str, Any]:
     """The row's formation columns from a summary's `analytic` and `measured` blocks."""
     meas = summary["measured"]
     ana = summary.get("analytic")
@@ -60,6 +72,8 @@ def metrics(summary: dict[str, Any], closest: tuple[float, float],
         "min_distance_m": float(closest[0]),
         "min_distance_time_s": float(closest[1]),
         "fallback_share": fallback_share,
+        "end_centre_east_m": centre[0],
+        "end_centre_north_m": centre[1],
     }
 
 
@@ -69,7 +83,7 @@ def unicycle_metrics(traj: Trajectory, analysis: dict[str, Any],
     when already computed for a batch of runs."""
     if closest is None:
         closest = closest_approach(traj.time_s, traj.east_m, traj.north_m)
-    return metrics(analysis, closest, fallback_share_of(analysis))
+    return metrics(analysis, closest, fallback_share_of(analysis), end_centre(traj))
 
 
 def fallback_share_of(summary: dict[str, Any]) -> float | None:

@@ -25,14 +25,12 @@ from typing import Any
 import numpy as np
 
 from swarm.sweep import boundary as boundary_mod
+from swarm.sweep import plots
 from swarm.sweep import stats as st
 from swarm.sweep.spec import INLINE_BASE, SweepSpec
 
 CELLS_FILE = "cells.json"
 SUMMARY_FILE = "summary.md"
-D_PLOT = "d-distribution.png"
-SETTLING_PLOT = "settling-time.png"
-HEATMAP_PLOT = "p-settled.png"
 BOUNDARY_FILE = "boundary.json"
 CLOSE_THRESHOLDS_M = (1.0, 5.0)
 BOOTSTRAP_DOMAIN = 2  # tells the bootstrap's generator of a cell from its runs' seeds
@@ -245,69 +243,6 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
         header.append(f"The last `swarm sweep` of this directory took {wall_s:.1f} s of wall time.")
     body = table(stats) + ("\n\n" + boundary_text(found) if found else "")
     (out / SUMMARY_FILE).write_text("\n".join(header) + "\n\n" + body + "\n", encoding="utf-8")
-    plot(out, spec, rows, stats)
+    plots.write(out, spec, rows, stats, found)
     return body
 
-
-def plot(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
-         stats: list[dict[str, Any]]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    cells = [s["cell"] for s in stats]
-    all_d = sorted({int(d) for s in stats for d in s["d"]})
-    fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(cells) + 3), 4))
-    width = 0.8 / max(1, len(all_d) + 1)
-    x = np.arange(len(cells))
-    for j, d in enumerate(all_d):
-        share = [s["d"].get(str(d), {}).get("share", 0.0) for s in stats]
-        ax.bar(x + j * width, share, width, label=f"d = {d}")
-    unsettled = [1.0 - (s["p_settled"] or 0.0) for s in stats]
-    ax.bar(x + len(all_d) * width, unsettled, width, color="0.6", label="not settled")
-    ax.set_xticks(x + 0.4 - width / 2, cells)
-    ax.set_ylabel("share of runs")
-    ax.set_title(f"{spec.name}: winding number per cell")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / D_PLOT, dpi=100)
-    plt.close(fig)
-
-    shown = stats[:12]
-    cols = min(4, len(shown))
-    nrows = math.ceil(len(shown) / cols)
-    fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.4 * nrows), squeeze=False)
-    for ax, s in zip(axes.flat, shown, strict=False):
-        times = [r["settling_time_s"] for r in rows.values() if r["cell"] == s["cell"]
-                 and r.get("settled") and r["settling_time_s"] is not None]
-        ax.hist(times, bins=20, color="tab:blue")
-        ax.set_title(s["cell"], fontsize=8)
-        ax.set_xlabel("settling time (s)", fontsize=7)
-    for ax in list(axes.flat)[len(shown):]:
-        ax.axis("off")
-    fig.tight_layout()
-    fig.savefig(out / SETTLING_PLOT, dpi=100)
-    plt.close(fig)
-
-    if len(spec.grid) == 2 and not spec.explicit_cells:
-        (pa, va), (pb, vb) = spec.grid
-        grid = np.full((len(va), len(vb)), np.nan)
-        for s in stats:
-            i = va.index(s["values"][pa])
-            j = vb.index(s["values"][pb])
-            grid[i, j] = np.nan if s["p_settled"] is None else s["p_settled"]
-        fig, ax = plt.subplots(figsize=(1.2 * len(vb) + 3, 0.8 * len(va) + 2))
-        im = ax.imshow(grid, vmin=0, vmax=1, cmap="viridis", origin="lower", aspect="auto")
-        ax.set_xticks(range(len(vb)), [json.dumps(v) for v in vb], fontsize=7)
-        ax.set_yticks(range(len(va)), [json.dumps(v) for v in va], fontsize=7)
-        ax.set_xlabel(pb)
-        ax.set_ylabel(pa)
-        for i in range(len(va)):
-            for j in range(len(vb)):
-                if not math.isnan(grid[i, j]):
-                    ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", color="w")
-        fig.colorbar(im, label="P(settled)")
-        fig.tight_layout()
-        fig.savefig(out / HEATMAP_PLOT, dpi=100)
-        plt.close(fig)
