@@ -9,6 +9,8 @@
   the 1 m and 5 m thresholds the tables count;
 * ``end-centre.png``: where the formation's centre ended relative to the target, run by run
   (settled or not), per cell: the drift in wind;
+* ``sensitivity.png``: with ``analysis: sensitivity``, each input's first-order and total
+  Sobol' index with its interval, per output;
 * ``boundary.png``: with a boundary axis, each probe's P(settled) and interval, the fitted
   logistic curve with its 95 % band, and the crossing with its interval.
 
@@ -34,6 +36,7 @@ INTERVALS_PLOT = "p-settled-intervals.png"
 CLOSEST_PLOT = "closest-approach.png"
 CENTRE_PLOT = "end-centre.png"
 BOUNDARY_PLOT = "boundary.png"
+SENSITIVITY_PLOT = "sensitivity.png"
 MAX_PANELS = 12
 LABEL_CHARS = 32
 
@@ -61,7 +64,8 @@ def labels(stats: list[dict[str, Any]], sep: str = "\n") -> list[str]:
 
 
 def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
-          stats: list[dict[str, Any]], found: list[dict[str, Any]]) -> None:
+          stats: list[dict[str, Any]], found: list[dict[str, Any]],
+          indices: dict[str, Any]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -88,6 +92,13 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
             _boundary(row[0], f, zoom=False)
             _boundary(row[1], f, zoom=True)
         _save(plt, fig, out / BOUNDARY_PLOT)
+    ranked = {k: v for k, v in indices.get("outputs", {}).items() if "note" not in v}
+    if ranked:
+        fig, axes = plt.subplots(1, len(ranked), figsize=(4.5 * len(ranked), 4.5),
+                                 squeeze=False)
+        for ax, (name, res) in zip(axes.flat, ranked.items(), strict=True):
+            _sobol(ax, name, res)
+        _save(plt, fig, out / SENSITIVITY_PLOT)
 
 
 def _save(plt: Any, fig: Any, path: Path) -> None:
@@ -241,4 +252,18 @@ def _boundary(ax: Any, f: dict[str, Any], zoom: bool) -> None:
     ax.set_title(f"boundary of {f['path']}" + ("" if f["search"] == "(base)"
                                                 else f" ({f['search']})")
                  + (", around the bracket" if zoom else ""), fontsize=9)
+    ax.legend(fontsize=7)
+
+
+def _sobol(ax: Any, name: str, res: dict[str, dict[str, float]]) -> None:
+    names = list(res)
+    y = np.arange(len(names))
+    for offset, key, colour in ((-0.2, "S1", "tab:blue"), (0.2, "ST", "tab:orange")):
+        ax.barh(y + offset, [res[n][key] for n in names], 0.4,
+                xerr=[res[n][f"{key}_halfwidth"] for n in names], color=colour,
+                label="first order" if key == "S1" else "total", capsize=2)
+    ax.set_yticks(y, names, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel("Sobol' index (95 % interval)", fontsize=8)
+    ax.set_title(name, fontsize=9)
     ax.legend(fontsize=7)

@@ -26,12 +26,15 @@ import numpy as np
 
 from swarm.sweep import boundary as boundary_mod
 from swarm.sweep import plots
+from swarm.sweep import sensitivity as sensitivity_mod
+from swarm.sweep import spec as spec_mod
 from swarm.sweep import stats as st
 from swarm.sweep.spec import INLINE_BASE, SweepSpec
 
 CELLS_FILE = "cells.json"
 SUMMARY_FILE = "summary.md"
 BOUNDARY_FILE = "boundary.json"
+SENSITIVITY_FILE = "sensitivity.json"
 CLOSE_THRESHOLDS_M = (1.0, 5.0)
 BOOTSTRAP_DOMAIN = 2  # tells the bootstrap's generator of a cell from its runs' seeds
 
@@ -209,6 +212,17 @@ def boundary_text(found: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def sensitivity_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Sobol' indices of a sensitivity sweep's outputs (empty for any other sweep)."""
+    if spec.sensitivity is None:
+        return {}
+    cell = spec.cells()[0]
+    ordered = [rows.get(spec_mod.run_id(cell.id, i)) for i in range(spec.runs)]
+    duration_s = spec.run(cell, 0).scenario.duration_s
+    return {"samples": spec.sensitivity.samples, "runs": spec.runs,
+            **sensitivity_mod.analyse(spec.inputs(), ordered, duration_s, spec.seed)}
+
+
 def runs_text(spec: SweepSpec, stats: list[dict[str, Any]]) -> str:
     """How many runs per cell, and with `until` why that many."""
     if spec.until is None:
@@ -229,6 +243,10 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
     (out / CELLS_FILE).write_text(json.dumps(stats, indent=2) + "\n", encoding="utf-8")
     if found:
         (out / BOUNDARY_FILE).write_text(json.dumps(found, indent=2) + "\n", encoding="utf-8")
+    indices = sensitivity_stats(spec, rows)
+    if indices:
+        (out / SENSITIVITY_FILE).write_text(json.dumps(indices, indent=2) + "\n",
+                                            encoding="utf-8")
     header = [f"# Sweep {spec.name}", "",
               f"Level `{spec.level}`, seed {spec.seed}, {runs_text(spec, stats)}, "
               f"{len(stats)} cells, base scenario `{spec.base_source}`"
@@ -241,8 +259,9 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
     if wall_s is not None:
         # On --resume the invocation flew only the missing runs: its time is not the sweep's.
         header.append(f"The last `swarm sweep` of this directory took {wall_s:.1f} s of wall time.")
-    body = table(stats) + ("\n\n" + boundary_text(found) if found else "")
+    body = (table(stats) + ("\n\n" + boundary_text(found) if found else "")
+            + ("\n\n" + sensitivity_mod.text(indices) if indices else ""))
     (out / SUMMARY_FILE).write_text("\n".join(header) + "\n\n" + body + "\n", encoding="utf-8")
-    plots.write(out, spec, rows, stats, found)
+    plots.write(out, spec, rows, stats, found, indices)
     return body
 

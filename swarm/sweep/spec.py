@@ -36,6 +36,8 @@ value and what is allowed (:class:`swarm.schema.ConfigError`).
 from __future__ import annotations
 
 import copy
+import dataclasses
+import functools
 import itertools
 import json
 import os
@@ -53,8 +55,10 @@ from swarm.scenario import Scenario
 from swarm.schema import MISSING, ConfigError, Section, load_yaml
 from swarm.sweep import boundary as boundary_mod
 from swarm.sweep import schedule
+from swarm.sweep import sensitivity as sensitivity_mod
 from swarm.sweep.boundary import Boundary
 from swarm.sweep.schedule import Until
+from swarm.sweep.sensitivity import Sensitivity
 
 LEVELS = ("unicycle", "rig")
 DRAW_KINDS = ("random", "uniform", "choice")
@@ -130,6 +134,7 @@ class SweepSpec:
     keep: str = "rows"
     until: Until | None = None  # add runs per cell until P(settled) is precise enough
     boundary: Boundary | None = None  # an axis searched for P(settled)'s crossing of a level
+    sensitivity: Sensitivity | None = None  # the draws as the inputs of Sobol' indices
 
     # -- cells and runs ---------------------------------------------------------------------
     def axes(self) -> list[tuple[str, tuple[Any, ...]]]:
@@ -155,6 +160,37 @@ class SweepSpec:
             paths += [p for p, _ in cell if p not in paths]
         paths += [d.path for d in self.draws if d.path not in paths]
         return paths
+
+    def inputs(self) -> list[sensitivity_mod.Input]:
+        """The inputs of a sensitivity analysis: every uniform draw (each element of a list
+        field) and random starts (their drawn half width, and the starts themselves)."""
+        mapping = copy.deepcopy(self.base)
+        for path, value in self.fixed:
+            _set_path(mapping, path, value, self.source)
+        out = []
+        for d in self.draws:
+            if d.kind == "uniform":
+                shape = _uniform_like(mapping, d.path, 0.0)
+                lo, hi = d.spec
+                out += ([sensitivity_mod.Input(f"{d.path}[{i + 1}]", d.path, "element", lo, hi,
+                                               i, len(shape)) for i in range(len(shape))]
+                        if isinstance(shape, list)
+                        else [sensitivity_mod.Input(d.path, d.path, "scalar", lo, hi)])
+            elif d.kind == "random":
+                half = d.spec["half_width"]
+                if isinstance(half, list):
+                    out.append(sensitivity_mod.Input(f"{d.path}.half_width", d.path,
+                                                     "half_width", half[0], half[1]))
+                out.append(sensitivity_mod.Input(
+                    f"{d.path} (starts)", d.path, "starts", 0.0, 1.0,
+                    half_width=None if isinstance(half, list) else half))
+        return out
+
+    @functools.cached_property
+    def points(self) -> np.ndarray:
+        """Row i: run i's inputs, when the sweep is a sensitivity analysis."""
+        assert self.sensitivity is not None
+        return sensitivity_mod.sample(self.sensitivity, self.inputs(), self.seed)
 
     def total_runs(self) -> int:
         """Every run the sweep may fly (with `until`, each cell at its most)."""
@@ -218,8 +254,10 @@ class SweepSpec:
         for path, value in self.fixed + cell.values:
             _set_path(mapping, path, value, self.source)
         drawn = {}
+        assigned = (sensitivity_mod.assign(self.inputs(), self.points[index])
+                    if self.sensitivity else {})
         for d in self.draws:  # one at a time: a drawn agents.n shapes the rho drawn after it
-            drawn[d.path] = _draw(d, rng, mapping)
+            drawn[d.path] = assigned[d.path] if self.sensitivity else _draw(d, rng, mapping)
             _set_path(mapping, d.path, drawn[d.path], self.source)
         if self.level == "rig" and "link.seed" not in self.varied_paths + [
                 path for path, _ in self.fixed]:
@@ -258,6 +296,9 @@ class SweepSpec:
         out["vary"] = vary
         if self.explicit_cells:
             out["cells"] = [dict(c) for c in self.explicit_cells]
+        if self.sensitivity:
+            del out["runs"]  # the analysis' samples set it
+            out["analysis"] = self.sensitivity.to_dict()
         return out
 
 
@@ -286,7 +327,12 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
     base_source = top.take_str("base_source", base_source)
     level = top.take_str("level", "unicycle", choices=LEVELS)
     seed = top.take_int("seed", 0, lo=0)
-    runs, until = schedule.parse_runs(top.take_raw("runs", 1), source)
+    runs_raw = top.take_raw("runs", None)
+    sens = sensitivity_mod.parse(top.take_raw("analysis", None), source)
+    if sens and runs_raw is not None:
+        raise ConfigError(source, "runs", runs_raw, "no runs with analysis: sensitivity (its "
+                          "samples N set the runs, N (inputs + 2))")
+    runs, until = schedule.parse_runs(1 if runs_raw is None else runs_raw, source)
     keep = top.take_str("keep", "rows", choices=KEEP)
     fixed = tuple(_path_values(top.take_raw("set", None), source, "set"))
     vary_raw = top.take_raw("vary", None)
@@ -318,9 +364,29 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
     explicit = _explicit_cells(cells_raw, source)
     draws.sort(key=lambda d: d.path)  # the draws' order fixes each run's random stream
     spec = SweepSpec(name, source, base, base_source, level, seed, runs, fixed, tuple(grid),
-                     explicit, tuple(draws), keep, until, searched[0] if searched else None)
+                     explicit, tuple(draws), keep, until, searched[0] if searched else None,
+                     sens)
+    if sens:
+        _check_sensitivity(spec)
+        spec = dataclasses.replace(spec, runs=sensitivity_mod.runs(sens, spec.inputs()))
     _check(spec)
     return spec
+
+
+def _check_sensitivity(spec: SweepSpec) -> None:
+    """One cell, only continuous draws, at least one of them."""
+    varied = [p for p, _ in spec.axes()] + [p for c in spec.explicit_cells for p, _ in c]
+    if varied:
+        raise ConfigError(spec.source, "analysis", "sensitivity",
+                          f"a sweep of one cell (no grid axis, cells or boundary: {varied[0]})")
+    for d in spec.draws:
+        if d.kind == "choice":
+            raise ConfigError(spec.source, f"vary.{d.path}", {"choice": list(d.spec)},
+                              "with analysis: sensitivity, continuous draws only ({uniform: "
+                              "[lo, hi]} or {random: ...})")
+    if not spec.inputs():
+        raise ConfigError(spec.source, "analysis", "sensitivity",
+                          "a sweep that draws its inputs ({uniform: [lo, hi]} or random starts)")
 
 
 def _base(value: object, source: str, folder: Path | None) -> tuple[dict[str, Any], str]:
@@ -371,7 +437,14 @@ def _parse_draw(path: str, value: dict[str, Any], source: str, where: str) -> Dr
                               "{random: ...} only for agents.initial (random starts); use "
                               "{uniform: [lo, hi]} or {choice: [...]} for other fields")
         sec = Section(arg, source, f"{where}.random")
-        half = sec.take_float("half_width", lo=0.0, lo_open=True, unit="m")
+        if isinstance(arg, dict) and isinstance(arg.get("half_width"), list):
+            half: float | list[float] = sec.take_float_list("half_width", length=2, lo=0.0,
+                                                             lo_open=True, unit="m")
+            if not half[0] < half[1]:
+                raise ConfigError(source, f"{where}.random.half_width", half,
+                                  "a number, or [lo, hi] with lo < hi (m)")
+        else:
+            half = sec.take_float("half_width", lo=0.0, lo_open=True, unit="m")
         sec.finish()
         return Draw(path, kind, {"half_width": half})
     if kind == "uniform":
@@ -536,8 +609,10 @@ def _uniform_like(mapping: dict[str, Any], path: str, x: float) -> Any:
 
 def _draw(d: Draw, rng: np.random.Generator, mapping: dict[str, Any]) -> Any:
     if d.kind == "random":
-        return {"random": {"seed": int(rng.integers(0, 2**31 - 1)),
-                           "half_width": d.spec["half_width"]}}
+        seed = int(rng.integers(0, 2**31 - 1))
+        half = d.spec["half_width"]
+        return {"random": {"seed": seed, "half_width": float(rng.uniform(*half))
+                           if isinstance(half, list) else half}}
     if d.kind == "choice":
         return copy.deepcopy(d.spec[int(rng.integers(0, len(d.spec)))])
     lo, hi = d.spec
