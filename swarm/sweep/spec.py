@@ -19,7 +19,11 @@ the level that flies each run, a seed, the number of runs per cell and the axes:
 A list is a grid axis; a mapping with one key is a draw: ``{random: {half_width: W}}`` (random
 starts, ``agents.initial`` only), ``{uniform: [lo, hi]}`` (one value, or one per element when the
 field is a list such as ``agents.rho``) or ``{choice: [a, b, ...]}``. ``agents.n`` sets the number
-of agents (``agents.rho`` must then be drawn, so that it has n entries).
+of agents (``agents.rho`` must then be drawn, so that it has n entries). A mapping
+``{boundary: {lo, hi, p_settled, steps}}`` is an axis searched for the value at which P(settled)
+crosses a level (:mod:`swarm.sweep.boundary`); ``runs: {until: ...}`` adds runs per cell until
+P(settled) is precise enough (:mod:`swarm.sweep.schedule`); ``analysis: sensitivity`` makes the
+draws the inputs of Sobol' indices (:mod:`swarm.sweep.sensitivity`).
 
 Every run is keyed by (cell, index). Its seeds come from ``numpy.random.SeedSequence`` of the
 sweep seed, the cell's key (a CRC of its fixed values, so adding a cell elsewhere changes no other
