@@ -249,7 +249,8 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
                                             encoding="utf-8")
     header = [f"# Sweep {spec.name}", "",
               f"Level `{spec.level}`, seed {spec.seed}, {runs_text(spec, stats)}, "
-              f"{len(stats)} cells, base scenario `{spec.base_source}`"
+              f"{len(stats)} cell{'' if len(stats) == 1 else 's'}, "
+              f"base scenario `{spec.base_source}`"
               + ("." if spec.base_source == INLINE_BASE else " (relative to the sweep file).")]
     run_walls = [float(r["wall_s"]) for r in rows.values() if r.get("wall_s") not in (None, "")]
     if run_walls:
