@@ -4,7 +4,14 @@ For each cell: the runs flown and failed, P(settled) (the share of flown runs wh
 settled), the distribution of the winding number d over the settled runs with the analytic
 radius of each d, the median and 90th percentile settling time, the worst separation and radius
 errors of the settled runs against the analytic formation of their d, the smallest distance
-between two UAVs over every run (and which run), and the mean share of time in a fallback mode.
+between two UAVs over every run (and which run), its median over the runs and the share of runs
+closer than 1 m and 5 m, and the mean share of time in a fallback mode.
+
+Every proportion carries its 95 % Wilson score interval, every median and p90 a percentile
+bootstrap interval (:mod:`swarm.sweep.stats`) from a generator seeded by the sweep's seed and
+the cell's key, so the same rows always give the same summary. The smallest distance over all
+runs is an extreme and has no interval of its own (a bootstrap of a minimum never goes below
+it); the shares under the thresholds say how often runs come that close.
 """
 
 from __future__ import annotations
@@ -18,13 +25,19 @@ from typing import Any
 import numpy as np
 
 from obc import provenance
-from swarm.sweep.spec import SweepSpec
+from swarm.sweep import boundary as boundary_mod
+from swarm.sweep import plots
+from swarm.sweep import sensitivity as sensitivity_mod
+from swarm.sweep import spec as spec_mod
+from swarm.sweep import stats as st
+from swarm.sweep.spec import INLINE_BASE, SweepSpec
 
 CELLS_FILE = "cells.json"
 SUMMARY_FILE = "summary.md"
-D_PLOT = "d-distribution.png"
-SETTLING_PLOT = "settling-time.png"
-HEATMAP_PLOT = "p-settled.png"
+BOUNDARY_FILE = "boundary.json"
+SENSITIVITY_FILE = "sensitivity.json"
+CLOSE_THRESHOLDS_M = (1.0, 5.0)
+BOOTSTRAP_DOMAIN = 2  # tells the bootstrap's generator of a cell from its runs' seeds
 
 
 def _quantile(values: list[float], q: float) -> float | None:
@@ -36,11 +49,23 @@ def _worst(values: list[float | None]) -> float | None:
     return max(present) if present else None
 
 
+def proportion(k: int, n: int) -> dict[str, Any]:
+    """k of n as runs, share and Wilson interval."""
+    return {"runs": k, "share": k / n if n else None, "share_ci": _ci(st.wilson(k, n))}
+
+
+def _ci(ci: tuple[float, float] | None) -> list[float] | None:
+    return None if ci is None else list(ci)
+
+
 def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for cell in spec.cells():
         mine = [r for r in rows.values() if r["cell"] == cell.id]
+        if not mine and spec.boundary is not None:
+            continue  # a value the boundary search did not need
         flown = [r for r in mine if not r.get("error")]
+        rng = np.random.default_rng([spec.seed, cell.key, BOOTSTRAP_DOMAIN])
         settled = [r for r in flown if r["settled"]]
         ds = Counter(int(r["d"]) for r in settled)
         radius_of: dict[int, float | None] = {}
@@ -51,22 +76,31 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
         times = [float(r["settling_time_s"]) for r in settled
                  if r["settling_time_s"] is not None]
         closest = min(flown, key=lambda r: r["min_distance_m"], default=None)
+        distances = [float(r["min_distance_m"]) for r in flown]
         shares = [r["fallback_share"] for r in flown if r.get("fallback_share") is not None]
+        p_settled = proportion(len(settled), len(flown))
         out.append({
             "cell": cell.id,
             "values": dict(cell.values),
             "runs": len(mine),
             "failed": len(mine) - len(flown),
             "settled": len(settled),
-            "p_settled": len(settled) / len(flown) if flown else None,
-            "d": {str(d): {"runs": ds[d], "share": ds[d] / len(flown),
+            "p_settled": p_settled["share"],
+            "p_settled_ci": p_settled["share_ci"],
+            "d": {str(d): {**proportion(ds[d], len(flown)),
                            "analytic_radius_m": radius_of[d]} for d in sorted(ds)},
             "settling_time_median_s": _quantile(times, 0.5),
+            "settling_time_median_ci_s": _ci(st.bootstrap_quantile(times, 0.5, rng)),
             "settling_time_p90_s": _quantile(times, 0.9),
+            "settling_time_p90_ci_s": _ci(st.bootstrap_quantile(times, 0.9, rng)),
             "worst_sep_error_deg": _worst([r["sep_error_deg"] for r in settled]),
             "worst_radius_error_m": _worst([r["radius_error_m"] for r in settled]),
             "min_distance_m": None if closest is None else closest["min_distance_m"],
             "min_distance_run": None if closest is None else closest["run_id"],
+            "min_distance_median_m": _quantile(distances, 0.5),
+            "min_distance_median_ci_m": _ci(st.bootstrap_quantile(distances, 0.5, rng)),
+            "closer_than_m": {f"{t:g}": proportion(sum(x < t for x in distances), len(flown))
+                              for t in CLOSE_THRESHOLDS_M},
             "fallback_share_mean": float(np.mean(shares)) if shares else None,
         })
     return out
@@ -80,33 +114,147 @@ def _fmt(x: Any, spec: str = ".1f") -> str:
     return format(x, spec)
 
 
+def share_text(share: float | None, ci: list[float] | None) -> str:
+    """``60% (39-78)``: a share and its 95 % interval, in per cent (a tenth of a per cent when
+    the interval is narrower than 5 points: ``100.0% (99.6-100.0)``)."""
+    if share is None or ci is None:
+        return "-"
+    f = ".1f" if ci[1] - ci[0] < 0.05 else ".0f"
+    return f"{100 * share:{f}}% ({100 * ci[0]:{f}}-{100 * ci[1]:{f}})"
+
+
+def value_text(x: float | None, ci: list[float] | None, spec: str = ".0f") -> str:
+    """``197 (150-260)``: an estimate and its 95 % interval."""
+    if x is None or ci is None:
+        return "-"
+    return f"{_fmt(x, spec)} ({_fmt(ci[0], spec)}-{_fmt(ci[1], spec)})"
+
+
 def table(stats: list[dict[str, Any]]) -> str:
-    """The per-cell table, as Markdown (readable as plain text too)."""
-    head = ("| cell | values | runs | failed | P(settled) | d: share (R m) | settling p50 / p90 s "
-            "| worst sep err deg | worst R err m | closest m | fallback |")
-    lines = [head, "|" + "---|" * 11]
+    """The per-cell table, as Markdown (readable as plain text too); every share and median
+    with its 95 % interval in parentheses."""
+    close = [f"{t:g}" for t in CLOSE_THRESHOLDS_M]
+    head = ("| cell | values | runs | failed | P(settled) | d: share (R m) | settling p50 s "
+            "| settling p90 s | worst sep err deg | worst R err m | closest m | closest p50 m | "
+            + " | ".join(f"closer than {t} m" for t in close) + " | fallback |")
+    lines = [head, "|" + "---|" * (13 + len(close))]
     for s in stats:
         values = ", ".join(f"{k} = {json.dumps(v)}" for k, v in s["values"].items()) or "base"
-        ds = " ".join(f"{d}: {v['share']:.1%} ({_fmt(v['analytic_radius_m'], '.2f')})"
+        ds = " ".join(f"{d}: {share_text(v['share'], v['share_ci'])} "
+                      f"[R {_fmt(v['analytic_radius_m'], '.2f')}]"
                       for d, v in s["d"].items()) or "-"
+        closer = " | ".join(share_text(s["closer_than_m"][t]["share"],
+                                       s["closer_than_m"][t]["share_ci"]) for t in close)
         lines.append(
             f"| {s['cell']} | {values} | {s['runs']} | {s['failed']} | "
-            f"{_fmt(s['p_settled'], '.1%')} | {ds} | {_fmt(s['settling_time_median_s'], '.0f')}"
-            f" / {_fmt(s['settling_time_p90_s'], '.0f')} | {_fmt(s['worst_sep_error_deg'], '.3f')}"
-            f" | {_fmt(s['worst_radius_error_m'], '.3f')} | {_fmt(s['min_distance_m'], '.1f')} | "
-            f"{_fmt(s['fallback_share_mean'], '.1%')} |")
+            f"{share_text(s['p_settled'], s['p_settled_ci'])} | {ds} | "
+            f"{value_text(s['settling_time_median_s'], s['settling_time_median_ci_s'])} | "
+            f"{value_text(s['settling_time_p90_s'], s['settling_time_p90_ci_s'])} | "
+            f"{_fmt(s['worst_sep_error_deg'], '.3f')} | {_fmt(s['worst_radius_error_m'], '.3f')}"
+            f" | {_fmt(s['min_distance_m'], '.1f')} | "
+            f"{value_text(s['min_distance_median_m'], s['min_distance_median_ci_m'], '.1f')} | "
+            f"{closer} | {_fmt(s['fallback_share_mean'], '.1%')} |")
     return "\n".join(lines)
 
 
+def boundary_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]],
+                   stats: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each boundary search: its probes, bisection's bracket, the logistic fit and its
+    crossing, and the runs a uniform grid of the bracket's spacing would have flown."""
+    b = spec.boundary
+    if b is None:
+        return []
+    by_cell = {s["cell"]: s for s in stats}
+    out = []
+    for label, search, probes in spec.searches(rows):
+        flown = [(j, by_cell[probes[j].id]) for j in sorted(set(search.probes))
+                 if probes[j].id in by_cell]
+        xs = [b.value(j) for j, _ in flown]
+        settled = [s["settled"] for _, s in flown]
+        runs = [s["runs"] - s["failed"] for _, s in flown]
+        bracket = None if search.bracket is None else [b.value(j) for j in search.bracket]
+        x0 = (b.lo + b.hi) / 2 if bracket is None else sum(bracket) / 2
+        f = boundary_mod.fit(xs, settled, runs, b.level, x0)
+        total = sum(s["runs"] for _, s in flown)
+        out.append({
+            "search": label, "path": b.path, "p_settled": b.level, "done": search.done,
+            "bracket": bracket,
+            "crossing": None if f is None else f.crossing,
+            "crossing_ci": None if f is None or f.crossing_ci is None else list(f.crossing_ci),
+            "fit": None if f is None else {"x0": f.x0, "a": f.a, "b": f.b,
+                                           "cov": [list(r) for r in f.cov]},
+            "probes": [{"cell": s["cell"], "value": x, "runs": n, "settled": k,
+                        "p_settled": s["p_settled"], "p_settled_ci": s["p_settled_ci"]}
+                       for (_, s), x, k, n in zip(flown, xs, settled, runs, strict=True)],
+            "runs": total,
+            "uniform_grid_runs": (b.last + 1) * math.ceil(total / max(1, len(flown))),
+        })
+    return out
+
+
+def boundary_text(found: list[dict[str, Any]]) -> str:
+    """One sentence per boundary search."""
+    lines = []
+    for f in found:
+        where = f"{f['path']} at P(settled) = {f['p_settled']:g}" + (
+            f" ({f['search']})" if f["search"] != "(base)" else "")
+        if f["bracket"] is None:
+            lines.append(f"Boundary of {where}: not crossed between the ends of the range "
+                         f"({f['runs']} runs).")
+            continue
+        lo, hi = f["bracket"]
+        fitted = ("no logistic fit (the outcomes are separated)" if f["crossing_ci"] is None
+                  else f"fitted logistic crossing {f['crossing']:.4g} (95 %: "
+                  f"{f['crossing_ci'][0]:.4g}-{f['crossing_ci'][1]:.4g})")
+        state = "" if f["done"] else " (search not finished)"
+        lines.append(f"Boundary of {where}: between {lo:.4g} and {hi:.4g} by bisection{state}; "
+                     f"{fitted}; {f['runs']} runs in {len(f['probes'])} cells, where a uniform "
+                     f"grid of that spacing flies {f['uniform_grid_runs']}.")
+    return "\n".join(lines)
+
+
+def sensitivity_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Sobol' indices of a sensitivity sweep's outputs (empty for any other sweep)."""
+    if spec.sensitivity is None:
+        return {}
+    cell = spec.cells()[0]
+    ordered = [rows.get(spec_mod.run_id(cell.id, i)) for i in range(spec.runs)]
+    duration_s = spec.run(cell, 0).scenario.duration_s
+    return {"samples": spec.sensitivity.samples, "runs": spec.runs,
+            **sensitivity_mod.analyse(spec.inputs(), ordered, duration_s, spec.seed)}
+
+
+def runs_text(spec: SweepSpec, stats: list[dict[str, Any]]) -> str:
+    """How many runs per cell, and with `until` why that many."""
+    if spec.until is None:
+        return f"{spec.runs} runs per cell"
+    u = spec.until
+    counts = sorted({s["runs"] for s in stats})
+    return (f"runs per cell added {u.step} at a time from {u.min} to at most {u.max} until "
+            f"P(settled)'s 95 % interval was within +-{u.halfwidth:g} "
+            f"({', '.join(map(str, counts))} runs)")
+
+
 def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
-          wall_s: float | None = None) -> list[dict[str, Any]]:
+          wall_s: float | None = None) -> str:
+    """Write cells.json, summary.md (boundary.json with a boundary axis) and the plots;
+    return the table and the boundary sentences, as summary.md shows them."""
     stats = cell_stats(spec, rows)
+    found = boundary_stats(spec, rows, stats)
     made_by = provenance.current().to_dict()  # each cell's document says what computed it
     (out / CELLS_FILE).write_text(json.dumps([s | {"provenance": made_by} for s in stats],
                                              indent=2) + "\n", encoding="utf-8")
+    if found:
+        (out / BOUNDARY_FILE).write_text(json.dumps(found, indent=2) + "\n", encoding="utf-8")
+    indices = sensitivity_stats(spec, rows)
+    if indices:
+        (out / SENSITIVITY_FILE).write_text(json.dumps(indices, indent=2) + "\n",
+                                            encoding="utf-8")
     header = [f"# Sweep {spec.name}", "",
-              f"Level `{spec.level}`, seed {spec.seed}, {spec.runs} runs per cell, "
-              f"{len(stats)} cells, base scenario `{spec.base_source}`."]
+              f"Level `{spec.level}`, seed {spec.seed}, {runs_text(spec, stats)}, "
+              f"{len(stats)} cell{'' if len(stats) == 1 else 's'}, "
+              f"base scenario `{spec.base_source}`"
+              + ("." if spec.base_source == INLINE_BASE else " (relative to the sweep file).")]
     run_walls = [float(r["wall_s"]) for r in rows.values() if r.get("wall_s") not in (None, "")]
     if run_walls:
         total_s = sum(run_walls)
@@ -115,71 +263,9 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
     if wall_s is not None:
         # On --resume the invocation flew only the missing runs: its time is not the sweep's.
         header.append(f"The last `swarm sweep` of this directory took {wall_s:.1f} s of wall time.")
-    (out / SUMMARY_FILE).write_text("\n".join(header) + "\n\n" + table(stats) + "\n",
-                                    encoding="utf-8")
-    plot(out, spec, rows, stats)
-    return stats
+    body = (table(stats) + ("\n\n" + boundary_text(found) if found else "")
+            + ("\n\n" + sensitivity_mod.text(indices) if indices else ""))
+    (out / SUMMARY_FILE).write_text("\n".join(header) + "\n\n" + body + "\n", encoding="utf-8")
+    plots.write(out, spec, rows, stats, found, indices)
+    return body
 
-
-def plot(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
-         stats: list[dict[str, Any]]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    cells = [s["cell"] for s in stats]
-    all_d = sorted({int(d) for s in stats for d in s["d"]})
-    fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(cells) + 3), 4))
-    width = 0.8 / max(1, len(all_d) + 1)
-    x = np.arange(len(cells))
-    for j, d in enumerate(all_d):
-        share = [s["d"].get(str(d), {}).get("share", 0.0) for s in stats]
-        ax.bar(x + j * width, share, width, label=f"d = {d}")
-    unsettled = [1.0 - (s["p_settled"] or 0.0) for s in stats]
-    ax.bar(x + len(all_d) * width, unsettled, width, color="0.6", label="not settled")
-    ax.set_xticks(x + 0.4 - width / 2, cells)
-    ax.set_ylabel("share of runs")
-    ax.set_title(f"{spec.name}: winding number per cell")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / D_PLOT, dpi=100)
-    plt.close(fig)
-
-    shown = stats[:12]
-    cols = min(4, len(shown))
-    nrows = math.ceil(len(shown) / cols)
-    fig, axes = plt.subplots(nrows, cols, figsize=(3.2 * cols, 2.4 * nrows), squeeze=False)
-    for ax, s in zip(axes.flat, shown, strict=False):
-        times = [r["settling_time_s"] for r in rows.values() if r["cell"] == s["cell"]
-                 and r.get("settled") and r["settling_time_s"] is not None]
-        ax.hist(times, bins=20, color="tab:blue")
-        ax.set_title(s["cell"], fontsize=8)
-        ax.set_xlabel("settling time (s)", fontsize=7)
-    for ax in list(axes.flat)[len(shown):]:
-        ax.axis("off")
-    fig.tight_layout()
-    fig.savefig(out / SETTLING_PLOT, dpi=100)
-    plt.close(fig)
-
-    if len(spec.grid) == 2 and not spec.explicit_cells:
-        (pa, va), (pb, vb) = spec.grid
-        grid = np.full((len(va), len(vb)), np.nan)
-        for s in stats:
-            i = va.index(s["values"][pa])
-            j = vb.index(s["values"][pb])
-            grid[i, j] = np.nan if s["p_settled"] is None else s["p_settled"]
-        fig, ax = plt.subplots(figsize=(1.2 * len(vb) + 3, 0.8 * len(va) + 2))
-        im = ax.imshow(grid, vmin=0, vmax=1, cmap="viridis", origin="lower", aspect="auto")
-        ax.set_xticks(range(len(vb)), [json.dumps(v) for v in vb], fontsize=7)
-        ax.set_yticks(range(len(va)), [json.dumps(v) for v in va], fontsize=7)
-        ax.set_xlabel(pb)
-        ax.set_ylabel(pa)
-        for i in range(len(va)):
-            for j in range(len(vb)):
-                if not math.isnan(grid[i, j]):
-                    ax.text(j, i, f"{grid[i, j]:.2f}", ha="center", va="center", color="w")
-        fig.colorbar(im, label="P(settled)")
-        fig.tight_layout()
-        fig.savefig(out / HEATMAP_PLOT, dpi=100)
-        plt.close(fig)

@@ -64,9 +64,10 @@ class RowLog:
         self.cols = list(cols)
         self.older = False  # the file has fewer columns (written before some were added)
 
-    def read(self) -> dict[str, dict[str, Any]]:
+    def read(self, strict: bool = True) -> dict[str, dict[str, Any]]:
         """Every complete row, by run id (a torn last line is cut off the file). A file of
-        an older version, some columns missing, reads with them null (:attr:`older`)."""
+        an older version, some columns missing, reads with them null (:attr:`older`); not
+        strict, a file with other columns too is read by its own header."""
         if not self.path.exists():
             return {}
         data = self.path.read_bytes()
@@ -79,7 +80,7 @@ class RowLog:
         if not lines:
             return {}
         header = next(csv.reader([lines[0]]))
-        if not set(header) <= set(self.cols) or "run_id" not in header:
+        if "run_id" not in header or (strict and not set(header) <= set(self.cols)):
             raise ValueError(f"{self.path}: its columns are not this sweep's "
                              f"({', '.join(header)})")
         self.older = header != self.cols
@@ -88,11 +89,10 @@ class RowLog:
             if len(values) != len(header):
                 continue
             try:
-                row = dict.fromkeys(self.cols) | {
-                    c: _decode_value(c, v) for c, v in zip(header, values, strict=True)}
+                row = {c: _decode_value(c, v) for c, v in zip(header, values, strict=True)}
             except ValueError:
                 continue
-            out[row["run_id"]] = row
+            out[row["run_id"]] = {**dict.fromkeys(self.cols), **row}
         return out
 
     def append(self, rows: Iterable[dict[str, Any]]) -> None:

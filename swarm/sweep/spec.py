@@ -7,7 +7,7 @@ the level that flies each run, a seed, the number of runs per cell and the axes:
     base: ../scenarios/paper-table1-d3.yaml
     level: unicycle          # or rig
     seed: 1
-    runs: 1000               # per cell
+    runs: 1000               # per cell, or {until: {p_settled_halfwidth: 0.03}, min, max, step}
     set: {duration: 1500}    # optional: dotted paths fixed for every run
     vary:                    # dotted scenario paths
       agents.initial: {random: {half_width: 300}}   # a draw per run
@@ -19,7 +19,11 @@ the level that flies each run, a seed, the number of runs per cell and the axes:
 A list is a grid axis; a mapping with one key is a draw: ``{random: {half_width: W}}`` (random
 starts, ``agents.initial`` only), ``{uniform: [lo, hi]}`` (one value, or one per element when the
 field is a list such as ``agents.rho``) or ``{choice: [a, b, ...]}``. ``agents.n`` sets the number
-of agents (``agents.rho`` must then be drawn, so that it has n entries).
+of agents (``agents.rho`` must then be drawn, so that it has n entries). A mapping
+``{boundary: {lo, hi, p_settled, steps}}`` is an axis searched for the value at which P(settled)
+crosses a level (:mod:`swarm.sweep.boundary`); ``runs: {until: ...}`` adds runs per cell until
+P(settled) is precise enough (:mod:`swarm.sweep.schedule`); ``analysis: sensitivity`` makes the
+draws the inputs of Sobol' indices (:mod:`swarm.sweep.sensitivity`).
 
 Every run is keyed by (cell, index). Its seeds come from ``numpy.random.SeedSequence`` of the
 sweep seed, the cell's key (a CRC of its fixed values, so adding a cell elsewhere changes no other
@@ -36,8 +40,11 @@ value and what is allowed (:class:`swarm.schema.ConfigError`).
 from __future__ import annotations
 
 import copy
+import dataclasses
+import functools
 import itertools
 import json
+import os
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,6 +57,12 @@ from link import hil
 from swarm import scenario as scenario_mod
 from swarm.scenario import Scenario
 from swarm.schema import MISSING, ConfigError, Section, load_yaml
+from swarm.sweep import boundary as boundary_mod
+from swarm.sweep import schedule
+from swarm.sweep import sensitivity as sensitivity_mod
+from swarm.sweep.boundary import Boundary
+from swarm.sweep.schedule import Until
+from swarm.sweep.sensitivity import Sensitivity
 
 LEVELS = ("unicycle", "rig")
 DRAW_KINDS = ("random", "uniform", "choice")
@@ -66,6 +79,7 @@ UNICYCLE_PATHS = (
 # Fields the sweep owns for rig runs: each run takes free ports of its own.
 RIG_OWNED_PREFIXES = ("ports",)
 LINK_SEED_DOMAIN = 1  # tells the radio's seed of a run from its scenario seed
+INLINE_BASE = "(inline)"
 
 
 @dataclass(frozen=True)
@@ -114,19 +128,27 @@ class SweepSpec:
     name: str
     source: str  # the sweep file (or "<memory>")
     base: dict[str, Any]  # the base scenario's mapping, as written
-    base_source: str  # where relative paths of the base scenario are resolved from
+    base_source: str  # the base scenario file relative to the sweep file, or "(inline)"
     level: str
     seed: int
-    runs: int  # per cell
+    runs: int  # per cell (with `until`, the most a cell may have)
     fixed: tuple[tuple[str, Any], ...]  # `set:`
     grid: tuple[tuple[str, tuple[Any, ...]], ...]  # list axes, in file order
     explicit_cells: tuple[tuple[tuple[str, Any], ...], ...]  # `cells:`
     draws: tuple[Draw, ...]
     keep: str = "rows"
+    until: Until | None = None  # add runs per cell until P(settled) is precise enough
+    boundary: Boundary | None = None  # an axis searched for P(settled)'s crossing of a level
+    sensitivity: Sensitivity | None = None  # the draws as the inputs of Sobol' indices
 
     # -- cells and runs ---------------------------------------------------------------------
+    def axes(self) -> list[tuple[str, tuple[Any, ...]]]:
+        """The grid axes and, last, the boundary axis with every value it may probe."""
+        extra = [(self.boundary.path, self.boundary.values())] if self.boundary else []
+        return list(self.grid) + extra
+
     def cells(self) -> list[Cell]:
-        grids = [[(path, v) for v in values] for path, values in self.grid]
+        grids = [[(path, v) for v in values] for path, values in self.axes()]
         explicit = list(self.explicit_cells) or [()]
         out = []
         for combo in itertools.product(*grids):
@@ -138,14 +160,87 @@ class SweepSpec:
     @property
     def varied_paths(self) -> list[str]:
         """The paths that differ between runs: grid axes, cell entries and draws."""
-        paths: list[str] = [p for p, _ in self.grid]
+        paths: list[str] = [p for p, _ in self.axes()]
         for cell in self.explicit_cells:
             paths += [p for p, _ in cell if p not in paths]
         paths += [d.path for d in self.draws if d.path not in paths]
         return paths
 
+    def inputs(self) -> list[sensitivity_mod.Input]:
+        """The inputs of a sensitivity analysis: every uniform draw (each element of a list
+        field) and random starts (their drawn half width, and the starts themselves)."""
+        mapping = copy.deepcopy(self.base)
+        for path, value in self.fixed:
+            _set_path(mapping, path, value, self.source)
+        out = []
+        for d in self.draws:
+            if d.kind == "uniform":
+                shape = _uniform_like(mapping, d.path, 0.0)
+                lo, hi = d.spec
+                out += ([sensitivity_mod.Input(f"{d.path}[{i + 1}]", d.path, "element", lo, hi,
+                                               i, len(shape)) for i in range(len(shape))]
+                        if isinstance(shape, list)
+                        else [sensitivity_mod.Input(d.path, d.path, "scalar", lo, hi)])
+            elif d.kind == "random":
+                half = d.spec["half_width"]
+                if isinstance(half, list):
+                    out.append(sensitivity_mod.Input(f"{d.path}.half_width", d.path,
+                                                     "half_width", half[0], half[1]))
+                out.append(sensitivity_mod.Input(
+                    f"{d.path} (starts)", d.path, "starts", 0.0, 1.0,
+                    half_width=None if isinstance(half, list) else half))
+        return out
+
+    @functools.cached_property
+    def points(self) -> np.ndarray:
+        """Row i: run i's inputs, when the sweep is a sensitivity analysis."""
+        assert self.sensitivity is not None
+        return sensitivity_mod.sample(self.sensitivity, self.inputs(), self.seed)
+
     def total_runs(self) -> int:
+        """Every run the sweep may fly (with `until`, each cell at its most)."""
         return len(self.cells()) * self.runs
+
+    def needed(self, rows: dict[str, dict[str, Any]]) -> dict[str, int]:
+        """The runs each cell needs, given the rows so far (:mod:`swarm.sweep.schedule`); with
+        a boundary axis, only the cells its searches have asked for."""
+        counts = schedule.targets([c.id for c in self.cells()], self.runs, self.until, rows)
+        if self.boundary is None:
+            return counts
+        out = dict.fromkeys(counts, 0)
+        for _, search, probes in self.searches(rows, counts):
+            for j in search.probes:
+                out[probes[j].id] = counts[probes[j].id]
+        return out
+
+    def searches(self, rows: dict[str, dict[str, Any]], counts: dict[str, int] | None = None
+                 ) -> list[tuple[str, boundary_mod.Search, dict[int, Cell]]]:
+        """Each boundary search (one per combination of the other axes' values): its label,
+        where bisection stands given the rows, and its cells by grid index."""
+        b = self.boundary
+        if b is None:
+            return []
+        counts = counts or schedule.targets([c.id for c in self.cells()], self.runs,
+                                            self.until, rows)
+        groups: dict[str, dict[int, Cell]] = {}
+        values = b.values()
+        for cell in self.cells():
+            others = tuple((p, v) for p, v in cell.values if p != b.path)
+            label = ", ".join(f"{p} = {json.dumps(v)}" for p, v in others) or "(base)"
+            groups.setdefault(label, {})[values.index(dict(cell.values)[b.path])] = cell
+        by_cell: dict[str, list[dict[str, Any]]] = {}
+        for r in rows.values():
+            by_cell.setdefault(r["cell"], []).append(r)
+
+        def p_of(cell: Cell) -> float | None:
+            mine = by_cell.get(cell.id, [])
+            if not set(range(counts[cell.id])) <= {int(r["index"]) for r in mine}:
+                return None
+            flown = [r for r in mine if not r.get("error") and r["index"] < counts[cell.id]]
+            return sum(bool(r["settled"]) for r in flown) / len(flown) if flown else 0.0
+
+        return [(label, boundary_mod.bisect(b, lambda j, g=probes: p_of(g[j])), probes)
+                for label, probes in groups.items()]
 
     def _sequence(self, cell: Cell, index: int) -> np.random.SeedSequence:
         return np.random.SeedSequence([self.seed, cell.key, index])
@@ -164,8 +259,10 @@ class SweepSpec:
         for path, value in self.fixed + cell.values:
             _set_path(mapping, path, value, self.source)
         drawn = {}
+        assigned = (sensitivity_mod.assign(self.inputs(), self.points[index])
+                    if self.sensitivity else {})
         for d in self.draws:  # one at a time: a drawn agents.n shapes the rho drawn after it
-            drawn[d.path] = _draw(d, rng, mapping)
+            drawn[d.path] = assigned[d.path] if self.sensitivity else _draw(d, rng, mapping)
             _set_path(mapping, d.path, drawn[d.path], self.source)
         if self.level == "rig" and "link.seed" not in self.varied_paths + [
                 path for path, _ in self.fixed]:
@@ -174,7 +271,7 @@ class SweepSpec:
             _set_path(mapping, "link.seed", int(link_seq.generate_state(1)[0]), self.source)
         _apply_n(mapping)
         where = f"{self.source} (cell {cell.id}: {cell.label()}; run {index})"
-        scn = _build(mapping, where, self.base_source)
+        scn = _build(mapping, where)
         return RunSpec(cell, index, seed, scn, mapping, drawn)
 
     def runs_of(self, cell: Cell) -> list[RunSpec]:
@@ -194,13 +291,19 @@ class SweepSpec:
         for d in self.draws:
             vary[d.path] = {d.kind: list(d.spec) if d.kind != "random" else dict(d.spec)}
         out: dict[str, Any] = {"name": self.name, "level": self.level, "seed": self.seed,
-                               "runs": self.runs, "keep": self.keep, "base": self.base,
+                               "runs": self.until.to_dict() if self.until else self.runs,
+                               "keep": self.keep, "base": self.base,
                                "base_source": self.base_source}
         if self.fixed:
             out["set"] = dict(self.fixed)
+        if self.boundary:
+            vary[self.boundary.path] = self.boundary.to_dict()
         out["vary"] = vary
         if self.explicit_cells:
             out["cells"] = [dict(c) for c in self.explicit_cells]
+        if self.sensitivity:
+            del out["runs"]  # the analysis' samples set it
+            out["analysis"] = self.sensitivity.to_dict()
         return out
 
 
@@ -229,7 +332,12 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
     base_source = top.take_str("base_source", base_source)
     level = top.take_str("level", "unicycle", choices=LEVELS)
     seed = top.take_int("seed", 0, lo=0)
-    runs = top.take_int("runs", 1, lo=1)
+    runs_raw = top.take_raw("runs", None)
+    sens = sensitivity_mod.parse(top.take_raw("analysis", None), source)
+    if sens and runs_raw is not None:
+        raise ConfigError(source, "runs", runs_raw, "no runs with analysis: sensitivity (its "
+                          "samples N set the runs, N (inputs + 2))")
+    runs, until = schedule.parse_runs(1 if runs_raw is None else runs_raw, source)
     keep = top.take_str("keep", "rows", choices=KEEP)
     fixed = tuple(_path_values(top.take_raw("set", None), source, "set"))
     vary_raw = top.take_raw("vary", None)
@@ -239,9 +347,15 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
 
     grid: list[tuple[str, tuple[Any, ...]]] = []
     draws: list[Draw] = []
+    searched: list[Boundary] = []
     for path, value in _path_values(vary_raw, source, "vary"):
         where = f"vary.{path}"
-        if isinstance(value, list):
+        if isinstance(value, dict) and list(value) == ["boundary"]:
+            if searched:
+                raise ConfigError(source, where, value, "one boundary axis per sweep (vary."
+                                  f"{searched[0].path} is one already)")
+            searched.append(boundary_mod.parse(path, value["boundary"], source, where))
+        elif isinstance(value, list):
             if not value:
                 raise ConfigError(source, where, value, "a non-empty list of values (a grid "
                                   "axis) or a draw {random: ...}, {uniform: [lo, hi]}, "
@@ -250,15 +364,35 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
         elif isinstance(value, dict) and len(value) == 1 and next(iter(value)) in DRAW_KINDS:
             draws.append(_parse_draw(path, value, source, where))
         else:
-            raise ConfigError(source, where, value, "a non-empty list of values (a grid axis) "
-                              "or a draw {random: {half_width: W}}, {uniform: [lo, hi]}, "
-                              "{choice: [...]}")
+            raise ConfigError(source, where, value, "a non-empty list of values (a grid axis), "
+                              "a draw {random: {half_width: W}}, {uniform: [lo, hi]}, "
+                              "{choice: [...]}, or {boundary: {lo, hi, p_settled, steps}}")
     explicit = _explicit_cells(cells_raw, source)
     draws.sort(key=lambda d: d.path)  # the draws' order fixes each run's random stream
     spec = SweepSpec(name, source, base, base_source, level, seed, runs, fixed, tuple(grid),
-                     explicit, tuple(draws), keep)
+                     explicit, tuple(draws), keep, until, searched[0] if searched else None,
+                     sens)
+    if sens:
+        _check_sensitivity(spec)
+        spec = dataclasses.replace(spec, runs=sensitivity_mod.runs(sens, spec.inputs()))
     _check(spec)
     return spec
+
+
+def _check_sensitivity(spec: SweepSpec) -> None:
+    """One cell, only continuous draws, at least one of them."""
+    varied = [p for p, _ in spec.axes()] + [p for c in spec.explicit_cells for p, _ in c]
+    if varied:
+        raise ConfigError(spec.source, "analysis", "sensitivity",
+                          f"a sweep of one cell (no grid axis, cells or boundary: {varied[0]})")
+    for d in spec.draws:
+        if d.kind == "choice":
+            raise ConfigError(spec.source, f"vary.{d.path}", {"choice": list(d.spec)},
+                              "with analysis: sensitivity, continuous draws only ({uniform: "
+                              "[lo, hi]} or {random: ...})")
+    if not spec.inputs():
+        raise ConfigError(spec.source, "analysis", "sensitivity",
+                          "a sweep that draws its inputs ({uniform: [lo, hi]} or random starts)")
 
 
 def _base(value: object, source: str, folder: Path | None) -> tuple[dict[str, Any], str]:
@@ -274,10 +408,14 @@ def _base(value: object, source: str, folder: Path | None) -> tuple[dict[str, An
         data = load_yaml(text, str(path))
         if not isinstance(data, dict):
             raise ConfigError(str(path), "(top level)", data, "a scenario mapping")
-        return data, str(path)
+        _anchor_key_file(data, path.parent)
+        # named relative to the sweep file: a results directory names no folder of this machine
+        named = value if folder is None else os.path.relpath(path, folder)
+        return data, Path(named).as_posix()
     if isinstance(value, dict):
-        where = source if folder is None else str(folder / "(inline base)")
-        return copy.deepcopy(value), where
+        base = copy.deepcopy(value)
+        _anchor_key_file(base, folder or Path.cwd())
+        return base, INLINE_BASE
     raise ConfigError(source, "base", MISSING if value is MISSING else value,
                       "a scenario file path (relative to the sweep file) or an inline scenario "
                       "mapping")
@@ -305,7 +443,14 @@ def _parse_draw(path: str, value: dict[str, Any], source: str, where: str) -> Dr
                               "{random: ...} only for agents.initial (random starts); use "
                               "{uniform: [lo, hi]} or {choice: [...]} for other fields")
         sec = Section(arg, source, f"{where}.random")
-        half = sec.take_float("half_width", lo=0.0, lo_open=True, unit="m")
+        if isinstance(arg, dict) and isinstance(arg.get("half_width"), list):
+            half: float | list[float] = sec.take_float_list("half_width", length=2, lo=0.0,
+                                                             lo_open=True, unit="m")
+            if not half[0] < half[1]:
+                raise ConfigError(source, f"{where}.random.half_width", half,
+                                  "a number, or [lo, hi] with lo < hi (m)")
+        else:
+            half = sec.take_float("half_width", lo=0.0, lo_open=True, unit="m")
         sec.finish()
         return Draw(path, kind, {"half_width": half})
     if kind == "uniform":
@@ -342,10 +487,14 @@ def _explicit_cells(value: object, source: str) -> tuple[tuple[tuple[str, Any], 
 
 def _check(spec: SweepSpec) -> None:
     """Every path allowed at the level, every cell's scenario valid at each draw's extremes."""
-    paths = ([("set", p) for p, _ in spec.fixed] + [("vary", p) for p, _ in spec.grid]
+    paths = ([("set", p) for p, _ in spec.fixed] + [("vary", p) for p, _ in spec.axes()]
              + [("vary", d.path) for d in spec.draws]
              + [(f"cells[{i}]", p) for i, c in enumerate(spec.explicit_cells) for p, _ in c])
-    grid_paths = {p for p, _ in spec.grid} | {p for c in spec.explicit_cells for p, _ in c}
+    grid_paths = {p for p, _ in spec.axes()} | {p for c in spec.explicit_cells for p, _ in c}
+    if spec.boundary and spec.boundary.path in (
+            {p for p, _ in spec.grid} | {p for c in spec.explicit_cells for p, _ in c}):
+        raise ConfigError(spec.source, f"vary.{spec.boundary.path}", spec.boundary.to_dict(),
+                          "a boundary axis that no grid axis or cell also sets")
     for d in spec.draws:
         if d.path in grid_paths:
             raise ConfigError(spec.source, f"vary.{d.path}", d.spec,
@@ -373,7 +522,7 @@ def _check(spec: SweepSpec) -> None:
             shown = "; ".join(f"{p} = {json.dumps(v)}" for p, v in variant.items())
             where = f"{spec.source} (cell {cell.id}: {cell.label()}" + (
                 f"; drawn {shown})" if shown else ")")
-            scn = _build(mapping, where, spec.base_source)
+            scn = _build(mapping, where)
             if scn.model not in level_needs_model:
                 raise ConfigError(where, "model", scn.model,
                                   f"a model flown at level {spec.level!r} "
@@ -404,15 +553,18 @@ def _extreme_variants(spec: SweepSpec) -> list[dict[str, Any]]:
     return variants
 
 
-def _build(mapping: dict[str, Any], where: str, base_source: str) -> Scenario:
-    # A relative signing key file resolves from the base scenario's folder, as it would when
-    # that file is run by itself.
-    signing = mapping.get("signing")
+def _build(mapping: dict[str, Any], where: str) -> Scenario:
+    return scenario_mod.from_mapping(copy.deepcopy(mapping), where)
+
+
+def _anchor_key_file(base: dict[str, Any], folder: Path) -> None:
+    """A relative signing key file resolves from the base scenario's folder, as it would when
+    that file is run by itself: made absolute once, so the resolved sweep.yaml keeps it."""
+    signing = base.get("signing")
     if isinstance(signing, dict) and isinstance(signing.get("key_file"), str):
         key = Path(signing["key_file"])
         if not key.is_absolute():
-            signing["key_file"] = str(Path(base_source).resolve().parent / key)
-    return scenario_mod.from_mapping(copy.deepcopy(mapping), where)
+            signing["key_file"] = str(folder.resolve() / key)
 
 
 # -- paths and draws ---------------------------------------------------------------------------
@@ -463,8 +615,10 @@ def _uniform_like(mapping: dict[str, Any], path: str, x: float) -> Any:
 
 def _draw(d: Draw, rng: np.random.Generator, mapping: dict[str, Any]) -> Any:
     if d.kind == "random":
-        return {"random": {"seed": int(rng.integers(0, 2**31 - 1)),
-                           "half_width": d.spec["half_width"]}}
+        seed = int(rng.integers(0, 2**31 - 1))
+        half = d.spec["half_width"]
+        return {"random": {"seed": seed, "half_width": float(rng.uniform(*half))
+                           if isinstance(half, list) else half}}
     if d.kind == "choice":
         return copy.deepcopy(d.spec[int(rng.integers(0, len(d.spec)))])
     lo, hi = d.spec
@@ -491,5 +645,6 @@ def write_resolved(spec: SweepSpec, path: Path, provenance: dict[str, Any] | Non
                    ) -> None:
     """sweep.yaml; with `provenance`, what started the sweep (read apart, by the engine)."""
     extra = {} if provenance is None else {"provenance": provenance}
-    path.write_text(f"# the sweep as resolved from {spec.source}\n"
+    path.write_text(f"# the sweep as resolved from {Path(spec.source).name}; base_source is "
+                    "relative to it\n"
                     + yaml.safe_dump(spec.to_dict() | extra, sort_keys=False), encoding="utf-8")
