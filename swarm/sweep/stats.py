@@ -42,8 +42,9 @@ def halfwidth(k: int, n: int) -> float:
 
 def bootstrap_quantile(values: Sequence[float], q: float, rng: np.random.Generator,
                        resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float] | None:
-    """The percentile bootstrap interval of the q-quantile of `values` (None if empty)."""
-    x = np.asarray(values, dtype=float)
+    """The percentile bootstrap interval of the q-quantile of `values` (None if empty); the
+    values are sorted first, so the interval does not depend on the order rows were written."""
+    x = np.sort(np.asarray(values, dtype=float))
     if x.size == 0:
         return None
     picks = x[rng.integers(0, x.size, size=(resamples, x.size))]
@@ -56,7 +57,7 @@ def bootstrap_difference(a: Sequence[float], b: Sequence[float], q: float,
                          rng: np.random.Generator, resamples: int = BOOTSTRAP_RESAMPLES
                          ) -> tuple[float, float] | None:
     """The percentile bootstrap interval of quantile(b) - quantile(a), resampled apart."""
-    xa, xb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    xa, xb = np.sort(np.asarray(a, dtype=float)), np.sort(np.asarray(b, dtype=float))
     if xa.size == 0 or xb.size == 0:
         return None
     ea = np.quantile(xa[rng.integers(0, xa.size, size=(resamples, xa.size))], q, axis=1)
