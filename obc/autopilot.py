@@ -171,9 +171,11 @@ def bank_for_turn_rate(omega_rps: float, v_mps: float, theta_rad: float) -> floa
 
 
 class Autopilot:
-    def __init__(self, table: ParamTable, pursuit_gain: str = PURSUIT_GAIN_PARAM) -> None:
+    def __init__(self, table: ParamTable, pursuit_gain: str | None = PURSUIT_GAIN_PARAM) -> None:
+        """`pursuit_gain`: the parameter whose k sets the course loop's HKp = V k / g (None: a
+        law that commands turn rates, and no course or bearing demand is flown)."""
         missing = [r[0] for r in _SPEC_ROWS if r[0] not in table]
-        if pursuit_gain not in table:
+        if pursuit_gain is not None and pursuit_gain not in table:
             missing.append(pursuit_gain)
         if missing:
             raise KeyError(f"autopilot parameters missing from the table: {', '.join(missing)}")
@@ -230,6 +232,9 @@ class Autopilot:
                     chi_e = wrap_pi(cmd.course_rad - est.chi)
                 else:
                     chi_e = cmd.bearing_rad
+                if self._k is None:
+                    raise ValueError("a course or bearing demand needs the pursuit gain "
+                                     "(this autopilot flies turn rates only)")
                 hkp = v * tab[self._k] / GRAVITY
                 # the paper's law as a turn-rate demand, flown as a steady coordinated turn; a
                 # slow integrator of the turn-rate error absorbs what the coordinated-turn

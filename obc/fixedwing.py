@@ -14,7 +14,7 @@ import math
 
 from link import geo, hil
 from link.fastmav import HilSensor
-from obc.autopilot import Autopilot
+from obc.autopilot import PURSUIT_GAIN_PARAM, Autopilot
 from obc.autopilot import Command as AutopilotCommand
 from obc.config import ObcConfig
 from obc.estimator import Estimate, Estimator, EstimatorConfig, GpsFix, SensorFrame
@@ -29,7 +29,9 @@ class FixedWingFlight:
         self._cruise_speed = config.cruise_speed_mps
         self._cruise_alt = config.cruise_alt_m
         self._estimator = Estimator(EstimatorConfig(home=home))
-        self._autopilot = Autopilot(params)
+        # The course loop's gain is the paper's k; a law without it commands turn rates.
+        self._flies_bearings = PURSUIT_GAIN_PARAM in params
+        self._autopilot = Autopilot(params, PURSUIT_GAIN_PARAM if self._flies_bearings else None)
         self._est: Estimate | None = None
 
     def on_imu(self, time_s: float, s: HilSensor) -> None:
@@ -66,9 +68,11 @@ class FixedWingFlight:
             return out
         # The autopilot turns right for a positive bearing or rate (NED); the laws' turn left.
         speed, alt = self._cruise_speed, self._cruise_alt
-        if command is None or command.bearing_rad is not None:
-            bearing = 0.0 if command is None else -command.bearing_rad
-            ap_cmd = AutopilotCommand(speed, alt, bearing)
+        if command is None:  # before the law's first update: straight on
+            ap_cmd = AutopilotCommand(speed, alt, 0.0) if self._flies_bearings \
+                else AutopilotCommand(speed, alt, turn_rate_radps=0.0)
+        elif command.bearing_rad is not None:
+            ap_cmd = AutopilotCommand(speed, alt, -command.bearing_rad)
         else:
             ap_cmd = AutopilotCommand(speed, alt, turn_rate_radps=-command.course_rate_radps)
         if command is not None and (command.airspeed_mps is not None

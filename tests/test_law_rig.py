@@ -19,6 +19,7 @@ from swarm.schema import ConfigError
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent
 DCF = ROOT / "scenarios" / "dcf-fig6-three.yaml"
+DCF_SIXDOF = ROOT / "scenarios" / "dcf-fig7-sixdof.yaml"
 FIG6 = ROOT / "scenarios" / "paper-fig6-three.yaml"
 
 
@@ -29,12 +30,17 @@ def _swarm(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]
 
 
 @pytest.mark.slow
-def test_dcf_flown_by_the_obcs_settles_into_its_predicted_formation(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("scenario_file", "duration"), [(DCF, "400"), (DCF_SIXDOF, "600")],
+                         ids=["unicycle", "sixdof"])
+def test_dcf_flown_by_the_obcs_settles_into_its_predicted_formation(
+        tmp_path: Path, scenario_file: Path, duration: str) -> None:
     """Three OBC processes flying DCF over the emulated radio (phases in TUNNEL payloads)
-    settle on the circle and phases the law predicts, and the run replays identically."""
+    settle on the circle and phases the law predicts, and the run replays identically: the
+    kinematic airframe turning at the course rate, and the 6-DOF Zagi flying it as a bank
+    through its autopilot (settled after 163 s, R 65.31 m, within 0.54 deg, measured)."""
     out = tmp_path / "dcf"
-    proc = _swarm("run", str(DCF), "--lockstep", "--duration", "400", "--out", str(out),
-                  "--quiet")
+    proc = _swarm("run", str(scenario_file), "--lockstep", "--duration", duration, "--out",
+                  str(out), "--quiet")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["law"]["name"] == "dcf" and s["analytic"]["law"] == "dcf"
