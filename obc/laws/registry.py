@@ -56,12 +56,17 @@ def load(name: str) -> Law:
     module_name, _, attr = where.partition(":")
     try:
         module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise LawError(f"control law {name!r}: cannot import {module_name} ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - a user's module may fail in any way on import
+        raise LawError(f"control law {name!r}: cannot import {module_name} "
+                       f"({type(exc).__name__}: {exc})") from None
     cls = getattr(module, attr, None)
     if cls is None:
         raise LawError(f"control law {name!r}: {module_name} has no {attr}")
-    law = cls()
+    try:
+        law = cls()
+    except Exception as exc:  # noqa: BLE001 - nor may its constructor
+        raise LawError(f"control law {name!r}: {where}() raised {type(exc).__name__}: "
+                       f"{exc}") from None
     check_declared(law, name)
     return law
 

@@ -3,7 +3,9 @@
 ``swarm law list`` names every law a scenario can select with ``control.law`` (the built-ins and
 the entry points of group ``swarm_hils.laws`` of the installed packages) and where it comes
 from; ``swarm law params NAME`` prints a law's OBC parameters (name, default, unit, range,
-meaning), as ``docs/parameters.md`` does for the built-ins.
+meaning), as ``docs/parameters.md`` does for the built-ins. ``swarm law check NAME`` runs the
+conformance checks of :mod:`swarm.lawcheck` on it: one line per check, exit 0 if all pass, 1 if
+any fails, 2 (one line) if the law cannot be loaded.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import argparse
 
 from obc.laws import registry
 from obc.laws.base import LawError
+from swarm import lawcheck
 from swarm.errors import UsageError
 
 
@@ -20,6 +23,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     sub.add_parser("list", help="the laws installed, one a line")
     q = sub.add_parser("params", help="one law's OBC parameters")
     q.add_argument("name", help="a law's name, or package.module:Class")
+    c = sub.add_parser("check", help="the conformance checks every law must pass")
+    c.add_argument("name", help="a law's name, or package.module:Class")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -35,6 +40,11 @@ def run(args: argparse.Namespace) -> int:
         law = registry.load(args.name)
     except LawError as exc:
         raise UsageError(str(exc)) from None
+    if args.action == "check":
+        results = lawcheck.run(law)
+        for r in results:
+            print(f"{'pass' if r.passed else 'FAIL'}  {r.check:14} {r.detail}")
+        return 0 if all(r.passed for r in results) else 1
     print(f"{law.name}: {law.summary}; updates at {law.rate_param}")
     for s in law.params:
         print(f"  {s.name:16} {s.default:>10g} {s.unit or '-':>8}  {s.lo:g} .. {s.hi:g}  {s.doc}")
