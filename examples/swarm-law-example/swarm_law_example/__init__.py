@@ -1,0 +1,1 @@
+"""A swarm-hils control law packaged on its own: :mod:`swarm_law_example.standoff`."""
