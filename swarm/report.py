@@ -277,16 +277,19 @@ def comparison_table(s: dict[str, Any]) -> str:
              + (f" ({meas['unsettled_reason']})" if meas.get("unsettled_reason") else "")]
     lines.append(f"{'':12}" + "".join(f"{h:>{width}}" for h in heads) + f"{'R (m)':>{width + 2}}")
     r_mean = float(np.mean(meas["radius_m"]))
+
+    def cells(values: list[float] | None, digits: int) -> str:
+        if values is None:  # a law that predicts the radius only
+            return " " * (width * n)
+        return "".join(f"{x:{width}.{digits}f}" for x in values)
+
     if ana is not None:
-        lines.append(f"{'analytic':12}" + "".join(f"{x:{width}.2f}" for x in
-                                                  ana["separations_deg"])
+        lines.append(f"{'analytic':12}" + cells(ana["separations_deg"], 2)
                      + f"{ana['radius_m']:{width + 2}.2f}")
-    lines.append(f"{'simulated':12}" + "".join(f"{x:{width}.2f}" for x in
-                                               meas["separations_deg"])
+    lines.append(f"{'simulated':12}" + cells(meas["separations_deg"], 2)
                  + f"{r_mean:{width + 2}.2f}")
     if ana is not None:
-        lines.append(f"{'error':12}" + "".join(f"{x:{width}.3f}" for x in
-                                               meas["separation_error_deg"])
+        lines.append(f"{'error':12}" + cells(meas.get("separation_error_deg"), 3)
                      + f"{r_mean - ana['radius_m']:{width + 2}.3f}")
     else:
         lines.append("(no analytic equilibrium for this winding number)")

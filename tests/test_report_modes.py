@@ -61,6 +61,18 @@ def test_an_equilibrium_run_in_pursuit_is_settled_with_zero_fallback():
     assert "fallback %" in report.comparison_table(s)
 
 
+def test_a_law_that_predicts_only_the_radius_gets_a_table_without_separations():
+    eq = _eq()
+    s = report.summary("t", "unicycle", _orbit(eq.separations_rad, eq.radius_m), (0.0, 0.0),
+                       RHO, K, V, DURATION, modes=[_pursuit_after()] * 7)
+    s["analytic"]["separations_deg"] = None  # what a law's Prediction(radius) gives
+    del s["measured"]["separation_error_deg"]
+    rows = {line.split()[0]: line.split()[1:] for line in
+            report.comparison_table(s).splitlines()[2:5]}
+    assert rows["analytic"] == [f"{eq.radius_m:.2f}"]
+    assert len(rows["simulated"]) == 8 and abs(float(rows["error"][0])) < 1e-3
+
+
 def test_a_uav_that_never_heard_its_neighbour_is_not_settled():
     eq = _eq()
     tl = [_pursuit_after()] * 7
