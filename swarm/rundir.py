@@ -196,10 +196,12 @@ def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, Any]]:
     """The scenario with the pursuit gains in force at the end (tuned live, persisted by the
     OBCs in params/), and per UAV each parameter that differs from the scenario's value:
     ``{"3": {"PUR_RHO": {"scenario": 0.5, "final": 0.4}}}``. The analytic block is then the
-    equilibrium of the final gains (when every UAV ends with the same k)."""
+    equilibrium of the final gains (when every UAV ends with the same k), or for another law
+    its prediction from the final values of the parameters tuned."""
     import dataclasses
     import math
 
+    from obc.laws import registry
     from obc.paramdefs import param_specs
     from obc.params import read_values
     from swarm.runlayout import RunLayout
@@ -209,12 +211,14 @@ def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, Any]]:
     rho = list(scn.agents.rho)
     ks = [scn.agents.k] * scn.n
     tuned: dict[str, Any] = {}
+    finals: list[dict[str, float]] = []  # per UAV, every parameter's value at the end
     for uav in range(1, scn.n + 1):
         values, _ = read_values(layout.params(uav))
-        if not values:
-            continue
         defaults = {s.name: s.default for s in param_specs(scn.model, param_defaults(scn, uav),
                                                                  scn.control.law)}
+        finals.append(defaults | {n: float(v) for n, v in values.items() if n in defaults})
+        if not values:
+            continue
         changed = {name: {"scenario": defaults[name], "final": float(v)}
                    for name, v in values.items() if name in defaults
                    and not math.isclose(float(v), defaults[name], rel_tol=1e-6, abs_tol=1e-9)}
@@ -226,4 +230,9 @@ def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, Any]]:
         return scn, {}
     k = ks[0] if all(math.isclose(x, ks[0], rel_tol=1e-6) for x in ks) else scn.agents.k
     agents = dataclasses.replace(scn.agents, rho=tuple(rho), k=k)
-    return dataclasses.replace(scn, agents=agents), tuned
+    control = scn.control
+    if control.law != registry.DEFAULT:  # another law predicts from its control.params
+        names = {name for changed in tuned.values() for name in changed}
+        control = dataclasses.replace(control, params=control.params | {
+            name: tuple(f[name] for f in finals) for name in sorted(names)})
+    return dataclasses.replace(scn, agents=agents, control=control), tuned
