@@ -25,6 +25,7 @@ from gcs_rig import SPEED_MPS, Rig, circle_scenario, gcs, param_events
 from law_flight_util import fly
 
 from obc import formation
+from obc.laws.base import LawInputs, OwnState, TargetInfo
 from swarm import lawcheck
 from swarm.trajectory import read_truth
 
@@ -90,6 +91,33 @@ def test_every_start_converges_onto_the_standoff_circle(standoff: ModuleType, cl
     rate = (theta[-1] - theta[-101]) / (flight.t_s[-1] - flight.t_s[-101])
     assert rate == pytest.approx(sign * SPEED_MPS / params["EX_RADIUS"], rel=1e-6)
     assert {m for step in flight.modes for m in step} == {"pursuit"}
+
+
+def test_in_steady_wind_the_circle_stays_fixed_to_the_ground(standoff: ModuleType) -> None:
+    """A course-rate unicycle in 5 m/s of wind (a third of its 15 m/s airspeed): the ground
+    speed swings 10-20 m/s round the orbit, the circle does not move (the field's convergence
+    needs only the direction of the ground velocity, and its feed-forward uses the speed)."""
+    law = standoff.LyapunovStandoff()
+    params = _defaults(law)
+    airspeed, wind = 15.0, (3.0, -4.0)
+    dt, every = 0.01, 10  # the law at 10 Hz, its command held between updates
+    east, north, course, omega, state = 400.0, -250.0, 2.0, 0.0, law.initial_state(None)
+    ranges = []
+    for step in range(40000):
+        cross = wind[1] * math.cos(course) - wind[0] * math.sin(course)
+        along = wind[0] * math.cos(course) + wind[1] * math.sin(course)
+        speed = along + math.sqrt(airspeed**2 - cross**2)  # ground speed along the course
+        if step % every == 0:
+            own = OwnState(east, north, 100.0, course, speed, omega)
+            inputs = LawInputs(step * dt, 1, 1, own, TargetInfo(east_m=0.0, north_m=0.0), ())
+            out, state = law.update(inputs, params, state)
+            omega = out.course_rate_radps
+        east += speed * math.cos(course) * dt
+        north += speed * math.sin(course) * dt
+        course += omega * dt
+        ranges.append(math.hypot(east, north))
+    last = np.array(ranges[-6000:])  # the last 60 s, more than one orbit
+    assert np.abs(last - params["EX_RADIUS"]).max() < 0.5
 
 
 def test_the_example_and_the_template_pass_the_conformance_checks(
