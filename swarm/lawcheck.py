@@ -30,7 +30,8 @@ seeded generator, so two runs of the checks see the same inputs:
                    payloads), flown twice with fresh instances, gives the same outputs bit for
                    bit.
 
-The defaults of the law's parameters are used throughout.
+The law's parameters are at their defaults throughout, or at the values given (``swarm law
+check NAME --param NAME=VALUE``: a neighbour table, say).
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ import subprocess
 import sys
 import time
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -103,12 +104,14 @@ class Failed(Exception):
     """A check's verdict against the law; the message is the reason."""
 
 
-def run(law: Law) -> list[Result]:
-    """Every check of :data:`CHECKS` on `law`, in order; a law that raises fails that check."""
+def run(law: Law, values: Mapping[str, float] | None = None) -> list[Result]:
+    """Every check of :data:`CHECKS` on `law`, in order, at its parameters' defaults or
+    `values` (:func:`table`); a law that raises fails that check."""
+    params = table(law, values)
     results = []
     for name, check in CHECKS:
         try:
-            results.append(Result(name, True, check(law)))
+            results.append(Result(name, True, check(law, params)))
         except Failed as exc:
             results.append(Result(name, False, str(exc)))
         except Exception as exc:  # noqa: BLE001 - the law's own bug is the verdict
@@ -118,7 +121,7 @@ def run(law: Law) -> list[Result]:
 
 # -- declarations ----------------------------------------------------------------------------
 
-def check_params(law: Law) -> str:
+def check_params(law: Law, params: ParamTable) -> str:
     specs = list(law.params)
     if not specs:
         raise Failed("declares no parameters (it needs at least its rate parameter)")
@@ -146,7 +149,7 @@ def check_params(law: Law) -> str:
             "autopilot's; defaults in range")
 
 
-def check_rate(law: Law) -> str:
+def check_rate(law: Law, params: ParamTable) -> str:
     spec = next((s for s in law.params if s.name == law.rate_param), None)
     if spec is None:
         raise Failed(f"rate_param {law.rate_param!r} is not one of its parameters")
@@ -155,7 +158,7 @@ def check_rate(law: Law) -> str:
                      f"rate is in Hz, above 0, at most the OBC's {FRAME_RATE_HZ:g} Hz sensor "
                      "frames")
     bcast = next(s for s in OBC_PARAMS if s.name == "RAD_BCAST_HZ")
-    rate = law.broadcast_rate_hz(_table(law))
+    rate = law.broadcast_rate_hz(params)
     if rate is not None and not bcast.lo <= rate <= bcast.hi:
         raise Failed(f"broadcasts at {rate!r} Hz; the radio carries {bcast.lo:g}..{bcast.hi:g}"
                      f" Hz ({bcast.name}'s range)")
@@ -164,8 +167,7 @@ def check_rate(law: Law) -> str:
            f"broadcasts at {says}"
 
 
-def check_outputs(law: Law) -> str:
-    params = _table(law)
+def check_outputs(law: Law, params: ParamTable) -> str:
     answers = [out for _, out in _grid(law, params)] + \
         [out for _, out, _ in _degraded_cases(law, params)]
     for out in answers:
@@ -202,8 +204,7 @@ def _check_telemetry(pairs: tuple[tuple[str, float], ...], what: str) -> None:
 
 # -- purity ----------------------------------------------------------------------------------
 
-def check_deterministic(law: Law) -> str:
-    params = _table(law)
+def check_deterministic(law: Law, params: ParamTable) -> str:
     chain = _chain_inputs()
     first = _fly_chain(law, params, chain)
     again = _fly_chain(law, params, chain)
@@ -226,8 +227,7 @@ def check_deterministic(law: Law) -> str:
            "states unchanged"
 
 
-def check_no_clock_io(law: Law) -> str:
-    params = _table(law)
+def check_no_clock_io(law: Law, params: ParamTable) -> str:
     chain = _chain_inputs()
     # a call refused may make the law raise: what it called is the verdict
     with _forbidden(law) as calls, contextlib.suppress(Exception):
@@ -280,8 +280,8 @@ def _forbidden(law: Law) -> Iterator[list[str]]:
 
 # -- behaviour -------------------------------------------------------------------------------
 
-def check_degraded(law: Law) -> str:
-    cases = _degraded_cases(law, _table(law))
+def check_degraded(law: Law, params: ParamTable) -> str:
+    cases = _degraded_cases(law, params)
     for what, out, _ in cases:
         bad = _not_finite(out)
         if bad:
@@ -296,8 +296,8 @@ def check_degraded(law: Law) -> str:
            f"{STALE_S:g} s old data as none, standing still)"
 
 
-def check_bounded(law: Law) -> str:
-    answers = _grid(law, _table(law))
+def check_bounded(law: Law, params: ParamTable) -> str:
+    answers = _grid(law, params)
     worst = 0.0
     for inputs, out in answers:
         bad = _not_finite(out)
@@ -311,9 +311,9 @@ def check_bounded(law: Law) -> str:
            f"(limit {COURSE_RATE_LIMIT_RADPS:g})"
 
 
-def check_replay(law: Law) -> str:
-    first = _fly(type(law), _table(law))
-    second = _fly(type(law), _table(law))
+def check_replay(law: Law, params: ParamTable) -> str:
+    first = _fly(type(law), params)
+    second = _fly(type(law), params)
     for k, (a, b) in enumerate(zip(first, second, strict=True)):
         if _canon(a) != _canon(b):
             raise Failed(f"flown twice, update {k // REPLAY_UAVS} of UAV {k % REPLAY_UAVS + 1} "
@@ -322,7 +322,7 @@ def check_replay(law: Law) -> str:
            "identical when flown again"
 
 
-CHECKS: tuple[tuple[str, Callable[[Law], str]], ...] = (
+CHECKS: tuple[tuple[str, Callable[[Law, ParamTable], str]], ...] = (
     ("params", check_params), ("rate", check_rate), ("outputs", check_outputs),
     ("deterministic", check_deterministic), ("no-clock-io", check_no_clock_io),
     ("degraded", check_degraded), ("bounded", check_bounded), ("replay", check_replay),
@@ -339,12 +339,16 @@ class _Pose:
     speed_mps: float
 
 
-def _table(law: Law) -> ParamTable:
-    """The table the OBC would pass (its own parameters too), at the defaults."""
+def table(law: Law, values: Mapping[str, float] | None = None) -> ParamTable:
+    """The table the OBC would pass the law (with its own parameters), at the defaults and
+    then `values`; :class:`obc.params.ParamRejected` names a value the OBC would refuse."""
     try:
-        return ParamTable([*law.params, *OBC_PARAMS])
+        params = ParamTable([*law.params, *OBC_PARAMS])
     except ValueError:  # a clash with the OBC's names (check_params says so)
-        return ParamTable(law.params)
+        params = ParamTable(law.params)
+    for name, value in (values or {}).items():
+        params.set(name, value)
+    return params
 
 
 def _inputs(t_s: float, sysid: int, poses: list[_Pose], target_en_m: tuple[float, float],

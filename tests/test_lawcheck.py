@@ -12,7 +12,7 @@ from pathlib import Path
 import broken_laws
 import pytest
 
-from obc.laws import registry
+from obc.laws import dcf, registry
 from swarm import lawcheck
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,15 +54,27 @@ def test_a_broken_law_fails_the_check_for_its_flaw_and_only_it(law: type, checks
     assert says in failing[checks[0]], failing
 
 
+def test_dcf_with_a_neighbour_table_passes_flying_its_formation_law() -> None:
+    """At the defaults DCF's table is empty (it never reads a phase); with UAV 1's table of a
+    ring it flies `pursuit` on the neighbours' payloads, and still passes."""
+    values = {k: v for k, v in dcf.ring_params(3, [120.0, 120.0, 120.0])[0].items()
+              if k.startswith("DCF_NEI")}
+    results = {r.check: r for r in lawcheck.run(registry.load("dcf"), values)}
+    assert all(r.passed for r in results.values()), results
+    assert "pursuit" in results["outputs"].detail
+    assert "pursuit" not in {r.check: r for r in lawcheck.run(registry.load("dcf"))}[
+        "outputs"].detail
+
+
 def test_the_clock_is_given_back_after_the_check() -> None:
     before = time.monotonic
     _failing(broken_laws.ReadsTheClock())
     assert time.monotonic is before and time.monotonic() > 0.0
 
 
-def _check(name: str) -> subprocess.CompletedProcess[str]:
+def _check(*args: str) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(TESTS), str(EXAMPLES), str(ROOT)]))
-    return subprocess.run([sys.executable, "-m", "swarm.cli", "law", "check", name],
+    return subprocess.run([sys.executable, "-m", "swarm.cli", "law", "check", *args],
                           capture_output=True, text=True, timeout=120, cwd=ROOT, env=env)
 
 
@@ -77,12 +89,16 @@ def test_the_command_prints_a_line_per_check_and_exits_by_the_verdict() -> None:
     assert fail.split()[1] == "no-clock-io" and "time.monotonic" in fail
 
 
-@pytest.mark.parametrize(("name", "says"), [
-    ("no-such-law", "unknown control law 'no-such-law'"),
-    ("unloadable_law:Anything", "ValueError: parameter name 'PUR_A_NAME_TOO_LONG'"),
+@pytest.mark.parametrize(("args", "says"), [
+    (["no-such-law"], "unknown control law 'no-such-law'"),
+    (["unloadable_law:Anything"], "ValueError: parameter name 'PUR_A_NAME_TOO_LONG'"),
+    (["dcf", "--param", "DCF_RADIUS=5000"], "--param DCF_RADIUS: 5000 outside [1, 2000] m"),
+    (["dcf", "--param", "PUR_RHO=0.5"], "--param PUR_RHO: unknown parameter"),
+    (["dcf", "--param", "DCF_RADIUS"], "--param 'DCF_RADIUS': NAME=VALUE"),
 ])
-def test_a_law_that_cannot_be_loaded_exits_2_with_one_line(name: str, says: str) -> None:
-    proc = _check(name)
+def test_a_law_that_cannot_be_loaded_or_set_exits_2_with_one_line(args: list[str],
+                                                                  says: str) -> None:
+    proc = _check(*args)
     assert proc.returncode == 2 and proc.stdout == ""
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and says in lines[0], proc.stderr

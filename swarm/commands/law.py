@@ -5,7 +5,8 @@ the entry points of group ``swarm_hils.laws`` of the installed packages) and whe
 from; ``swarm law params NAME`` prints a law's OBC parameters (name, default, unit, range,
 meaning), as ``docs/parameters.md`` does for the built-ins. ``swarm law check NAME`` runs the
 conformance checks of :mod:`swarm.lawcheck` on it: one line per check, exit 0 if all pass, 1 if
-any fails, 2 (one line) if the law cannot be loaded.
+any fails, 2 (one line) if the law cannot be loaded or a ``--param NAME=VALUE`` is not one its
+OBC would accept.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from __future__ import annotations
 import argparse
 
 from obc.laws import registry
-from obc.laws.base import LawError
+from obc.laws.base import Law, LawError
+from obc.params import ParamRejected
 from swarm import lawcheck
 from swarm.errors import UsageError
 
@@ -25,6 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     q.add_argument("name", help="a law's name, or package.module:Class")
     c = sub.add_parser("check", help="the conformance checks every law must pass")
     c.add_argument("name", help="a law's name, or package.module:Class")
+    c.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="check at this value instead of the default (repeatable)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     except LawError as exc:
         raise UsageError(str(exc)) from None
     if args.action == "check":
-        results = lawcheck.run(law)
+        results = lawcheck.run(law, _values(args.param, law))
         for r in results:
             print(f"{'pass' if r.passed else 'FAIL'}  {r.check:14} {r.detail}")
         return 0 if all(r.passed for r in results) else 1
@@ -49,3 +53,19 @@ def run(args: argparse.Namespace) -> int:
     for s in law.params:
         print(f"  {s.name:16} {s.default:>10g} {s.unit or '-':>8}  {s.lo:g} .. {s.hi:g}  {s.doc}")
     return 0
+
+
+def _values(given: list[str], law: Law) -> dict[str, float]:
+    """The --param NAME=VALUE pairs, each a value the OBC would accept."""
+    values: dict[str, float] = {}
+    for item in given:
+        name, _, text = item.partition("=")
+        try:
+            values[name] = float(text)
+        except ValueError:
+            raise UsageError(f"--param {item!r}: NAME=VALUE with a number for VALUE") from None
+    try:
+        lawcheck.table(law, values)
+    except ParamRejected as exc:
+        raise UsageError(f"--param {exc}") from None
+    return values
