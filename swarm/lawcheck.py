@@ -67,7 +67,7 @@ from obc.laws.base import (
     TargetInfo,
 )
 from obc.paramdefs import OBC_PARAMS
-from obc.params import ParamSpec, ParamTable
+from obc.params import PARAM_ID_MAX_LEN, ParamSpec, ParamTable
 from swarm.scenario import SimSettings
 
 COURSE_RATE_LIMIT_RADPS = 2.0  # 72 deg of bank at 15 m/s: no fixed wing here turns harder
@@ -79,7 +79,7 @@ SEED = 25
 MIN_RANGE_M, MAX_RANGE_M = 20.0, 1000.0  # from the target: inside 20 m no airframe here turns
 SPEED_RANGE_MPS = (8.0, 30.0)
 REPLAY_UAVS, REPLAY_S, REPLAY_SPEED_MPS = 3, 60.0, 15.0
-_NAME = re.compile(r"[A-Z0-9_]{1,16}")
+_NAME = re.compile(rf"[A-Z0-9_]{{1,{PARAM_ID_MAX_LEN}}}")
 FORBIDDEN: dict[Any, tuple[str, ...]] = {
     time: ("time", "time_ns", "monotonic", "monotonic_ns", "perf_counter", "perf_counter_ns",
            "process_time", "sleep"),
@@ -132,8 +132,8 @@ def check_params(law: Law, params: ParamTable) -> str:
         if not isinstance(s, ParamSpec):
             raise Failed(f"{s!r} is not an obc.params.ParamSpec")
         if not _NAME.fullmatch(s.name):
-            raise Failed(f"{s.name!r}: a name is 1..16 of A-Z, 0-9, _ (MAVProxy upper-cases "
-                         "the names it sets)")
+            raise Failed(f"{s.name!r}: a name is 1..{PARAM_ID_MAX_LEN} of A-Z, 0-9, _ (MAVProxy "
+                         "upper-cases the names it sets)")
         if s.name in seen:
             raise Failed(f"{s.name} is declared twice")
         seen.add(s.name)
@@ -145,8 +145,8 @@ def check_params(law: Law, params: ParamTable) -> str:
             raise Failed(f"{s.name} is integer but its range or default is not")
         if not isinstance(s.unit, str) or not s.doc.strip():
             raise Failed(f"{s.name}: needs a unit (a string, '' if none) and a meaning")
-    return (f"{len(specs)} parameters, names A-Z0-9_ of 1..16, unique, none of the OBC's or the "
-            "autopilot's; defaults in range")
+    return (f"{len(specs)} parameters, names A-Z0-9_ of 1..{PARAM_ID_MAX_LEN}, unique, none of the "
+            "OBC's or the autopilot's; defaults in range")
 
 
 def check_rate(law: Law, params: ParamTable) -> str:
@@ -216,15 +216,20 @@ def check_deterministic(law: Law, params: ParamTable) -> str:
         if _canon(first[k][0]) != _canon(fresh[k][0]):
             raise Failed(f"update {k} answered differently on a fresh instance: "
                          f"{first[k][0]} then {fresh[k][0]}")
+    _unchanged(first)
     for k in range(1, len(chain)):
         out, _ = law.update(chain[k], params, first[k - 1][1])
         if _canon(out) != _canon(first[k][0]):
             raise Failed(f"update {k} repeated with its old state answered differently")
-    for k, (_, state, frozen) in enumerate(first):
-        if _canon(state) != frozen:
-            raise Failed(f"the state update {k} returned was changed by a later call")
+    _unchanged(first)
     return f"{len(chain)} chained updates: the same on repeat and on a fresh instance; " \
            "states unchanged"
+
+
+def _unchanged(flown: list[tuple[LawOutput, Any, Any]]) -> None:
+    for k, (_, state, frozen) in enumerate(flown):
+        if _canon(state) != frozen:
+            raise Failed(f"the state update {k} returned was changed by a later call")
 
 
 def check_no_clock_io(law: Law, params: ParamTable) -> str:
