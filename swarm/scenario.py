@@ -508,6 +508,20 @@ def _wind(sec: Section) -> WindSettings:
     d = WindSettings()
     steady = sec.take_float_list("steady", list(d.steady_ned_mps), length=3, lo=-50.0, hi=50.0,
                                  unit="m/s (north, east, down)")
+    # `speed` and `from` (the compass direction it blows from): the horizontal wind as two
+    # numbers, so that a sweep can search the speed at which a formation breaks.
+    speed = sec.take_float("speed", None, lo=0.0, hi=50.0, unit="m/s")
+    from_deg = sec.take_float("from", 0.0 if speed is not None else None, lo=-360.0, hi=360.0,
+                              unit="deg, compass: where the wind blows from")
+    if from_deg is not None and speed is None:
+        raise sec.error("from", from_deg, "a direction together with wind.speed")
+    if speed is not None:
+        if any(steady[:2]):
+            raise sec.error("speed", speed, "wind.speed and wind.from, or wind.steady's north "
+                            "and east, not both")
+        towards = math.radians(from_deg + 180.0)  # the air moves away from where it blows from
+        steady = [round(speed * math.cos(towards), 12), round(speed * math.sin(towards), 12),
+                  steady[2]]
     turbulence = sec.take_str("turbulence", d.turbulence, choices=tuple(DRYDEN_LEVELS))
     sec.finish()
     return WindSettings((steady[0], steady[1], steady[2]), turbulence)

@@ -27,7 +27,7 @@ from obc import provenance
 from swarm.freeports import free_udp_block
 from swarm.launcher import die_with_parent
 from swarm.sweep.metrics import closest_approach, end_centre, fallback_share_of, metrics
-from swarm.sweep.spec import RunSpec, SweepSpec, get_path
+from swarm.sweep.spec import MISSING, RunSpec, SweepSpec, get_path
 
 RIG_TIMEOUT_S = 4 * 3600.0  # a rig run hung past this is killed and counted failed
 PORT_TRIES = 3
@@ -47,7 +47,8 @@ def key_row(spec: SweepSpec, run: RunSpec) -> dict[str, Any]:
     row: dict[str, Any] = {"run_id": run.run_id, "cell": run.cell.id, "index": run.index,
                            "seed": run.seed}
     for path in spec.varied_paths:
-        row[path] = run.scenario.n if path == "agents.n" else get_path(run.mapping, path)
+        value = run.scenario.n if path == "agents.n" else get_path(run.mapping, path)
+        row[path] = None if value is MISSING else value  # a cell that does not set it
     init = run.scenario.initial_states()
     row["initial"] = [[float(e), float(n), float(h * 57.29577951308232)] for e, n, h in init]
     return row
