@@ -34,7 +34,7 @@ class SimConfig:
     duration_s: float
     initial: list[list[float]]  # per UAV: east_m, north_m, compass heading rad
     speed_mps: float
-    altitude_m: float
+    altitude_m: tuple[float, ...]  # m above home, per UAV (a file's single number: every UAV)
     target_en_m: list[float]
     sees_target: list[bool]
     step_s: float = 0.002
@@ -85,8 +85,12 @@ class SimConfig:
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<sim config>", where: str = "") -> SimConfig:
-        """The configuration in `data` (JSON values); ConfigFileError naming the bad field."""
-        cfg = configfile.decode(cls, data, source, where)
+        """The configuration in `data` (JSON values); ConfigFileError naming the bad field.
+
+        A file written when every UAV flew at one altitude says it as one number: it still
+        reads, as that altitude for each UAV.
+        """
+        cfg = configfile.decode(cls, _altitude_per_uav(data), source, where)
         at = f"{where}." if where else ""
         if cfg.model not in hil.MODELS:
             raise configfile.bad_value(source, f"{at}model", cfg.model, " or ".join(hil.MODELS))
@@ -96,7 +100,7 @@ class SimConfig:
         if cfg.obc_hosts and len(cfg.obc_hosts) != cfg.n:
             raise configfile.bad_value(source, f"{at}obc_hosts", list(cfg.obc_hosts),
                                        f"one host per UAV ({cfg.n}), or none")
-        for name in ("initial", "sees_target"):
+        for name in ("initial", "sees_target", "altitude_m"):
             if len(getattr(cfg, name)) != cfg.n:
                 raise configfile.bad_value(source, f"{at}{name}", getattr(cfg, name),
                                            f"one entry per UAV ({cfg.n})")
@@ -117,3 +121,15 @@ class SimConfig:
     def load(cls, path: str | Path) -> SimConfig:
         """Read a sim configuration file (ConfigFileError naming file, field and value)."""
         return configfile.read(path, KIND, cls)
+
+
+def _altitude_per_uav(data: Any) -> Any:
+    """`data` with a single-number ``altitude_m`` repeated for each of its ``n`` UAVs."""
+    if not isinstance(data, dict):
+        return data
+    alt, n = data.get("altitude_m"), data.get("n")
+    if not isinstance(alt, int | float) or isinstance(alt, bool):
+        return data
+    # A bad n keeps one entry, so that the check of n names n, not the altitudes.
+    count = n if isinstance(n, int) and 1 <= n <= hil.MAX_UAVS else 1
+    return {**data, "altitude_m": [alt] * count}

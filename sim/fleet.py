@@ -51,15 +51,18 @@ class Fleet(Protocol):
 
 
 def build_fleet(cfg: SimConfig, rng: np.random.Generator) -> Fleet:
-    """The airframes of `cfg` at their initial positions; `rng` draws the turbulence."""
+    """The airframes of `cfg` at their initial positions and altitudes, each in the ISA air of
+    its own altitude; `rng` draws the turbulence."""
     init = np.asarray(cfg.initial, dtype=float)
-    air_density_kgm3 = atmosphere.isa_density(cfg.home_alt_m + cfg.altitude_m)
+    altitude_m = np.asarray(cfg.altitude_m, dtype=float)
+    air_density_kgm3 = np.array([atmosphere.isa_density(cfg.home_alt_m + h)
+                                 for h in cfg.altitude_m])
     if cfg.model == "sixdof":
         from sim.airframe import load_airframe
         from sim.sixdof_fleet import SixdofFleet
 
         return SixdofFleet(load_airframe(cfg.airframe or "zagi"), init[:, 0], init[:, 1],
-                           init[:, 2], cfg.speed_mps, cfg.altitude_m, air_density_kgm3, rng,
+                           init[:, 2], cfg.speed_mps, altitude_m, air_density_kgm3, rng,
                            cfg.wind.steady_ned_mps, cfg.wind.turbulence)
     return KinematicFleet(init[:, 0], init[:, 1], init[:, 2], np.full(cfg.n, cfg.speed_mps),
-                          cfg.altitude_m, air_density_kgm3)
+                          altitude_m, air_density_kgm3)

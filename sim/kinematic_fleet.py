@@ -22,14 +22,16 @@ GRAVITY_MPS2 = sd.GRAVITY
 
 class KinematicFleet:
     def __init__(self, east_m: np.ndarray, north_m: np.ndarray, heading_compass_rad: np.ndarray,
-                 speed_mps: np.ndarray, altitude_m: float, air_density_kgm3: float) -> None:
+                 speed_mps: np.ndarray, altitude_m: np.ndarray,
+                 air_density_kgm3: np.ndarray) -> None:
+        """`altitude_m` (above home) and `air_density_kgm3`: one per UAV, or one for all."""
         n = len(east_m)
         # The kernel's state is the paper's: heading counter-clockwise from east.
         self.uni = np.column_stack([east_m, north_m,
                                     np.mod(0.5 * np.pi - heading_compass_rad, 2 * np.pi)])
         self.speed_mps = np.asarray(speed_mps, dtype=float).copy()
         self.omega_radps = np.zeros(n)
-        self.altitude_m = float(altitude_m)
+        self.altitude_m = np.broadcast_to(np.asarray(altitude_m, dtype=float), (n,)).copy()
         self.params = np.zeros((n, sd.NPARAM))
         self.params[:, sd.P_RHO] = air_density_kgm3  # what the pitot model reads
         self.state = np.zeros((n, sd.NSTATE))

@@ -1,6 +1,6 @@
 """The 6-DOF airframes of a run: every UAV flown by its OBC's surface and throttle commands.
 
-Starts trimmed in wings-level flight at the scenario's airspeed and altitude (trim of
+Starts trimmed in wings-level flight at the scenario's airspeed and each UAV's altitude (trim of
 :mod:`sim.trim`); HIL_ACTUATOR_CONTROLS channels (:mod:`link.hil`) map to deflections through
 the airframe's limits (:func:`sim.sixdof.deflections`); wind (steady + Dryden gusts) advances
 once per frame, held over the frame's RK4 steps like the controls.
@@ -22,18 +22,27 @@ from sim.wind import DRYDEN_LEVELS, DrydenGusts, Wind
 
 class SixdofFleet:
     def __init__(self, airframe: Airframe, east_m: np.ndarray, north_m: np.ndarray,
-                 heading_compass_rad: np.ndarray, airspeed_mps: float, altitude_m: float,
-                 air_density_kgm3: float, rng: np.random.Generator,
+                 heading_compass_rad: np.ndarray, airspeed_mps: float, altitude_m: np.ndarray,
+                 air_density_kgm3: np.ndarray, rng: np.random.Generator,
                  steady_wind_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  turbulence: str | None = None) -> None:
+        """`altitude_m` (above home) and `air_density_kgm3`: one per UAV, or one for all;
+        the UAVs of one density start in one trim, solved once."""
         n = len(east_m)
         self.airframe = airframe
-        self.trim = trim(airframe, airspeed_mps, air_density_kgm3)
-        self.params = sd.pack_params(airframe, air_density_kgm3, n)
-        self.state = sd.initial_state(n, airspeed_mps, self.trim.alpha_rad, north_m=north_m,
-                                      east_m=east_m, altitude_m=altitude_m,
-                                      psi_rad=heading_compass_rad)
-        self.controls = np.tile(self.trim.controls, (n, 1))  # kernel order: de da dr dt
+        density = np.broadcast_to(np.asarray(air_density_kgm3, dtype=float), (n,))
+        alt = np.broadcast_to(np.asarray(altitude_m, dtype=float), (n,))
+        self.params = np.zeros((n, sd.NPARAM))
+        self.state = np.zeros((n, sd.NSTATE))
+        self.controls = np.zeros((n, 4))  # kernel order: de da dr dt
+        for rho in dict.fromkeys(density.tolist()):
+            rows = density == rho
+            level = trim(airframe, airspeed_mps, rho)
+            self.params[rows] = sd.pack_params(airframe, rho, int(rows.sum()))
+            self.state[rows] = sd.initial_state(
+                int(rows.sum()), airspeed_mps, level.alpha_rad, north_m=north_m[rows],
+                east_m=east_m[rows], altitude_m=alt[rows], psi_rad=heading_compass_rad[rows])
+            self.controls[rows] = level.controls
         gusts = None if turbulence is None else DrydenGusts(DRYDEN_LEVELS[turbulence], n, rng)
         self.wind = Wind(n, steady_wind_ned_mps, gusts)
         self._obs = np.zeros((n, sd.NOBS))

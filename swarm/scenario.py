@@ -24,6 +24,7 @@ from link.geo import DEFAULT_HOME
 from obc.paramdefs import param_specs
 from sim.config import WindSettings
 from sim.sensor_config import SensorConfig
+from swarm.altitude_section import DEFAULT_ALTITUDE_M, altitude_to_yaml, parse_altitude
 from swarm.law_section import parse_law, parse_params
 from swarm.link_section import parse_link_section
 from swarm.ports import PortError, Ports, layout
@@ -45,9 +46,9 @@ class Agents:
     rho: tuple[float, ...]  # pursuit gains, one per agent
     initial: tuple[tuple[float, float, float], ...] | RandomStarts  # (east_m, north_m, hdg_deg)
     sees_target: tuple[bool, ...]
+    altitude_m: tuple[float, ...]  # m above home, one per agent (swarm.altitude_section)
     omega_max_radps: float | None = None
     range_schedule_near_m: float | None = None  # rho schedule by range (paper Sec. III)
-    altitude_m: float = 100.0
     airframe: str = "zagi"  # the 6-DOF airframe (sim/airframes/NAME.yaml)
 
     @property
@@ -162,7 +163,7 @@ class Scenario:
                 "omega_max": a.omega_max_radps,
                 "range_schedule": (None if a.range_schedule_near_m is None
                                    else {"near": a.range_schedule_near_m}),
-                "altitude": a.altitude_m,
+                "altitude": altitude_to_yaml(a.altitude_m),
                 "airframe": a.airframe,
             },
             "sim": {"step": self.sim.step_s, "record_rate_hz": self.sim.record_rate_hz,
@@ -269,12 +270,13 @@ def _agents(sec: Section) -> Agents:
         schedule = Section(schedule_raw, sec.source, sec.where("range_schedule"))
         near = schedule.take_float("near", lo=0.0, lo_open=True, unit="m")
         schedule.finish()
-    altitude = sec.take_float("altitude", Agents.altitude_m, lo=0.0, hi=10000.0, unit="m")
+    altitude = sec.take_with("altitude", DEFAULT_ALTITUDE_M,
+                             lambda v, where: parse_altitude(v, sec.source, where, n))
     from sim.airframe import available_airframes
 
     airframe = sec.take_str("airframe", Agents.airframe, choices=tuple(available_airframes()))
     sec.finish()
-    return Agents(speed, k_value, tuple(rho), initial, sees, omega_max, near, altitude,
+    return Agents(speed, k_value, tuple(rho), initial, sees, altitude, omega_max, near,
                   airframe)
 
 

@@ -25,6 +25,7 @@ from obc.config import ObcConfig, ObcEndpoints, ObcProcessConfig
 from obc.laws import registry
 from sim.config import KIND as SIM_KIND
 from sim.config import SimConfig
+from swarm.altitude_section import layers_middle_m
 from swarm.errors import UsageError
 from swarm.runlayout import RunLayout, config_files
 from swarm.scenario import Scenario
@@ -205,14 +206,17 @@ def _complete_autopilot(scn: Scenario) -> bool:
 
 
 def autopilot_defaults(scn: Scenario) -> dict[str, float]:
-    """Autopilot gains designed from the trim model of the scenario's airframe and cruise."""
+    """Autopilot gains designed from the trim model of the scenario's airframe and cruise, in
+    the air half-way up the altitude layers (one design for every UAV: the density differs by
+    0.1 % per 10 m, far less than the gains' margins)."""
     from sim.airframe import load_airframe
     from sim.atmosphere import isa_density
     from swarm.closed_loop import design_autopilot
 
     a = scn.agents
     af = load_airframe(a.airframe)
-    _, _, gains = design_autopilot(af, a.speed_mps, isa_density(scn.sim.home[2] + a.altitude_m))
+    rho = isa_density(scn.sim.home[2] + layers_middle_m(a.altitude_m))
+    _, _, gains = design_autopilot(af, a.speed_mps, rho)
     return {spec.name: spec.default for spec in autopilot_params(gains)}
 
 
@@ -244,7 +248,7 @@ def obc_config(scn: Scenario, uav: int, *, lockstep: bool) -> ObcConfig:
     return ObcConfig(
         sysid=uav, n_uavs=scn.n, model=scn.model,
         home_lat_deg=s.home[0], home_lon_deg=s.home[1], home_alt_m=s.home[2],
-        cruise_speed_mps=scn.agents.speed_mps, cruise_alt_m=scn.agents.altitude_m,
+        cruise_speed_mps=scn.agents.speed_mps, cruise_alt_m=scn.agents.altitude_m[uav - 1],
         lockstep=lockstep, radio_firmware=scn.link.firmware, radio_api_mode=scn.link.api_mode,
         param_defaults=param_defaults(scn, uav),
         signing=scn.signing.key_file is not None,

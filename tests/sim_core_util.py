@@ -32,7 +32,7 @@ OMEGA_RADPS = TURN_CMD * hil.TURN_RATE_FULL_SCALE_RADPS
 def sim_config(*, lockstep: bool, duration_s: float = 1.2, **changes: Any) -> SimConfig:
     cfg = SimConfig(n=N, model="unicycle", duration_s=duration_s,
                     initial=[[-200.0 + 150.0 * i, 250.0, 1.0] for i in range(N)],
-                    speed_mps=15.0, altitude_m=100.0, target_en_m=[0.0, 0.0],
+                    speed_mps=15.0, altitude_m=(100.0,) * N, target_en_m=[0.0, 0.0],
                     sees_target=[True] * N, lockstep=lockstep)
     return replace(cfg, **changes)
 

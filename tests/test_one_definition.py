@@ -35,6 +35,7 @@ from obc.laws.cyclic_pursuit import CyclicPursuit
 from sim.config import SimConfig, WindSettings
 from swarm import modes as swarm_modes
 from swarm import recorded, scenario
+from swarm.altitude_section import DEFAULT_ALTITUDE_M
 from swarm.commands import design as design_cmd
 from swarm.commands import gcs as gcs_cmd
 
@@ -111,7 +112,7 @@ def test_mode_events_are_read_from_journals_by_one_reader(tmp_path: Path) -> Non
 
 def test_the_default_home_point_is_written_once() -> None:
     home = geo.DEFAULT_HOME
-    s = SimConfig(1, "unicycle", 1.0, [[0, 0, 0]], 15.0, 100.0, [0, 0], [True])
+    s = SimConfig(1, "unicycle", 1.0, [[0, 0, 0]], 15.0, (100.0,), [0, 0], [True])
     assert (s.home_lat_deg, s.home_lon_deg, s.home_alt_m) == (home.lat_deg, home.lon_deg,
                                                              home.alt_m)
     o = ObcConfig(1, 1)
@@ -235,7 +236,7 @@ def test_the_scenario_reader_takes_its_defaults_from_the_dataclasses() -> None:
     assert minimal.supervision == scenario.Supervision()
     assert minimal.signing == scenario.Signing() and minimal.wind == WindSettings()
     assert (minimal.agents.altitude_m, minimal.agents.airframe) == (
-        scenario.Agents.altitude_m, scenario.Agents.airframe)
+        (DEFAULT_ALTITUDE_M,) * 2, scenario.Agents.airframe)
 
 
 def test_command_defaults_are_the_library_defaults() -> None:

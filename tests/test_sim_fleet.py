@@ -32,9 +32,9 @@ def test_build_fleet_gives_the_model_at_its_starts_in_isa_air(model: str, cls: t
     init = np.asarray(cfg.initial)
     np.testing.assert_allclose(fleet.state[:, sd.X_PE], init[:, 0])
     np.testing.assert_allclose(fleet.state[:, sd.X_PN], init[:, 1])
-    np.testing.assert_allclose(fleet.state[:, sd.X_PD], -cfg.altitude_m)
+    np.testing.assert_allclose(fleet.state[:, sd.X_PD], -np.asarray(cfg.altitude_m))
     # 488 m home + 100 m: about 1.159 kg/m^3
-    want = isa_density_kgm3(cfg.home_alt_m + cfg.altitude_m)
+    want = isa_density_kgm3(cfg.home_alt_m + np.asarray(cfg.altitude_m))
     np.testing.assert_allclose(fleet.params[:, sd.P_RHO], want, rtol=1e-4)
     assert 1.15 < want < 1.17
 
