@@ -5,7 +5,7 @@
     {"scenario", "model", "n", "duration_s",
      "analytic": {"d", "separations_deg", "radius_m", "phi_eq_deg", ...},
      "measured": {"d", "separations_deg", "radius_m": [one per agent], "settled",
-                  "settling_time_s", ...},
+                  "settling_time_s", ..., "min_distance_m", "min_distance_3d_m", ...},
      "gains": {"rho", "k", "speed_mps"}}
 
 The measured formation is that of the trailing window (the last 10 % of the run, at least
@@ -30,7 +30,9 @@ must be in ``pursuit``; one blind by the scenario's design (not in ``agents.sees
 paper's limited-information formation, Fig. 5(b)) may be ``blind`` but not ``target-only`` or
 ``hold``. When it is refused, ``measured.unsettled_reason`` says why. ``measured.mode_share``
 gives per UAV the share of the run in each mode and ``measured.fallback_share`` the share in
-any mode but ``pursuit`` (:mod:`swarm.modes`).
+any mode but ``pursuit`` (:mod:`swarm.modes`). ``measured.min_distance_m`` and
+``measured.min_distance_3d_m`` (with their ``_time_s``) are the closest approach of two UAVs in
+the plane and in 3-D (:mod:`swarm.closest`).
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from link.modes import BLIND, PURSUIT
 from obc import formation
 from obc.laws.base import Prediction
 from swarm import modes as modesmod
+from swarm.closest import trajectory_closest
 from swarm.trajectory import Trajectory
 
 WINDOW_FRAC = 0.10
@@ -254,6 +257,7 @@ def summary(scenario_name: str, model: str, traj: Trajectory, target_en: tuple[f
         "duration_s": duration_s,
     }
     result.update(analyse(traj, target_en, rho, k, speed_mps, modes, sees_target, law))
+    result["measured"].update({name: float(v) for name, v in trajectory_closest(traj).items()})
     if law is None:
         result["gains"] = {"rho": list(rho), "k": k, "speed_mps": speed_mps}
     else:

@@ -109,8 +109,8 @@ def test_fast_path_rows_equal_swarm_simulate_run_by_run(tmp_path):
     summary = json.loads((tmp_path / "one" / "summary.json").read_text())
     from swarm.sweep.metrics import fallback_share_of, metrics
 
-    from_file = metrics(summary, (got[rid]["min_distance_m"], got[rid]["min_distance_time_s"]),
-                        fallback_share_of(summary))
+    # the closest approach too: summary.json's measured block carries it
+    from_file = metrics(summary, summary["measured"], fallback_share_of(summary))
     for col in METRIC_COLUMNS:
         assert close(from_file[col], got[rid][col]), (col, from_file[col], got[rid][col])
 

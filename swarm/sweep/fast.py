@@ -29,9 +29,10 @@ import numpy as np
 
 from obc import pursuit
 from swarm import modes, report
+from swarm.closest import closest_columns
 from swarm.scenario import Scenario
 from swarm.simulate import chunks, step_counts, turn_rates
-from swarm.sweep.metrics import closest_approach, unicycle_metrics
+from swarm.sweep.metrics import unicycle_metrics
 from swarm.trajectory import Trajectory
 
 
@@ -168,12 +169,13 @@ def rows(scns: Sequence[Scenario]) -> list[dict[str, object]]:
     """The formation columns of every run: what `swarm simulate` would report for each (the
     same analysis, with the modes the in-process model flies by design)."""
     flown = fly(scns)
-    closest_m, closest_s = closest_approach(flown.time_s, flown.east_m, flown.north_m)
+    altitude_m = np.array([s.agents.altitude_m for s in scns])  # (runs, n): constant in flight
+    closest = closest_columns(flown.time_s, flown.east_m, flown.north_m, altitude_m)
     out = []
     for r, scn in enumerate(scns):
         traj = trajectory(flown, r, scn)
         a = scn.agents
         analysis = report.analyse(traj, scn.target_en_m, list(a.rho), a.k, a.speed_mps,
                                   modes.by_design(scn, traj), tuple(a.sees_target))
-        out.append(unicycle_metrics(traj, analysis, (closest_m[r], closest_s[r])))
+        out.append(unicycle_metrics(traj, analysis, {k: v[r] for k, v in closest.items()}))
     return out

@@ -1,50 +1,28 @@
 """What a sweep keeps of one run: the row of ``runs.csv``.
 
 The formation figures come from :func:`swarm.report.analyse` (the same analysis as every
-``summary.json``); the closest approach of two UAVs and the share of time in a fallback mode
-are computed here, from the trajectory.
+``summary.json``); the closest approach of two UAVs, in the plane and in 3-D
+(:mod:`swarm.closest`), and the share of time in a fallback mode come from the trajectory.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+from swarm.closest import CLOSEST_COLUMNS, trajectory_closest
 from swarm.trajectory import Trajectory
 
 METRIC_COLUMNS = ("d", "settled", "settling_time_s", "sep_error_deg", "radius_error_m",
-                  "radius_m", "analytic_radius_m", "min_distance_m", "min_distance_time_s",
-                  "fallback_share")
+                  "radius_m", "analytic_radius_m", *CLOSEST_COLUMNS, "fallback_share")
 
 
-def closest_approach(time_s: np.ndarray, east_m: np.ndarray, north_m: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """The smallest distance between any two UAVs over the samples (m), and when (s).
-
-    `east_m`, `north_m` are (T, n) for one run or (T, runs, n) for many; the results are then
-    arrays of shape () or (runs,). The squared distance of every pair is folded into one
-    running minimum per sample, and the sample of the smallest found once at the end.
-    """
-    n = east_m.shape[-1]
-    nearest = np.full(east_m.shape[:-1], np.inf)  # (T, ...) over every pair
-    for i in range(n):
-        for j in range(i + 1, n):
-            de = east_m[..., i] - east_m[..., j]
-            dn = north_m[..., i] - north_m[..., j]
-            de *= de
-            dn *= dn
-            de += dn
-            np.minimum(nearest, de, out=nearest)
-    by_run = np.moveaxis(nearest, 0, -1)  # (..., T)
-    when = np.argmin(by_run, axis=-1)
-    best = np.take_along_axis(by_run, np.expand_dims(when, -1), axis=-1)[..., 0]
-    return np.sqrt(best), time_s[when] - time_s[0]
-
-
-def metrics(summary: dict[str, Any], closest: tuple[float, float],
+def metrics(summary: dict[str, Any], closest: Mapping[str, Any],
             fallback_share: float | None) -> dict[str, Any]:
-    """The row's formation columns from a summary's `analytic` and `measured` blocks."""
+    """The row's formation columns from a summary's `analytic` and `measured` blocks and the
+    run's closest approach (:func:`swarm.closest.closest_columns`)."""
     meas = summary["measured"]
     ana = summary.get("analytic")
     sep_err = meas.get("separation_error_deg")
@@ -57,18 +35,17 @@ def metrics(summary: dict[str, Any], closest: tuple[float, float],
         "radius_error_m": None if rad_err is None else float(max(abs(x) for x in rad_err)),
         "radius_m": float(np.mean(meas["radius_m"])),
         "analytic_radius_m": None if ana is None else float(ana["radius_m"]),
-        "min_distance_m": float(closest[0]),
-        "min_distance_time_s": float(closest[1]),
+        **{name: float(closest[name]) for name in CLOSEST_COLUMNS},
         "fallback_share": fallback_share,
     }
 
 
 def unicycle_metrics(traj: Trajectory, analysis: dict[str, Any],
-                     closest: tuple[float, float] | None = None) -> dict[str, Any]:
+                     closest: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The row of a unicycle-level run (the fast path and `swarm simulate` alike); `closest`
     when already computed for a batch of runs."""
     if closest is None:
-        closest = closest_approach(traj.time_s, traj.east_m, traj.north_m)
+        closest = trajectory_closest(traj)
     return metrics(analysis, closest, fallback_share_of(analysis))
 
 
@@ -79,3 +56,4 @@ def fallback_share_of(summary: dict[str, Any]) -> float | None:
     if not isinstance(shares, list) or not shares:
         return None
     return float(np.mean([float(x) for x in shares]))
+

@@ -23,9 +23,10 @@ from typing import Any
 
 import yaml
 
+from swarm.closest import trajectory_closest
 from swarm.freeports import free_udp_block
 from swarm.launcher import die_with_parent
-from swarm.sweep.metrics import closest_approach, fallback_share_of, metrics
+from swarm.sweep.metrics import fallback_share_of, metrics
 from swarm.sweep.spec import RunSpec, SweepSpec, get_path
 
 RIG_TIMEOUT_S = 4 * 3600.0  # a rig run hung past this is killed and counted failed
@@ -119,7 +120,7 @@ def rig_row(spec: SweepSpec, run: RunSpec, run_dir: Path) -> tuple[dict[str, Any
     summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
     traj = read_truth(run_dir / "truth.csv", run.scenario.n)
     row = key_row(spec, run)
-    row.update(metrics(summary, closest_approach(traj.time_s, traj.east_m, traj.north_m),
+    row.update(metrics(summary, trajectory_closest(traj),
                        fallback_share_of(summary)))
     return row, summary
 
