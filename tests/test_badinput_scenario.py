@@ -63,6 +63,21 @@ BAD = [
     # unknown airframe, other bad agent settings
     ("agents.airframe", "cessna172", "agents.airframe", "one of 'aerosonde', 'zagi'"),
     ("agents.altitude", -5, "agents.altitude", "[0, 10000] m"),
+    # altitude layers: one per UAV (3 here), or {base, step} with every UAV in range
+    ("agents.altitude", "high", "agents.altitude", "a list of one per UAV, or {base: B"),
+    ("agents.altitude", [100, 110], "agents.altitude", "one altitude per UAV (3 numbers)"),
+    ("agents.altitude", [100, -1, 120], "agents.altitude[1]", "a number in [0, 10000] m"),
+    ("agents.altitude", [100, True, 120], "agents.altitude[1]", "a number in [0, 10000] m"),
+    ("agents.altitude", {"base": 100}, "agents.altitude.step", "this required field"),
+    ("agents.altitude", {"base": -1, "step": 10}, "agents.altitude.base",
+     "a number in [0, 10000] m"),
+    ("agents.altitude", {"base": 100, "step": "10 m"}, "agents.altitude.step", "a number"),
+    ("agents.altitude", {"base": 100, "step": -60}, "agents.altitude",
+     "UAV 3 would fly at -20 m"),
+    ("agents.altitude", {"base": 9990, "step": 10}, "agents.altitude",
+     "UAV 3 would fly at 10010 m"),
+    ("agents.altitude", {"base": 100, "step": 10, "top": 200}, "agents.altitude.top",
+     "unknown key"),
     ("agents.initial", [[0, 0, 400], [1, 1, 1], [2, 2, 2]], "agents.initial[0][2]",
      "a heading in [-360, 360] deg"),
     # ports

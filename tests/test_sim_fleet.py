@@ -36,7 +36,7 @@ def test_build_fleet_gives_the_model_at_its_starts_in_isa_air(model: str, cls: t
     # 488 m home + 100 m: about 1.159 kg/m^3
     want = isa_density_kgm3(cfg.home_alt_m + np.asarray(cfg.altitude_m))
     np.testing.assert_allclose(fleet.params[:, sd.P_RHO], want, rtol=1e-4)
-    assert np.all((1.15 < want) & (want < 1.17))
+    assert np.all((want > 1.15) & (want < 1.17))
 
 
 def test_both_fleets_fly_the_protocol() -> None:

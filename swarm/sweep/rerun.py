@@ -38,6 +38,8 @@ class Rerun:
         out = []
         for col in METRIC_COLUMNS:
             a, b = self.recorded.get(col), self.row.get(col)
+            if a is None and col in rows.ADDED_COLUMNS:  # a row recorded before the column
+                continue
             if isinstance(a, int | float) and isinstance(b, int | float) and not (
                     isinstance(a, bool) or isinstance(b, bool)):
                 if not math.isclose(float(a), float(b), rel_tol=REL_TOL, abs_tol=ABS_TOL):

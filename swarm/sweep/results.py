@@ -50,6 +50,8 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
         times = [float(r["settling_time_s"]) for r in settled
                  if r["settling_time_s"] is not None]
         closest = min(flown, key=lambda r: r["min_distance_m"], default=None)
+        in_3d = [r for r in flown if r["min_distance_3d_m"] is not None]  # null: an older row
+        closest_3d = min(in_3d, key=lambda r: r["min_distance_3d_m"], default=None)
         shares = [r["fallback_share"] for r in flown if r.get("fallback_share") is not None]
         out.append({
             "cell": cell.id,
@@ -66,6 +68,8 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
             "worst_radius_error_m": _worst([r["radius_error_m"] for r in settled]),
             "min_distance_m": None if closest is None else closest["min_distance_m"],
             "min_distance_run": None if closest is None else closest["run_id"],
+            "min_distance_3d_m": None if closest_3d is None else closest_3d["min_distance_3d_m"],
+            "min_distance_3d_run": None if closest_3d is None else closest_3d["run_id"],
             "fallback_share_mean": float(np.mean(shares)) if shares else None,
         })
     return out

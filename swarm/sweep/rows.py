@@ -24,6 +24,9 @@ KEY_COLUMNS = ("run_id", "cell", "index", "seed")
 META_COLUMNS = ("wall_s", "worker", "error")
 # Columns that depend on where and when a run was flown, not on the run itself.
 CIRCUMSTANTIAL = ("wall_s", "worker")
+# Columns added since sweeps were first recorded: a runs.csv without them reads, as null, and
+# is rewritten with them before a resumed sweep appends to it.
+ADDED_COLUMNS = ("min_distance_3d_m", "min_distance_3d_time_s")
 
 
 def columns(varied_paths: Sequence[str]) -> list[str]:
@@ -59,6 +62,7 @@ class RowLog:
     def __init__(self, path: Path, cols: Sequence[str]) -> None:
         self.path = path
         self.cols = list(cols)
+        self._older = False  # the file has the columns of before ADDED_COLUMNS
 
     def read(self) -> dict[str, dict[str, Any]]:
         """Every complete row, by run id (a torn last line is cut off the file)."""
@@ -74,21 +78,24 @@ class RowLog:
         if not lines:
             return {}
         header = next(csv.reader([lines[0]]))
-        if header != self.cols:
+        self._older = header == [c for c in self.cols if c not in ADDED_COLUMNS]
+        if header != self.cols and not self._older:
             raise ValueError(f"{self.path}: its columns are not this sweep's "
                              f"({', '.join(header)})")
         out = {}
         for values in csv.reader(lines[1:]):
-            if len(values) != len(self.cols):
+            if len(values) != len(header):
                 continue
             try:
-                row = {c: _decode_value(c, v) for c, v in zip(self.cols, values, strict=True)}
+                row = {c: _decode_value(c, v) for c, v in zip(header, values, strict=True)}
             except ValueError:
                 continue
-            out[row["run_id"]] = row
+            out[row["run_id"]] = {c: row.get(c) for c in self.cols}
         return out
 
     def append(self, rows: Iterable[dict[str, Any]]) -> None:
+        if self._older:
+            self.rewrite_sorted(self.read())
         new = not self.path.exists() or self.path.stat().st_size == 0
         text = "".join(encode(r, self.cols) for r in rows)
         with open(self.path, "a", encoding="utf-8") as f:
@@ -107,3 +114,4 @@ class RowLog:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, self.path)
+        self._older = False
