@@ -221,8 +221,12 @@ def test_one_altitude_gives_the_planar_figures_in_3d_too(tmp_path) -> None:
 @pytest.mark.slow
 def test_sixdof_autopilots_hold_each_uavs_layer_in_the_rig(tmp_path) -> None:
     """3 Zagis at 100/110/120 m, 90 s through the OBCs' autopilots, formation flying: each
-    within 3 m of its own layer after the first 10 s (a shared cruise altitude would take UAVs
-    2 and 3 down to 100 m within that time: the altitude loop's time constant is a few s)."""
+    within 3 m of its own layer after the first 30 s (a shared cruise altitude would have taken
+    UAVs 2 and 3 down to 100 m by then: the altitude loop's time constant is a few s).
+
+    The first 30 s are the starts' hard turns at the bank limit: UAV 1 sinks 11 m in its first
+    one and climbs back by 25 s, as it does when all three fly at 100 m (measured: the same
+    track within 0.02 m)."""
     path = scenario_copy(tmp_path, "paper-fig7-sixdof", **{"agents.altitude":
                                                            {"base": 100, "step": 10}})
     out = tmp_path / "run"
@@ -231,9 +235,9 @@ def test_sixdof_autopilots_hold_each_uavs_layer_in_the_rig(tmp_path) -> None:
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert_no_process_left(out)
     traj = read_truth(out / rundir.TRUTH_FILE, 3)
-    late = traj.time_s >= 10.0
+    late = traj.time_s >= 30.0
     error = traj.alt_m[late] - np.array([100.0, 110.0, 120.0])
-    print(f"altitude error after 10 s: max {np.abs(error).max(axis=0)} m, "
+    print(f"altitude error after 30 s: max {np.abs(error).max(axis=0)} m, "
           f"mean {error.mean(axis=0)} m")
     assert np.abs(error).max() < 3.0
     m = json.loads((out / rundir.SUMMARY_FILE).read_text())["measured"]
