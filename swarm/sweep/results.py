@@ -77,6 +77,8 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
                  if r["settling_time_s"] is not None]
         closest = min(flown, key=lambda r: r["min_distance_m"], default=None)
         distances = [float(r["min_distance_m"]) for r in flown]
+        in_3d = [r for r in flown if r["min_distance_3d_m"] is not None]  # null: an older row
+        closest_3d = min(in_3d, key=lambda r: r["min_distance_3d_m"], default=None)
         shares = [r["fallback_share"] for r in flown if r.get("fallback_share") is not None]
         p_settled = proportion(len(settled), len(flown))
         out.append({
@@ -101,6 +103,8 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
             "min_distance_median_ci_m": _ci(st.bootstrap_quantile(distances, 0.5, rng)),
             "closer_than_m": {f"{t:g}": proportion(sum(x < t for x in distances), len(flown))
                               for t in CLOSE_THRESHOLDS_M},
+            "min_distance_3d_m": None if closest_3d is None else closest_3d["min_distance_3d_m"],
+            "min_distance_3d_run": None if closest_3d is None else closest_3d["run_id"],
             "fallback_share_mean": float(np.mean(shares)) if shares else None,
         })
     return out

@@ -26,6 +26,10 @@ KEY_COLUMNS = ("run_id", "cell", "index", "seed")
 META_COLUMNS = ("wall_s", "worker", "version", "realtime_held", "error")
 # Columns that depend on where and when a run was flown, not on the run itself.
 CIRCUMSTANTIAL = ("wall_s", "worker", "version", "realtime_held")
+# Metric columns added since sweeps were first recorded: null in an older row, which
+# `swarm sweep rerun` does not count as a difference.
+ADDED_COLUMNS = ("min_distance_3d_m", "min_distance_3d_time_s", "end_centre_east_m",
+                 "end_centre_north_m")
 _TEXT_COLUMNS = ("run_id", "cell", "worker", "version", "error")
 
 
@@ -114,3 +118,4 @@ class RowLog:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, self.path)
+        self.older = False
