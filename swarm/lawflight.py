@@ -50,9 +50,10 @@ def law_params(scn: Scenario, law: Law) -> dict[str, np.ndarray]:
     from swarm.wiring import param_defaults
 
     own = [s.name for s in law.params]
-    per_uav = [{s.name: s.default for s in param_specs("unicycle", param_defaults(scn, uav),
-                                                       scn.control.law)}
-               for uav in range(1, scn.n + 1)]
+    given = [{k: v for k, v in param_defaults(scn, uav).items() if k in own}
+             for uav in range(1, scn.n + 1)]  # the law's own: no autopilot at this level
+    per_uav = [{s.name: s.default for s in param_specs("unicycle", g, scn.control.law)}
+               for g in given]
     return {name: np.array([p[name] for p in per_uav]) for name in own}
 
 

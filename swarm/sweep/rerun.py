@@ -16,7 +16,7 @@ from typing import Any
 
 from swarm import rundir
 from swarm.errors import UsageError
-from swarm.sweep import engine
+from swarm.sweep import engine, rows
 from swarm.sweep.metrics import METRIC_COLUMNS, unicycle_metrics
 from swarm.sweep.tasks import fly_rig_into, key_row, rig_row
 

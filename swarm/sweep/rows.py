@@ -100,6 +100,8 @@ class RowLog:
         return out
 
     def append(self, rows: Iterable[dict[str, Any]]) -> None:
+        if self.older:  # the columns added since, null in the old rows, first
+            self.rewrite_sorted(self.read())
         new = not self.path.exists() or self.path.stat().st_size == 0
         text = "".join(encode(r, self.cols) for r in rows)
         with open(self.path, "a", encoding="utf-8") as f:
