@@ -32,7 +32,6 @@ import numpy as np
 from obc import pursuit
 from obc.laws import registry
 from obc.laws.base import BatchInputs, Law, LawContext, LawInputs, Neighbour, OwnState, TargetInfo
-from obc.paramdefs import param_specs
 from swarm.scenario import Scenario
 from swarm.simulate import step_counts
 from swarm.sweep.fast import Flown, HeldTurn, _cis, periods
@@ -49,12 +48,8 @@ def law_params(scn: Scenario, law: Law) -> dict[str, np.ndarray]:
     """Each of the law's parameters as the scenario sets it for every UAV: name -> (n,)."""
     from swarm.wiring import param_defaults
 
-    own = [s.name for s in law.params]
-    given = [{k: v for k, v in param_defaults(scn, uav).items() if k in own}
-             for uav in range(1, scn.n + 1)]  # the law's own: no autopilot at this level
-    per_uav = [{s.name: s.default for s in param_specs("unicycle", g, scn.control.law)}
-               for g in given]
-    return {name: np.array([p[name] for p in per_uav]) for name in own}
+    given = [param_defaults(scn, uav) for uav in range(1, scn.n + 1)]  # checked at load
+    return {s.name: np.array([g.get(s.name, s.default) for g in given]) for s in law.params}
 
 
 def update_rate_hz(scn: Scenario) -> float:

@@ -11,6 +11,7 @@ seed: 1
 runs: 1000
 set:
   duration: 800
+  agents.altitude: {base: 100, step: 10}   # layers 10 m apart: the 3-D closest approach
 vary:
   agents.initial: {random: {half_width: 300}}
   wind.speed: [0.0, 2.0, 4.0, 6.0]

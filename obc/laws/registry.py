@@ -41,6 +41,8 @@ def installed() -> dict[str, str]:
 
 def target(name: str) -> str:
     """The ``module:Class`` that `name` selects, or :class:`LawError` listing what exists."""
+    if name in BUILTIN:  # without reading every installed package's entry points
+        return BUILTIN[name]
     laws = installed()
     if name in laws:
         return laws[name]

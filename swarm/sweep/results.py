@@ -80,6 +80,7 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
         in_3d = [r for r in flown if r["min_distance_3d_m"] is not None]  # null: an older row
         closest_3d = min(in_3d, key=lambda r: r["min_distance_3d_m"], default=None)
         shares = [r["fallback_share"] for r in flown if r.get("fallback_share") is not None]
+        drifts = centre_drifts_m(spec, cell, flown)
         p_settled = proportion(len(settled), len(flown))
         out.append({
             "cell": cell.id,
@@ -91,6 +92,9 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
             "p_settled_ci": p_settled["share_ci"],
             "d": {str(d): {**proportion(ds[d], len(flown)),
                            "analytic_radius_m": radius_of[d]} for d in sorted(ds)},
+            # the winding every run ended in, settled or not: the formation it reached
+            "d_end": {str(d): proportion(k, len(flown))
+                      for d, k in sorted(Counter(int(r["d"]) for r in flown).items())},
             "settling_time_median_s": _quantile(times, 0.5),
             "settling_time_median_ci_s": _ci(st.bootstrap_quantile(times, 0.5, rng)),
             "settling_time_p90_s": _quantile(times, 0.9),
@@ -105,9 +109,22 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
                               for t in CLOSE_THRESHOLDS_M},
             "min_distance_3d_m": None if closest_3d is None else closest_3d["min_distance_3d_m"],
             "min_distance_3d_run": None if closest_3d is None else closest_3d["run_id"],
+            "centre_drift_median_m": _quantile(drifts, 0.5),
+            "centre_drift_median_ci_m": _ci(st.bootstrap_quantile(drifts, 0.5, rng)),
             "fallback_share_mean": float(np.mean(shares)) if shares else None,
         })
     return out
+
+
+def centre_drifts_m(spec: SweepSpec, cell: Any, flown: list[dict[str, Any]]) -> list[float]:
+    """How far each run's formation centre ended from the target (m): the drift in wind; runs
+    recorded before the end-centre columns have none."""
+    with_centre = [r for r in flown if r.get("end_centre_east_m") is not None]
+    if not with_centre:
+        return []
+    tx, ty = spec.run(cell, 0).scenario.target_en_m
+    return [math.hypot(r["end_centre_east_m"] - tx, r["end_centre_north_m"] - ty)
+            for r in with_centre]
 
 
 def _fmt(x: Any, spec: str = ".1f") -> str:
@@ -139,9 +156,10 @@ def table(stats: list[dict[str, Any]]) -> str:
     with its 95 % interval in parentheses."""
     close = [f"{t:g}" for t in CLOSE_THRESHOLDS_M]
     head = ("| cell | values | runs | failed | P(settled) | d: share (R m) | settling p50 s "
-            "| settling p90 s | worst sep err deg | worst R err m | closest m | closest p50 m | "
-            + " | ".join(f"closer than {t} m" for t in close) + " | fallback |")
-    lines = [head, "|" + "---|" * (13 + len(close))]
+            "| settling p90 s | worst sep err deg | worst R err m | closest m | closest 3-D m | "
+            "closest p50 m | " + " | ".join(f"closer than {t} m" for t in close)
+            + " | centre drift p50 m | fallback |")
+    lines = [head, "|" + "---|" * (15 + len(close))]
     for s in stats:
         values = ", ".join(f"{k} = {json.dumps(v)}" for k, v in s["values"].items()) or "base"
         ds = " ".join(f"{d}: {share_text(v['share'], v['share_ci'])} "
@@ -155,9 +173,11 @@ def table(stats: list[dict[str, Any]]) -> str:
             f"{value_text(s['settling_time_median_s'], s['settling_time_median_ci_s'])} | "
             f"{value_text(s['settling_time_p90_s'], s['settling_time_p90_ci_s'])} | "
             f"{_fmt(s['worst_sep_error_deg'], '.3f')} | {_fmt(s['worst_radius_error_m'], '.3f')}"
-            f" | {_fmt(s['min_distance_m'], '.1f')} | "
+            f" | {_fmt(s['min_distance_m'], '.1f')} | {_fmt(s.get('min_distance_3d_m'), '.1f')} | "
             f"{value_text(s['min_distance_median_m'], s['min_distance_median_ci_m'], '.1f')} | "
-            f"{closer} | {_fmt(s['fallback_share_mean'], '.1%')} |")
+            f"{closer} | "
+            f"{value_text(s['centre_drift_median_m'], s['centre_drift_median_ci_m'], '.1f')} | "
+            f"{_fmt(s['fallback_share_mean'], '.1%')} |")
     return "\n".join(lines)
 
 

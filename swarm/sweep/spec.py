@@ -74,7 +74,7 @@ UNICYCLE_PATHS = (
     "duration", "target", "agents.speed", "agents.k", "agents.rho", "agents.initial",
     "agents.sees_target", "agents.omega_max", "agents.range_schedule", "agents.n", "sim.step",
     "sim.record_rate_hz", "sim.vision_range", "control.pursuit_rate_hz", "control.law",
-    "control.params", "wind.steady", "wind.speed", "wind.from",
+    "control.params", "wind.steady", "wind.speed", "wind.from", "agents.altitude",
 )
 # Fields the sweep owns for rig runs: each run takes free ports of its own.
 RIG_OWNED_PREFIXES = ("ports",)
