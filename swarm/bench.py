@@ -436,6 +436,14 @@ class Suite:
             self.doc["simulate_runs_per_s"] = res["simulate_runs_per_s"]
             self.report("sweep", None, res)
         try:
+            generic = bench_sweep.law(p.sweep_runs)
+        except (RuntimeError, OSError, ValueError) as exc:
+            self._error("sweep", "law", exc)
+        else:
+            self.doc["sweep_law"] = generic
+            self.doc["sweep_law_runs_per_s"] = generic["sweep_law_runs_per_s"]
+            self.report("sweep", "law", generic)
+        try:
             found = bench_sweep.boundary(p.boundary_runs, p.boundary_steps)
         except (RuntimeError, OSError, ValueError) as exc:
             self._error("sweep", "boundary", exc)

@@ -85,6 +85,11 @@ def row_text(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> 
                 f"{e['simulate_runs_per_s']:.2f} runs/s (x{e['speedup_vs_simulate']:.0f}), "
                 f"simulate() {e['simulate_fn_runs_per_s']:.2f} runs/s "
                 f"(x{e['speedup_vs_simulate_fn']:.0f})")
+    elif section == "sweep" and key == "law":
+        e = entry
+        text = (f"{e['runs']} DCF runs of {e['duration_s']:g} s ({e['scenario']}, the generic "
+                f"law path) in {e['wall_s']:.1f} s on {e['workers']} Dask workers "
+                f"({e['sweep_law_runs_per_s']:.1f} runs/s)")
     elif section == "sweep" and key == "boundary":
         e = entry
         text = (f"{e['path']} boundary ({e['sweep']}, {e['steps']} steps, {e['runs_per_cell']} "
@@ -209,6 +214,9 @@ def markdown(doc: dict[str, Any]) -> str:
                     f"{om['hwm_mb_max']:.1f} MB) |")
     if "sweep" in doc:
         rows.append(f"| sweep, unicycle fast path | {row_text('sweep', None, doc['sweep'], doc)} |")
+    if "sweep_law" in doc:
+        rows.append(f"| sweep, another law (DCF) | "
+                    f"{row_text('sweep', 'law', doc['sweep_law'], doc)} |")
     if "sweep_boundary" in doc:
         rows.append(f"| sweep, boundary search | "
                     f"{row_text('sweep', 'boundary', doc['sweep_boundary'], doc)} |")
@@ -333,6 +341,8 @@ def rows(doc: dict[str, Any]) -> list[str]:
         out.append(row("obc_rss", str(doc["obc_memory"]["n"]), doc["obc_memory"], doc))
     if "sweep" in doc:
         out.append(row("sweep", None, doc["sweep"], doc))
+    if "sweep_law" in doc:
+        out.append(row("sweep", "law", doc["sweep_law"], doc))
     if "sweep_boundary" in doc:
         out.append(row("sweep", "boundary", doc["sweep_boundary"], doc))
     if "rig_sweep" in doc:

@@ -9,6 +9,9 @@
 * boundary: the shipped boundary search ``sweeps/fig6-gain-boundary.yaml`` (bisection on k),
   and the uniform grid of the same spacing and runs per cell, each with its logistic fit: the
   runs each flies, and the width of each crossing's interval;
+* law: N random starts of ``scenarios/dcf-fig6-three.yaml`` (Paparazzi's DCF, 3 agents, 800 s
+  each, the law at 10 Hz) on the generic law path (:mod:`swarm.lawflight`, the law's batch
+  update), on the same Dask LocalCluster;
 * rig: a sweep of short 3-UAV 6-DOF rig runs (``paper-fig7-sixdof``): the share of the
   machine's CPU kept busy over the sweep (from ``/proc/stat``), and the engine's overhead per
   run (a task's wall time against the same run started alone with ``swarm run``).
@@ -34,6 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TABLE1 = ROOT / "scenarios" / "paper-table1-d3.yaml"
 SIXDOF3 = ROOT / "scenarios" / "paper-fig7-sixdof.yaml"
 GAIN_BOUNDARY = ROOT / "sweeps" / "fig6-gain-boundary.yaml"
+DCF3 = ROOT / "scenarios" / "dcf-fig6-three.yaml"
 
 
 def _sweep(tmp: Path, name: str, base: Path, level: str, runs: int,
@@ -97,6 +101,25 @@ def unicycle(runs: int, simulate_runs: int, workers: int | None = None) -> dict[
         "speedup_vs_simulate": sweep_rate / cli_rate,
         "speedup_vs_simulate_fn": sweep_rate / (simulate_runs / fn_wall),
     }
+
+
+def law(runs: int, workers: int | None = None) -> dict[str, Any]:
+    """Runs per second of a law other than the paper's at the unicycle level (DCF)."""
+    from swarm.sweep import engine
+    from swarm.sweep import spec as spec_mod
+
+    nworkers = workers or engine.default_workers()
+    with tempfile.TemporaryDirectory(prefix="swarm-bench-law-") as tmp_s:
+        tmp = Path(tmp_s)
+        spec = spec_mod.load(_sweep(tmp, "bench-dcf", DCF3, "unicycle", runs,
+                                    {"set": {"duration": 800}}))
+        started = time.perf_counter()
+        rows = engine.execute(spec, tmp / "dask", workers=nworkers)
+        wall = time.perf_counter() - started
+    if len(rows) != runs or any(r.get("error") for r in rows.values()):
+        raise RuntimeError("the law benchmark sweep did not fly every run")
+    return {"runs": runs, "workers": nworkers, "scenario": DCF3.name, "duration_s": 800.0,
+            "wall_s": wall, "sweep_law_runs_per_s": runs / wall}
 
 
 def boundary(runs: int, steps: int, workers: int | None = None) -> dict[str, Any]:

@@ -28,7 +28,8 @@ from swarm.scenario import from_mapping
 ROOT = Path(__file__).resolve().parents[1]
 REQUIRED = ("fdm_us_per_uav_step", "jsbsim_us_per_step", "lockstep_rtf", "realtime",
             "link_deliveries_per_s", "obc_rss_mb", "volume_kb_per_uav_s",
-            "sweep_unicycle_runs_per_s", "simulate_runs_per_s", "sweep_boundary", "rig_sweep")
+            "sweep_unicycle_runs_per_s", "simulate_runs_per_s", "sweep_law_runs_per_s",
+            "sweep_boundary", "rig_sweep")
 
 
 def _numbers(value: object, path: str = "") -> list[tuple[str, float]]:
