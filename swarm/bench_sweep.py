@@ -122,14 +122,16 @@ def law(runs: int, workers: int | None = None) -> dict[str, Any]:
             "wall_s": wall, "sweep_law_runs_per_s": runs / wall}
 
 
-def boundary(runs: int, steps: int, workers: int | None = None) -> dict[str, Any]:
-    """The boundary search against the uniform grid of its final spacing, `runs` per cell."""
+def boundary(runs: int, steps: int, workers: int | None = None,
+             sweep_file: Path = GAIN_BOUNDARY) -> dict[str, Any]:
+    """The boundary search of `sweep_file` against the uniform grid of its final spacing,
+    `runs` per cell."""
     from swarm.sweep import boundary as boundary_mod
     from swarm.sweep import engine, results
     from swarm.sweep import spec as spec_mod
 
-    data = yaml.safe_load(GAIN_BOUNDARY.read_text(encoding="utf-8"))
-    data["base"] = str((GAIN_BOUNDARY.parent / data["base"]).resolve())
+    data = yaml.safe_load(sweep_file.read_text(encoding="utf-8"))
+    data["base"] = str((sweep_file.parent / data["base"]).resolve())
     data["runs"] = runs
     (path, axis), = ((p, v) for p, v in data["vary"].items() if "boundary" in v)
     axis["boundary"]["steps"] = steps
@@ -156,7 +158,7 @@ def boundary(runs: int, steps: int, workers: int | None = None) -> dict[str, Any
         return None if ci is None else (ci[1] - ci[0]) / 2
 
     return {
-        "sweep": GAIN_BOUNDARY.name, "path": path, "steps": steps, "runs_per_cell": runs,
+        "sweep": sweep_file.name, "path": path, "steps": steps, "runs_per_cell": runs,
         "search_runs": len(rows), "search_cells": len(found["probes"]),
         "search_wall_s": search_wall, "search_crossing": found["crossing"],
         "search_halfwidth": half(found["crossing_ci"]),
