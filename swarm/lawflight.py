@@ -34,7 +34,7 @@ from obc.laws import registry
 from obc.laws.base import BatchInputs, Law, LawContext, LawInputs, Neighbour, OwnState, TargetInfo
 from swarm.scenario import Scenario
 from swarm.simulate import step_counts
-from swarm.sweep.fast import Flown, HeldTurn, _cis, periods
+from swarm.sweep.fast import Flown, HeldTurn, Recorder, advance, periods
 
 MIN_COS_CRAB = 0.05  # a crab beyond ~87 deg: the wind is about as fast as the aircraft
 
@@ -89,15 +89,10 @@ def fly(scns: Sequence[Scenario], *, batch: bool = True) -> Flown:
     every_law = int(round(1.0 / (rate_hz * step)))
     _, _, every_record = step_counts(first, first.duration_s)
     plan = periods(total, every_law, every_record)
-    samples = 1 + sum(sum(flags) for _, _, flags in plan)
-    t_rec = np.empty(samples)
-    e_rec = np.empty((samples, runs, n))
-    n_rec = np.empty((samples, runs, n))
-    t_rec[0], e_rec[0], n_rec[0] = 0.0, east, north
+    rec = Recorder(plan, east, north)
     flier = _Batch(law, params) if batch and hasattr(law, "update_batch") \
         else _OneByOne(law, params, runs, n)
     payload: np.ndarray | None = None
-    row = 1
     period_s = every_law * step
     for s, lengths, flags in plan:
         v_e = airspeed * np.cos(heading) + wind[:, 0:1]
@@ -114,26 +109,9 @@ def fly(scns: Sequence[Scenario], *, batch: bool = True) -> Flown:
         chi_dot, payload = flier.update(inputs, v_e, v_n)
         cos_crab = np.maximum(np.cos(course - heading), MIN_COS_CRAB)
         omega = ground_speed * chi_dot / (airspeed * cos_crab)
-        held = HeldTurn.of(airspeed, omega, step)
-        gains, turns = zip(*(held.piece(m) for m in lengths), strict=True)
-        z = _cis(heading)
-        if len(lengths) > 1:
-            z = z * np.cumprod(np.stack((np.ones_like(z),) + turns[:-1]), axis=0)
-        ends = np.cumsum(lengths)
-        drift = ends[:, None, None] * step  # (pieces, 1, 1) s of wind since the period began
-        moved = np.cumsum(np.stack(gains) * z, axis=0)
-        moved_e = moved.real + drift * wind[None, :, 0:1]
-        moved_n = moved.imag + drift * wind[None, :, 1:2]
-        picked = [j for j, f in enumerate(flags) if f]
-        if picked:
-            t_rec[row:row + len(picked)] = (s + ends[picked]) * step
-            e_rec[row:row + len(picked)] = east + moved_e[picked]
-            n_rec[row:row + len(picked)] = north + moved_n[picked]
-            row += len(picked)
-        east = east + moved_e[-1]
-        north = north + moved_n[-1]
-        heading = np.mod(heading + ends[-1] * held.delta_rad, 2.0 * math.pi)
-    return Flown(t_rec, e_rec, n_rec)
+        east, north, heading = advance(east, north, heading, HeldTurn.of(airspeed, omega, step),
+                                       s, lengths, flags, step, rec, wind)
+    return rec.flown()
 
 
 class _Batch:
@@ -159,7 +137,6 @@ class _OneByOne:
                         for r in range(runs)]
         self._states = [[law.initial_state(LawContext(i + 1, n)) for i in range(n)]
                         for _ in range(runs)]
-        self._last = np.zeros((runs, n))
 
     def update(self, inputs: BatchInputs, v_e: np.ndarray, v_n: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray | None]:

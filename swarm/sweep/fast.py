@@ -112,6 +112,52 @@ def periods(total_steps: int, every_pursuit: int, every_record: int
     return out
 
 
+class Recorder:
+    """The recorded samples of a batch of runs, filled period by period."""
+
+    def __init__(self, plan: list[tuple[int, list[int], list[bool]]], east_m: np.ndarray,
+                 north_m: np.ndarray) -> None:
+        samples = 1 + sum(sum(flags) for _, _, flags in plan)
+        self.time_s = np.empty(samples)
+        self.east_m = np.empty((samples, *east_m.shape))
+        self.north_m = np.empty((samples, *east_m.shape))
+        self.time_s[0], self.east_m[0], self.north_m[0] = 0.0, east_m, north_m
+        self._row = 1
+
+    def flown(self) -> Flown:
+        return Flown(self.time_s, self.east_m, self.north_m)
+
+
+def advance(east_m: np.ndarray, north_m: np.ndarray, heading_rad: np.ndarray, held: HeldTurn,
+            first_step: int, lengths: list[int], flags: list[bool], step_s: float,
+            rec: Recorder, wind_en_mps: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One period of pieces with the turn held: the recorded samples into `rec`, and the state
+    at its end. Within a period every piece is a closed-form update of the period's start, so
+    its samples come from one cumulative sum over its pieces; a steady wind (runs, 2) adds its
+    drift."""
+    gains, turns = zip(*(held.piece(m) for m in lengths), strict=True)
+    z = _cis(heading_rad)
+    if len(lengths) > 1:  # e^{i h} at each piece's start: the turns before it
+        z = z * np.cumprod(np.stack((np.ones_like(z),) + turns[:-1]), axis=0)
+    moved = np.cumsum(np.stack(gains) * z, axis=0)  # (pieces, R, n): from the start
+    ends = np.cumsum(lengths)
+    moved_e, moved_n = moved.real, moved.imag
+    if wind_en_mps is not None:
+        drift_s = ends[:, None, None] * step_s  # the wind's time since the period began
+        moved_e = moved_e + drift_s * wind_en_mps[None, :, 0:1]
+        moved_n = moved_n + drift_s * wind_en_mps[None, :, 1:2]
+    picked = [j for j, f in enumerate(flags) if f]
+    if picked:
+        row = rec._row
+        rec.time_s[row:row + len(picked)] = (first_step + ends[picked]) * step_s
+        rec.east_m[row:row + len(picked)] = east_m + moved_e[picked]
+        rec.north_m[row:row + len(picked)] = north_m + moved_n[picked]
+        rec._row = row + len(picked)
+    return (east_m + moved_e[-1], north_m + moved_n[-1],
+            np.mod(heading_rad + ends[-1] * held.delta_rad, 2.0 * math.pi))
+
+
 def fly(scns: Sequence[Scenario]) -> Flown:
     """Integrate runs that share :func:`batch_key`, all at once.
 
@@ -123,7 +169,6 @@ def fly(scns: Sequence[Scenario]) -> Flown:
     if any(batch_key(s) != key for s in scns[1:]):
         raise ValueError("a batch mixes runs with different agent counts, rates or limits")
     a = first.agents
-    runs, n = len(scns), first.n
     init = np.stack([s.initial_states() for s in scns])  # (R, n, 3), compass rad
     east, north = init[:, :, 0].copy(), init[:, :, 1].copy()
     heading = pursuit.compass_to_paper(init[:, :, 2])
@@ -133,33 +178,14 @@ def fly(scns: Sequence[Scenario]) -> Flown:
     sees = np.array([s.agents.sees_target for s in scns])
     total, every_pursuit, every_record = step_counts(first, first.duration_s)
     plan = periods(total, every_pursuit, every_record)
-    samples = 1 + sum(sum(flags) for _, _, flags in plan)
-    t_rec = np.empty(samples)
-    e_rec = np.empty((samples, runs, n))
-    n_rec = np.empty((samples, runs, n))
-    t_rec[0], e_rec[0], n_rec[0] = 0.0, east, north
+    rec = Recorder(plan, east, north)
     step = first.sim.step_s
-    row = 1
     for s, lengths, flags in plan:
         omega = turn_rates(east, north, heading, first.target_en_m, rho, k, sees,
                            first.sim.vision_range_m, a.range_schedule_near_m, a.omega_max_radps)
-        held = HeldTurn.of(speed, omega, step)
-        gains, turns = zip(*(held.piece(m) for m in lengths), strict=True)
-        z = _cis(heading)
-        if len(lengths) > 1:  # e^{i h} at each piece's start: the turns before it
-            z = z * np.cumprod(np.stack((np.ones_like(z),) + turns[:-1]), axis=0)
-        moved = np.cumsum(np.stack(gains) * z, axis=0)  # (pieces, R, n): from the start
-        ends = np.cumsum(lengths)
-        picked = [j for j, f in enumerate(flags) if f]
-        if picked:
-            t_rec[row:row + len(picked)] = (s + ends[picked]) * step
-            e_rec[row:row + len(picked)] = east + moved.real[picked]
-            n_rec[row:row + len(picked)] = north + moved.imag[picked]
-            row += len(picked)
-        east = east + moved.real[-1]
-        north = north + moved.imag[-1]
-        heading = np.mod(heading + ends[-1] * held.delta_rad, 2.0 * math.pi)
-    return Flown(t_rec, e_rec, n_rec)
+        east, north, heading = advance(east, north, heading, HeldTurn.of(speed, omega, step),
+                                       s, lengths, flags, step, rec)
+    return rec.flown()
 
 
 def trajectory(flown: Flown, r: int, scn: Scenario) -> Trajectory:
