@@ -81,32 +81,12 @@ _CONSISTENT_RAD = 1e-6  # a cycle of offsets closing to within this is consisten
 
 
 def neighbour_id_param(slot: int) -> str:
-    """The parameter holding the sysid of neighbour table slot `slot` (1..4).
-
-    Parameters
-    ----------
-    slot
-        Table slot, 1..:data:`MAX_NEIGHBOURS`.
-
-    Returns
-    -------
-    Its MAVLink name.
-    """
+    """The MAVLink name of table slot `slot`'s (1..:data:`MAX_NEIGHBOURS`) neighbour sysid."""
     return f"DCF_NEI{slot}_ID"
 
 
 def neighbour_sigma_param(slot: int) -> str:
-    """The parameter holding the desired angle sigma*_ij of table slot `slot` (1..4), deg.
-
-    Parameters
-    ----------
-    slot
-        Table slot, 1..:data:`MAX_NEIGHBOURS`.
-
-    Returns
-    -------
-    Its MAVLink name.
-    """
+    """The MAVLink name of table slot `slot`'s desired angle sigma*_ij, deg."""
     return f"DCF_NEI{slot}_SIG"
 
 
