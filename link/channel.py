@@ -175,13 +175,14 @@ class RfRequest:
 class _Row:
     """What one transmitter's signal does at every radio (built when first needed)."""
 
-    __slots__ = ("rssi", "reach", "cca", "member", "members", "members_any_pan", "targets",
-                 "targets_any_pan")
+    __slots__ = ("rssi", "reach", "reach_mask", "cca", "member", "members", "members_any_pan",
+                 "targets", "targets_any_pan")
 
     def __init__(self, rssi: np.ndarray, reach: np.ndarray, cca: np.ndarray,
                  member: np.ndarray, same_ch: np.ndarray) -> None:
         self.rssi: list[float] = rssi.tolist()
         self.reach: list[bool] = reach.tolist()
+        self.reach_mask = reach  # the same as an array: a broadcast's collisions in one go
         self.cca: list[bool] = cca.tolist()  # whether this transmitter holds off radio r
         self.member: list[bool] = member.tolist()
         self.members: list[int] = np.flatnonzero(member).tolist()
@@ -494,6 +495,18 @@ class Channel:
             return 2
         return 0
 
+    def _collided(self, tx: _Tx) -> list[bool] | None:
+        """Per radio, whether an overlapping transmission spoils `tx` there (it reaches the
+        radio, or is the radio's own); None with no overlap. The same rule as
+        :meth:`_lost_cause`, for every receiver at once."""
+        if not tx.overlaps:
+            return None
+        mask = np.zeros(self.n, dtype=bool)
+        for o in tx.overlaps:
+            mask |= self._row(o.src).reach_mask
+            mask[o.src] = True
+        return mask.tolist()
+
     def _tx_end(self, tx: _Tx) -> None:
         self._active.remove(tx)
         self._refresh()
@@ -514,18 +527,20 @@ class Channel:
             got = req.got
             receivers: list[int] = []
             levels: list[float] = []
-            for r in targets:
+            collided = self._collided(tx)
+            p = self.params.loss_probability
+            rng = self.rng
+            for r in targets:  # in order: the loss draws come in the same sequence as ever
                 if r in got:
                     continue
-                cause = self._lost_cause(tx, r)
-                if cause == 0:
+                if collided is not None and collided[r]:
+                    st.lost_collision += 1
+                elif p and rng.random() < p:
+                    st.lost_loss += 1
+                else:
                     got.add(r)
                     receivers.append(r)
                     levels.append(rssi[r])
-                elif cause == 1:
-                    st.lost_collision += 1
-                else:
-                    st.lost_loss += 1
             if receivers:
                 self.on_receive(req, receivers, levels)
             self._after_broadcast_copy(req)

@@ -26,6 +26,7 @@ import serial
 
 from link import bytecount, fastmav, hil
 from obc import provenance
+from obc.answercost import AnswerCost
 from obc.config import ObcConfig, ObcEndpoints
 from obc.core import ObcCore
 from obc.frameorder import FrameOrder
@@ -92,12 +93,15 @@ class ObcProcess:
         self.stats = {"sim_datagrams": 0, "gcs_datagrams": 0, "radio_bytes_in": 0,
                       "radio_sync_timeouts": 0, "radio_write_errors": 0, "radio_sync_bad": 0,
                       "radio_reopens": 0, "gcs_send_errors": 0}
+        self.answer_cost = AnswerCost.empty()  # reported in the exit event (swarm bench)
 
     # -- journaling wrappers ---------------------------------------------------------------------
     def _feed(self, channel: Channel, data: bytes) -> None:
         if self.journal is not None:
             self.journal.add(Kind.INPUT, channel, self.core.time_us, data)
+        cpu_ns = time.thread_time_ns()
         outputs = self.core.on_input(channel, data)
+        self.answer_cost.core_ran(time.thread_time_ns() - cpu_ns)
         sim_out = []
         for out_channel, payload in outputs:
             if self.journal is not None:
@@ -151,6 +155,7 @@ class ObcProcess:
             self.hil.sendto(payload, self.ends.sim)
         except OSError as exc:
             log.warning("sim unreachable: %s", exc)
+        self.answer_cost.answered(time.thread_time_ns())
 
     def _radio_write(self, payload: bytes) -> None:
         if self.radio is None:
@@ -390,7 +395,8 @@ class ObcProcess:
             self.stats["frames_released_alone"] = self.frame_order.released_alone
         if self.journal is not None:
             self.journal.event(self.core.time_us, {"event": "exit", "stats": self.stats,
-                                                   "dropped": self.core.dropped})
+                                                   "dropped": self.core.dropped,
+                                                   "answer_cpu": self.answer_cost.to_dict()})
             self._flush_journal()
             if self.journal is not None:
                 self.journal.close()

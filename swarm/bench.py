@@ -37,7 +37,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from swarm.bench_rig import LAUNCHER, RigError, RigResult, RigSpec, run_rig
+from swarm.bench_rig import LAUNCHER, RigError, RigResult, RigSpec, answer_cpu, run_rig
 from swarm.volume import run_volume
 
 SECTIONS = ("fdm", "jsbsim", "lockstep", "realtime", "link", "obc_rss", "sweep", "multihost")
@@ -209,6 +209,8 @@ def rig_entry(res: RigResult, nproc: int) -> dict[str, Any]:
                    "obc_max": max(obc_rss, default=0.0)},
         # what the run left on disk (swarm/volume.py), per UAV-second of flight
         "volume": run_volume(res.run_dir, res.spec.n, res.spec.sim_s),
+        # CPU per answer of the OBC processes, and the share outside the core's code
+        "obc_answer_cpu": answer_cpu(res.run_dir, res.spec.n),
     }
     if res.spec.mode == "realtime":
         late = sim.get("lateness_ms")

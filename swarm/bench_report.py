@@ -30,6 +30,14 @@ def _volume(e: dict[str, Any]) -> str:
             f"{v['journal_kb_per_uav_s']:.2f}, growing {v['growing_kb_per_uav_s']:.2f})")
 
 
+def _answer(e: dict[str, Any]) -> str:
+    a = e.get("obc_answer_cpu")
+    if not a:
+        return ""
+    return (f"; OBC CPU per answer {a['mean_us']:.0f} us (p99 {a['p99_us']:.0f}), "
+            f"{100 * a['outside_core_share']:.0f} % outside the core")
+
+
 def _pct(part: float, whole: float) -> str:
     return f"{100 * part / whole:.0f} %" if whole > 0 else "-"
 
@@ -60,12 +68,12 @@ def row_text(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> 
         text = (f"RTF {e['rtf']:.2f}x ({e['sim_s']:g} s in {e['sim_wall_s']:.1f} s, "
                 f"{e['wall_ms_per_frame']:.2f} ms/frame, timeouts {e['timeouts']}); "
                 + _cpu(e, nproc) + f"; CPU ms per frame: sim {f['sim']:.2f}, link "
-                f"{f['link']:.2f}, each OBC {f['obc_mean']:.3f}" + _volume(e))
+                f"{f['link']:.2f}, each OBC {f['obc_mean']:.3f}" + _volume(e) + _answer(e))
     elif section == "realtime":
         e = entry
         text = (f"lateness p50 {e['p50_ms']:.2f} ms, p99 {e['p99_ms']:.2f} ms, max "
                 f"{e['max_ms']:.1f} ms; missed {e['missed_frames']}/{e['frames']} frames "
-                f"over {e['sim_s']:g} s; " + _cpu(e, nproc))
+                f"over {e['sim_s']:g} s; " + _cpu(e, nproc) + _answer(e))
     elif section == "link":
         e = entry
         text = (f"{e['frames_delivered_per_s']:.0f} deliveries/s ({e['tx_requests_per_s']:.0f} "
@@ -181,6 +189,16 @@ def markdown(doc: dict[str, Any]) -> str:
             out.append(f"| {n} | {f['sim']:.2f} | {f['link']:.2f} | {f['obc_mean']:.3f} | "
                        f"{_pct(sc['sim'], c['sim'])} | {_pct(sc['obc_mean'], c['obc_mean'])} | "
                        f"{sw['sim']:.1f} | {sw['obc_mean']:.1f} |")
+        out.append("")
+    answers = [(mode, n, e["obc_answer_cpu"]) for mode, sec in (("lockstep", lock),
+                                                                 ("realtime", doc.get("realtime")))
+               for n, e in _by_n(sec or {}) if e.get("obc_answer_cpu")]
+    if answers:
+        out += ["| OBC CPU per answer | N | mean us | p99 us (worst OBC) | the core's mean us | "
+                "outside the core |", "|---|---:|---:|---:|---:|---:|"]
+        for mode, n, a in answers:
+            out.append(f"| {mode} | {n} | {a['mean_us']:.0f} | {a['p99_us']:.0f} | "
+                       f"{a['core_mean_us']:.0f} | {100 * a['outside_core_share']:.0f} % |")
         out.append("")
     if lock and all("volume" in e for e in lock.values()):
         out += ["| lockstep N | run directory, KB per UAV-second | journals | journals + truth "

@@ -203,6 +203,32 @@ def _tail(path: Path, lines: int = 2) -> str:
     return " | ".join(text[-lines:])
 
 
+def answer_cpu(run_dir: Path, n: int) -> dict[str, float | int] | None:
+    """The OBCs' CPU per answer (their journals' exit events, :mod:`obc.answercost`): the
+    mean over all answers, the highest OBC's p99, and the share outside the core's code."""
+    from obc import journal
+
+    costs = []
+    for uav in range(1, n + 1):
+        try:
+            jr = journal.read(run_dir / "journal" / f"uav-{uav}.journal")
+        except journal.JournalError:
+            continue
+        for _, ev in jr.events():
+            cost = ev.get("answer_cpu") if ev.get("event") == "exit" else None
+            if isinstance(cost, dict) and cost.get("answers") and cost.get("mean_us"):
+                costs.append(cost)
+    if not costs:
+        return None
+    answers = sum(c["answers"] for c in costs)
+    mean = sum(c["mean_us"] * c["answers"] for c in costs) / answers
+    core = sum(c["core_mean_us"] * c["answers"] for c in costs) / answers
+    return {"obcs": len(costs), "answers": answers, "mean_us": mean,
+            "p99_us": max(c["p99_us"] for c in costs), "core_mean_us": core,
+            "core_p99_us": max(c["core_p99_us"] for c in costs),
+            "outside_core_share": max(0.0, 1.0 - core / mean)}
+
+
 def run_rig(spec: RigSpec, workdir: Path, *, sample_period_s: float | None = None,
             timeout_s: float | None = None, prefix: Sequence[str] = (),
             extra: Sequence[str] = (), base_port: int | None = None) -> RigResult:

@@ -1,9 +1,15 @@
-"""Optional profiling of a process: set SWARM_PROFILE=DIR to get DIR/<name>-<pid>.pstats."""
+"""Optional profiling of a process: set SWARM_PROFILE=DIR to get DIR/<name>-<pid>.pstats.
+
+The profile's clock is wall time; with SWARM_PROFILE_CLOCK=cpu it is the thread's CPU time
+(user and kernel), which a busy machine does not inflate: time spent preempted or waiting in
+a poll counts for nothing, so the figures add up to what the process cost.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import time
 from collections.abc import Iterator
 
 
@@ -15,7 +21,10 @@ def maybe_profile(name: str) -> Iterator[None]:
         return
     import cProfile
 
-    prof = cProfile.Profile()
+    clock = os.environ.get("SWARM_PROFILE_CLOCK", "wall")
+    if clock not in ("wall", "cpu"):
+        raise SystemExit(f"SWARM_PROFILE_CLOCK={clock!r}: 'wall' or 'cpu'")
+    prof = cProfile.Profile(time.thread_time) if clock == "cpu" else cProfile.Profile()
     prof.enable()
     try:
         yield

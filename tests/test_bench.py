@@ -75,6 +75,14 @@ def test_quick_json_has_every_key_with_positive_finite_numbers(tmp_path: Path) -
     for n, rtf in doc["lockstep_rtf"].items():
         _positive(rtf, f"lockstep_rtf N={n}")
         assert doc["lockstep"][n]["frames"] == round(doc["lockstep"][n]["sim_s"] * 50)
+        # every OBC answered every frame but its first; the thread clock's CPU per answer
+        # and /proc's CPU per frame are two measures of one cost
+        a = doc["lockstep"][n]["obc_answer_cpu"]
+        assert a["obcs"] == int(n) and a["answers"] == int(n) * (doc["lockstep"][n]["frames"] - 1)
+        assert 0 < a["core_mean_us"] < a["mean_us"] <= a["p99_us"] and \
+            0 < a["outside_core_share"] < 1
+        per_frame_us = 1e3 * doc["lockstep"][n]["cpu_ms_per_frame"]["obc_mean"]
+        assert 0.5 < a["mean_us"] / per_frame_us < 2.0, (a, per_frame_us)
     assert list(doc["volume_kb_per_uav_s"]) == list(doc["lockstep_rtf"])
     for n, kb in doc["volume_kb_per_uav_s"].items():
         v = doc["lockstep"][n]["volume"]
@@ -114,6 +122,7 @@ def test_quick_json_has_every_key_with_positive_finite_numbers(tmp_path: Path) -
     assert f"{doc['lockstep_rtf']['3']:.2f}x" in shown.stdout
     assert "| 6-DOF RK4" in shown.stdout
     assert "| lockstep N | run directory, KB per UAV-second |" in shown.stdout
+    assert "| OBC CPU per answer | N | mean us |" in shown.stdout
     assert (tmp_path / "bench-scaling.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -416,3 +416,37 @@ def test_moves_take_effect_within_the_geometry_period() -> None:
     got = frames_by_radio(out + net.run(), 2)
     assert rx_payloads(got[1]) == [b"near", b"just moved"]
     assert net.stats[0].lost_range == 1
+
+
+def test_a_broadcasts_collisions_at_every_receiver_follow_the_per_receiver_rule() -> None:
+    # 40 radios scattered over 3 km (some out of each other's range: hidden terminals), all
+    # broadcasting at once, with a loss draw: each transmission's receivers judged in one go
+    # must be the ones the rule for one receiver gives (an overlap spoils reception at a radio
+    # it reaches, and at its own sender, which cannot listen while it talks).
+    rng = np.random.default_rng(7)
+    n = 40
+    pos = {i + 1: (float(x), float(y), 0.0)
+           for i, (x, y) in enumerate(rng.uniform(-1500.0, 1500.0, size=(n, 2)))}
+    net = placed(n, pos, loss_probability=0.1)
+    ch = net.channel
+    judged = []
+    tx_end = ch._tx_end
+
+    def checked(tx):  # noqa: ANN001, ANN202 - wraps a private method of the core
+        if not tx.is_ack and tx.req.dest is None:
+            collided = ch._collided(tx)
+            for r in range(n):
+                rule = bool(tx.overlaps) and any(o.src == r or ch._row(o.src).reach[r]
+                                                 for o in tx.overlaps)
+                assert (collided is not None and collided[r]) == rule
+            judged.append(len(tx.overlaps))
+        tx_end(tx)
+
+    ch._tx_end = checked
+    for i in range(n):  # 1.5 ms apart, 3 ms on air each: some overlap, some clear
+        bcast(net, i, b"x" * 60, t=0.0015 * i)
+    net.run()
+    assert len(judged) == n and any(judged)
+    # all three outcomes happened: collisions, loss draws and receptions
+    assert sum(s.lost_collision for s in net.stats) > 0
+    assert sum(s.lost_loss for s in net.stats) > 0 and sum(s.delivered for s in net.stats) > 0
