@@ -1,4 +1,5 @@
-"""The pure cores' public functions say what they take and give, with units (STYLE.md 11).
+"""The pure cores' public functions say what they take and give, with units
+(docs/CONVENTIONS.md, "Types and units").
 
 As python-control checks its own (control/tests/docstrings_test.py): every public function and
 method of the modules below has a numpy-style docstring whose ``Parameters`` section names each

@@ -1,5 +1,6 @@
-"""The OBC core's seams are named types (STYLE.md 11): the flight control it drives is a
-Protocol that both airframes' controls satisfy, and ``Any`` is left only for JSON."""
+"""The OBC core's seams are named types (docs/CONVENTIONS.md, "Types and units"): the flight
+control it drives is a Protocol that both airframes' controls satisfy, and ``Any`` is left only
+for JSON."""
 
 from __future__ import annotations
 

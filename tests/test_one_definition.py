@@ -1,4 +1,5 @@
-"""One definition per fact: what two places need is written once and imported (STYLE.md 12).
+"""One definition per fact: what two places need is written once and imported
+(docs/CONVENTIONS.md, "One definition per fact").
 
 Each test checks one fact two ways: the places that use it agree (behaviour), and the source
 holds it once (a second copy would be free to drift). The source checks read the packages'

@@ -1,8 +1,9 @@
 """Headless Chromium for the web ground station's tests, and `swarm gcs --web` in the background.
 
-Debian's ``chromium`` and ``chromium-driver`` (``.ci/run`` installs them); the tests skip, saying
-why, only when those binaries are absent. Each browser gets a fresh profile directory and none
-of Chromium's own network traffic (no updates, sync or first-run pages).
+Debian's ``chromium`` and ``chromium-driver`` (``python3 dev.py test`` installs them, as root);
+the tests skip, saying why, only when those binaries are absent. Each browser gets a fresh
+profile directory and none of Chromium's own network traffic (no updates, sync or first-run
+pages).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ def need_browser() -> None:
     missing = [str(p) for p in (CHROMIUM, CHROMEDRIVER) if not p.exists()]
     if missing:
         pytest.skip(f"{', '.join(missing)} not installed (apt-get install chromium "
-                    "chromium-driver; .ci/run does)")
+                    "chromium-driver; python3 dev.py test does as root)")
 
 
 @contextlib.contextmanager
