@@ -30,9 +30,8 @@ from swarm.cli import _command_names
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 README_MAX_LINES = 300
-# every user document (CONVENTIONS.md is for contributors and speaks of the workflow)
-DOCUMENTS = [ROOT / "README.md",
-             *sorted(p for p in DOCS.glob("*.md") if p.name != "CONVENTIONS.md")]
+# every document: the users' and the contributors' guide (CONVENTIONS.md)
+DOCUMENTS = [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
 
 
 def _text(path: Path) -> str:
