@@ -266,6 +266,10 @@ def targets(doc: dict[str, Any]) -> list[dict[str, Any]]:
             10.0, sweep["dask_wall_s"] < 10.0, "s")
         add("sweep fast path at least 100x the rate of swarm simulate once per run",
             sweep["speedup_vs_simulate"], 100.0, sweep["speedup_vs_simulate"] >= 100.0, "x")
+    law = doc.get("sweep_law")
+    if law is not None and law.get("runs") == 1000:  # issue 25: the generic law path
+        add(f"1000 runs of another law (DCF, 3 agents, {law['duration_s']:g} s) in under a "
+            "minute", law["wall_s"], 60.0, law["wall_s"] < 60.0, "s")
     if "obc_rss_mb" in doc:
         add("an OBC process under 60 MB resident", doc["obc_rss_mb"], 60.0,
             doc["obc_rss_mb"] < 60.0, "MB")
