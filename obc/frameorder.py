@@ -30,8 +30,8 @@ def frame_time_us(datagram: bytes) -> int | None:
     pkts = fastmav.packets(datagram)
     if not pkts or fastmav.message_id(pkts[-1]) != fastmav.HIL_SENSOR.msgid:
         return None
-    sensor = fastmav.unpack_hil_sensor(pkts[-1])
-    return None if sensor is None else int(sensor.time_usec)
+    values = fastmav.HIL_SENSOR.unpack(pkts[-1])  # wire order: time_usec first
+    return None if values is None else int(values[0])
 
 
 @dataclass

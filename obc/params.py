@@ -11,9 +11,10 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 
 PARAM_ID_MAX_LEN = 16  # MAVLink param_id is char[16]
 
@@ -49,6 +50,7 @@ class ParamTable:
                 raise ValueError(f"parameter {spec.name} declared twice")
             self._specs[spec.name] = spec
         self._values = {name: float(s.default) for name, s in self._specs.items()}
+        self._view = MappingProxyType(self._values)
         self._names = list(self._specs)
 
     def __len__(self) -> int:
@@ -95,6 +97,11 @@ class ParamTable:
 
     def values(self) -> dict[str, float]:
         return dict(self._values)
+
+    def live(self) -> Mapping[str, float]:
+        """The values as they stand, read-only and always current: for code that reads a
+        value at every step and cannot afford a method call for it (the PID loops)."""
+        return self._view
 
 
 def read_values(path: Path) -> tuple[dict[str, float], list[str]]:

@@ -38,8 +38,11 @@ class PID:
             if isinstance(g, str) and g not in table:
                 raise KeyError(f"PID gain {g!r} is not a parameter of the table")
         self._table = table
+        self._live = table.live()
         self._kp, self._ki, self._kd, self._lo, self._hi = kp, ki, kd, lo, hi
         self._limit = limit
+        # which gains are names (read from the table at each step) and which are numbers
+        self._named = tuple(isinstance(g, str) for g in (kp, ki, kd, lo, hi, limit))
         self._tau = tau_s
         self.reset()
 
@@ -48,9 +51,6 @@ class PID:
         self._e_prev = 0.0
         self._y_prev: float | None = None
         self._ydot = 0.0
-
-    def _get(self, g: Gain) -> float:
-        return self._table[g] if isinstance(g, str) else g
 
     def update(self, ref: float, y: float, dt: float, offset: float = 0.0) -> float:
         """One step with the derivative of `y` estimated by a band-limited differentiator."""
@@ -67,14 +67,16 @@ class PID:
     ) -> float:
         """One step with a measured rate `ydot` of the measurement."""
         e = ref - y
-        kp = self._get(self._kp)
-        ki = self._get(self._ki)
-        kd = self._get(self._kd)
+        live = self._live
+        n_kp, n_ki, n_kd, n_lo, n_hi, n_limit = self._named
+        kp = live[self._kp] if n_kp else self._kp
+        ki = live[self._ki] if n_ki else self._ki
+        kd = live[self._kd] if n_kd else self._kd
         if self._limit is None:
-            lo = self._get(self._lo)
-            hi = self._get(self._hi)
+            lo = live[self._lo] if n_lo else self._lo
+            hi = live[self._hi] if n_hi else self._hi
         else:
-            hi = self._get(self._limit)
+            hi = live[self._limit] if n_limit else self._limit
             lo = -hi
         candidate = self.integrator + 0.5 * dt * (e + self._e_prev) if dt > 0.0 else self.integrator
         self._e_prev = e
