@@ -21,6 +21,7 @@ import numpy as np
 from link import address, hil
 from link.config import LinkConfig
 from link.geo import DEFAULT_HOME
+from obc.laws import registry
 from obc.paramdefs import param_specs
 from sim.config import WindSettings
 from sim.sensor_config import SensorConfig
@@ -241,9 +242,45 @@ def from_mapping(data: object, source: str = "<memory>") -> Scenario:
         param_specs(model, law=control.law), agents.n))
     control_sec.finish()
     top.finish()
-    return Scenario(name, model, duration, seed, (target[0], target[1]), agents, sim, control,
-                    link, ports, supervision, signing, sensors, wind, autopilot, placement,
-                    source)
+    scn = Scenario(name, model, duration, seed, (target[0], target[1]), agents, sim, control,
+                   link, ports, supervision, signing, sensors, wind, autopilot, placement,
+                   source)
+    _check_obc_ranges(scn)
+    return scn
+
+
+def obc_param_sources(scn: Scenario, uav: int) -> dict[str, tuple[str, float]]:
+    """The OBC parameters that scenario keys (not ``control.params``) set for UAV `uav`
+    (1-based): name -> (the key, its value). The paper's law reads agents and control; every
+    law gets the broadcast rate."""
+    a, c = scn.agents, scn.control
+    out: dict[str, tuple[str, float]] = {}
+    if c.law == registry.DEFAULT:
+        out = {
+            "PUR_RHO": (f"agents.rho[{uav - 1}]", a.rho[uav - 1]),
+            "PUR_K": ("agents.k", a.k),
+            "PUR_OMEGA_MAX": ("agents.omega_max", a.omega_max_radps or 0.0),
+            "PUR_RATE_HZ": ("control.pursuit_rate_hz", c.pursuit_rate_hz),
+            "PUR_NEAR_M": ("agents.range_schedule.near", a.range_schedule_near_m or 0.0),
+            "PUR_TGT_TMO": ("control.target_timeout", c.target_timeout_s),
+            "PUR_NBR_TMO": ("control.neighbour_timeout", c.neighbour_timeout_s),
+        }
+    out["RAD_BCAST_HZ"] = ("control.broadcast_rate_hz", c.broadcast_rate_hz)
+    return out
+
+
+def _check_obc_ranges(scn: Scenario) -> None:
+    """A value the OBC's parameter table would refuse is refused here, by its scenario key,
+    rather than by an OBC that fails to start."""
+    specs = {spec.name: spec for spec in param_specs(scn.model, law=scn.control.law)}
+    for uav in range(1, scn.n + 1):
+        for name, (key, value) in obc_param_sources(scn, uav).items():
+            spec = specs.get(name)
+            if spec is not None and not spec.lo <= value <= spec.hi:
+                unit = f" {spec.unit}" if spec.unit else ""
+                raise ConfigError(scn.source, key, value,
+                                  f"a value in [{spec.lo:g}, {spec.hi:g}]{unit} (the OBC's "
+                                  f"{name}: {spec.doc})")
 
 
 def _agents(sec: Section) -> Agents:

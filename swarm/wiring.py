@@ -28,7 +28,7 @@ from sim.config import SimConfig
 from swarm.altitude_section import layers_middle_m
 from swarm.errors import UsageError
 from swarm.runlayout import RunLayout, config_files
-from swarm.scenario import Scenario
+from swarm.scenario import Scenario, obc_param_sources
 
 
 @dataclass(frozen=True)
@@ -222,25 +222,14 @@ def autopilot_defaults(scn: Scenario) -> dict[str, float]:
 
 def param_defaults(scn: Scenario, uav: int) -> dict[str, float]:
     """The scenario's values of the OBC parameters for UAV `uav` (1-based)."""
-    a = scn.agents
     c = scn.control
     extra: dict[str, float] = {}
     if scn.model == "sixdof":
         extra = scn.autopilot if _complete_autopilot(scn) else \
             autopilot_defaults(scn) | scn.autopilot
-    law: dict[str, float] = {}
-    if c.law == registry.DEFAULT:  # the paper's law reads the scenario's agents and control
-        law = {
-            "PUR_RHO": a.rho[uav - 1],
-            "PUR_K": a.k,
-            "PUR_OMEGA_MAX": a.omega_max_radps or 0.0,
-            "PUR_RATE_HZ": c.pursuit_rate_hz,
-            "PUR_NEAR_M": a.range_schedule_near_m or 0.0,
-            "PUR_TGT_TMO": c.target_timeout_s,
-            "PUR_NBR_TMO": c.neighbour_timeout_s,
-        }
+    from_keys = {name: value for name, (_, value) in obc_param_sources(scn, uav).items()}
     given = {name: values[uav - 1] for name, values in c.params.items()}
-    return extra | law | {"RAD_BCAST_HZ": c.broadcast_rate_hz} | given
+    return extra | from_keys | given
 
 
 def obc_config(scn: Scenario, uav: int, *, lockstep: bool) -> ObcConfig:

@@ -231,3 +231,30 @@ def test_a_duplicated_key_is_an_error() -> None:
         assert exc.path == "duration"
         return
     raise AssertionError("a duplicated key was accepted")
+
+
+@pytest.mark.parametrize(("path", "value", "field", "words"), [
+    # what the scenario's own range allows but the OBC's parameter table refuses
+    ("agents.k", 3.0, "agents.k", "[0.0001, 2] 1/s (the OBC's PUR_K"),
+    ("agents.rho", [0.2, 0.0005, 0.4], "agents.rho[1]", "[0.001, 1] (the OBC's PUR_RHO"),
+])
+def test_a_value_the_obc_would_refuse_is_refused_when_the_scenario_loads(
+        path: str, value: object, field: str, words: str) -> None:
+    from obc.paramdefs import param_specs
+
+    spec = {s.name: s for s in param_specs("unicycle")}[words.split("OBC's ")[1]]
+    assert not spec.lo <= (value if isinstance(value, float) else min(value)) <= spec.hi
+    with pytest.raises(ConfigError) as info:
+        scenario.from_mapping(with_value(path, value), "bad.yaml")
+    text = str(info.value)
+    assert info.value.path == field, text
+    assert text.startswith(f"bad.yaml: {field}: ") and words in text and "\n" not in text
+
+
+def test_swarm_run_exits_2_on_a_gain_the_obc_would_refuse(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "run"
+    code = cli.main(["run", str(write(tmp_path, with_value("agents.k", 5.0))), "--out",
+                     str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "agents.k" in err and "PUR_K" in err, err
+    assert not out.exists()
