@@ -37,7 +37,6 @@ class PID:
         for g in (kp, ki, kd, lo, hi, limit):
             if isinstance(g, str) and g not in table:
                 raise KeyError(f"PID gain {g!r} is not a parameter of the table")
-        self._table = table
         self._live = table.live()
         self._kp, self._ki, self._kd, self._lo, self._hi = kp, ki, kd, lo, hi
         self._limit = limit

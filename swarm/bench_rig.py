@@ -30,6 +30,7 @@ from typing import Any
 
 import yaml
 
+from obc import journal
 from swarm.freeports import free_udp_block
 
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -206,8 +207,6 @@ def _tail(path: Path, lines: int = 2) -> str:
 def answer_cpu(run_dir: Path, n: int) -> dict[str, float | int] | None:
     """The OBCs' CPU per answer (their journals' exit events, :mod:`obc.answercost`): the
     mean over all answers, the highest OBC's p99, and the share outside the core's code."""
-    from obc import journal
-
     costs = []
     for uav in range(1, n + 1):
         try:

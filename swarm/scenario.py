@@ -23,6 +23,7 @@ from link.config import LinkConfig
 from link.geo import DEFAULT_HOME
 from obc.laws import registry
 from obc.paramdefs import param_specs
+from obc.params import ParamSpec
 from sim.config import WindSettings
 from sim.sensor_config import SensorConfig
 from swarm.altitude_section import DEFAULT_ALTITUDE_M, altitude_to_yaml, parse_altitude
@@ -237,15 +238,16 @@ def from_mapping(data: object, source: str = "<memory>") -> Scenario:
     wind = _wind(top.take_section("wind"))
     autopilot = _autopilot(top.take_section("autopilot"))
     placement = _placement(top.take_section("placement"), agents.n)
+    specs = param_specs(model, law=control.law)
     control = dataclasses.replace(control, params=parse_params(
         control_sec.take_raw("params", None), source, control_sec.where("params"),
-        param_specs(model, law=control.law), agents.n))
+        specs, agents.n))
     control_sec.finish()
     top.finish()
     scn = Scenario(name, model, duration, seed, (target[0], target[1]), agents, sim, control,
                    link, ports, supervision, signing, sensors, wind, autopilot, placement,
                    source)
-    _check_obc_ranges(scn)
+    _check_obc_ranges(scn, specs)
     return scn
 
 
@@ -269,10 +271,10 @@ def obc_param_sources(scn: Scenario, uav: int) -> dict[str, tuple[str, float]]:
     return out
 
 
-def _check_obc_ranges(scn: Scenario) -> None:
+def _check_obc_ranges(scn: Scenario, law_specs: list[ParamSpec]) -> None:
     """A value the OBC's parameter table would refuse is refused here, by its scenario key,
     rather than by an OBC that fails to start."""
-    specs = {spec.name: spec for spec in param_specs(scn.model, law=scn.control.law)}
+    specs = {spec.name: spec for spec in law_specs}
     for uav in range(1, scn.n + 1):
         for name, (key, value) in obc_param_sources(scn, uav).items():
             spec = specs.get(name)
