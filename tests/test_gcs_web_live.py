@@ -155,8 +155,10 @@ def test_a_gain_set_in_the_page_is_confirmed_or_refused_by_the_obc(
         _type_param(page, "2", "PUR_RHO", "5")
         w = wait(lambda: (x := _write(page, 2, "PUR_RHO")) and x["state"] != "pending" and x,
                  15, "the refusal")
-        refusals = [e for e in param_events(rig.out / "journal" / "uav-2.journal")
-                    if e["event"] == "param-refused"]
+        # the journal reaches the disk at its next flush (JOURNAL_FLUSH_S): the page may
+        # show the refusal first
+        refusals = wait(lambda: [e for e in param_events(rig.out / "journal" / "uav-2.journal")
+                                 if e["event"] == "param-refused"], 5, "the refusal journaled")
         assert len(refusals) == 1 and "PUR_RHO" in refusals[0]["reason"]
         assert w["state"] == "refused"
         assert refusals[0]["reason"] in w["text"], (refusals, w)
