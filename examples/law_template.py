@@ -20,7 +20,7 @@ The rules a law lives by (``swarm law check`` tests them):
   the default, and a one-line meaning. Read them at every update: a ground station may change
   them between two.
 - Angles are rad, counter-clockwise from east; the lateral command is a course rate, rad/s,
-  counter-clockwise positive; the mode is one of ``link.modes.CUSTOM_MODE``.
+  counter-clockwise positive; the mode is one of ``wire.modes.CUSTOM_MODE``.
 - Sane without data: no target, no neighbour, data older than any timeout, zero ground speed.
   Answer finite numbers (hold the last command when there is nothing to steer by).
 """
@@ -30,9 +30,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import ClassVar
 
-from link.modes import HOLD, PURSUIT
 from obc.laws.base import LawBase, LawContext, LawInputs, LawOutput
 from obc.params import ParamSpec
+from wire.modes import HOLD, PURSUIT
 
 MIN_GROUND_SPEED_MPS = 1.0  # slower: no ground course to steer, hold the last command
 

@@ -26,11 +26,11 @@ from typing import Any
 
 from groundstation.signing import GcsCodec
 from groundstation.swarmstate import LinkLoad
-from link import hil
 from link.channel import RF_BITRATE_BPS
 from link.firmware import personality
-from link.hil import mavlink
 from link.node import MavlinkOverXBee, MavlinkPacket, RxPacket, TxStatus, XBeeRadio
+from wire import hil
+from wire.hil import mavlink
 
 RADIO_GAP_S = 0.03  # wall time between two packets the ground station puts on the radio
 

@@ -20,7 +20,7 @@ import struct
 from typing import Any
 
 from groundstation.swarmstate import StatusChunks, param_name
-from link.hil import OBC_COMPID, mavlink
+from wire.hil import OBC_COMPID, mavlink
 
 RETRY_S = 1.0
 ATTEMPTS = 3

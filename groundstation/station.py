@@ -17,7 +17,7 @@ from typing import Any
 
 from groundstation.paramclient import ParamClient, ParamOp
 from groundstation.swarmstate import SwarmState
-from link.hil import mavlink
+from wire.hil import mavlink
 
 HEARTBEAT_PERIOD_S = 1.0
 PACED_WAKE_S = 0.01

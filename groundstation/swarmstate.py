@@ -20,9 +20,9 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
-from link import geo, hil, modes
-from link.hil import OBC_COMPID, mavlink
 from obc import formation
+from wire import geo, hil, modes
+from wire.hil import OBC_COMPID, mavlink
 
 LOSS_WINDOW_S = 10.0  # sequence-gap loss is counted over this window
 LOAD_WINDOW_S = 5.0
@@ -34,7 +34,7 @@ MAX_CHUNKS = 20
 
 
 def mode_name(custom_mode: int | None) -> str:
-    """A HEARTBEAT custom_mode by its pursuit mode's name (:mod:`link.modes`); '-' before any."""
+    """A HEARTBEAT custom_mode by its pursuit mode's name (:mod:`wire.modes`); '-' before any."""
     if custom_mode is None:
         return "-"
     return modes.MODE_BY_CUSTOM.get(custom_mode, str(custom_mode))

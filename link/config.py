@@ -61,8 +61,8 @@ import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from link import configfile
 from link.firmware import FIRMWARES, MAX_NONSTANDARD_BAUD
+from wire import configfile
 
 # (lo, hi, unit) for every numeric field: the one place both LinkConfig and the scenario reader
 # take their ranges from. None = unbounded.

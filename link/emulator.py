@@ -11,7 +11,7 @@ One single-threaded selector loop; nothing blocks it: when a port's OS buffer is
 (``serial_overflow``). A host more than ``HOST_BACKLOG_BYTES_MAX`` ahead of its radio (bytes
 not yet through the modelled serial line or held back by CTS) is not read until the radio
 has taken half of them, so its writes block as a real serial port's would (not in lockstep).
-Link time is the wall clock until the sim feed (:mod:`link.feed`) arrives, then the feed's sim
+Link time is the wall clock until the sim feed (:mod:`wire.feed`) arrives, then the feed's sim
 time, in lockstep or extrapolated in realtime. Statistics are written as JSON
 on exit and on SIGUSR1 (or :meth:`Emulator.request_stats`).
 """
@@ -33,12 +33,12 @@ import tty
 from dataclasses import dataclass
 from pathlib import Path
 
-from link import bytecount
-from link import feed as feedmod
 from link.config import HOST_BACKLOG_BYTES_MAX, LinkConfig
 from link.firmware import address64
 from link.network import Network
 from link.stats import write_json
+from wire import bytecount
+from wire import feed as feedmod
 
 log = logging.getLogger(__name__)
 

@@ -14,7 +14,7 @@ Three layers, from pure to I/O:
 * :class:`XBeeRadio`: a thin wrapper that opens the port with pyserial's ``serial_for_url``
   (a pty path, ``/dev/ttyUSB0`` or ``socket://host:port``), reads without blocking, exposes
   ``fileno()`` for select, and counts ``bytes_read`` / ``bytes_written`` (what an OBC reports in
-  the lockstep handshake of :mod:`link.feed`).
+  the lockstep handshake of :mod:`wire.feed`).
 
 This module must stay light (the OBC imports it): no numpy, pymavlink only when MAVLink is used.
 """

@@ -1,8 +1,8 @@
 """Autopilot gains from the trim model: successive loop closure (Beard & McLain ch. 6).
 
 Pure formulas, no simulator import: the caller linearises the airframe (``sim.trim``) and passes
-the transfer-function coefficients as a :class:`PlantModel` (same field names as
-``sim.trim.TransferFunctions``) with the airframe's surface limits.
+the transfer-function coefficients as a :class:`wire.plant.PlantModel` with the airframe's
+surface limits.
 
 Loops and the design rules used (inner loops first, each outer loop a factor slower):
 
@@ -34,26 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-
-@dataclass(frozen=True)
-class PlantModel:
-    va_trim: float
-    alpha_trim: float
-    theta_trim: float
-    delta_e_trim: float
-    delta_t_trim: float
-    a_phi1: float
-    a_phi2: float
-    a_beta1: float
-    a_beta2: float
-    a_theta1: float
-    a_theta2: float
-    a_theta3: float
-    a_V1: float
-    a_V2: float
-    a_V3: float
-    a_r1: float
-    a_r2: float
+from wire.plant import PlantModel
 
 
 @dataclass(frozen=True)

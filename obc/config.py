@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from link import configfile, hil
-from link.geo import DEFAULT_HOME
+from wire import configfile, hil
+from wire.geo import DEFAULT_HOME
 
 KIND = "obc"  # the `process` of its configuration file
 
@@ -54,7 +54,7 @@ class ObcConfig:
     @classmethod
     def from_dict(cls, data: Any, source: str = "<OBC config>", where: str = "") -> ObcConfig:
         """The configuration in `data` (JSON values, e.g. a journal header's ``config``);
-        :class:`link.configfile.ConfigFileError` (a ValueError) naming the bad field."""
+        :class:`wire.configfile.ConfigFileError` (a ValueError) naming the bad field."""
         cfg = configfile.decode(cls, data, source, where)
         at = f"{where}." if where else ""
         if not 1 <= cfg.n_uavs <= hil.MAX_UAVS:  # UAV i is system i; the sim is SIM_SYSID

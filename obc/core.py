@@ -19,7 +19,7 @@ when due (its rate parameter, PUR_RATE_HZ for the paper's law, on a schedule of 
 periods); the airframe's flight control turns the latest command into actuator outputs
 (HIL_ACTUATOR_CONTROLS, one answer per frame); and the scheduled traffic goes out: the
 own-state broadcast on the radio (RAD_BCAST_HZ, or the law's own rate) with the law's payload
-(:mod:`link.lawpayload`), heartbeats (1 Hz) and telemetry to the ground stations (TEL_UDP_HZ on
+(:mod:`wire.lawpayload`), heartbeats (1 Hz) and telemetry to the ground stations (TEL_UDP_HZ on
 UDP, TEL_RADIO_HZ on the radio). A law that raises is not the OBC's end: the UAV holds the last
 command (mode ``hold``), the error is journaled as a ``law-error`` event and sent to the ground
 stations as a STATUSTEXT, and the law is asked again at its next update.
@@ -27,7 +27,7 @@ stations as a STATUSTEXT, and the law is asked again at its next update.
 Ground stations (UDP and radio alike) get the parameter protocol (:mod:`obc.mavparams`), a
 COMMAND_ACK for any command (none is implemented) and a NAK for any MAVLink FTP request
 (:mod:`obc.ftp`: there is no file service, and saying so lets a ground station fall back to the
-parameter protocol at once). HEARTBEAT.custom_mode is the law's mode as :mod:`link.modes`
+parameter protocol at once). HEARTBEAT.custom_mode is the law's mode as :mod:`wire.modes`
 numbers it (ArduPlane's numbers, which ground stations show by name). With a signing key
 (MAVLink 2 signing, :mod:`obc.signing`) parameter writes and commands count only in packets
 signed with it and newer than the last one of their stream; unsigned, wrongly signed, replayed
@@ -48,8 +48,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from link import fastmav, geo, hil, lawpayload, modes
-from link.hil import mavlink
 from link.node import MavlinkOverXBee, MavlinkPacket, TxStatus, XBeeStream
 from obc import ftp
 from obc.config import ObcConfig
@@ -65,6 +63,8 @@ from obc.neighbours import Broadcast, NeighbourTable
 from obc.paramdefs import new_table
 from obc.pursuit import paper_to_compass, wrap_2pi
 from obc.signing import AUTHENTICATED, UNSIGNED, SignatureCheck, is_signed
+from wire import fastmav, geo, hil, lawpayload, modes
+from wire.hil import mavlink
 
 Output = tuple[Channel, bytes]
 

@@ -21,7 +21,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from link.geo import GeoOrigin, geodetic_to_ned
+from wire.fastmav import HilSensor
+from wire.geo import GeoOrigin, geodetic_to_ned
 
 GAS_CONSTANT_AIR = 287.05287  # J/(kg K)
 
@@ -36,26 +37,6 @@ class EstimatorConfig:
     altitude_tau_s: float = 0.3
     airspeed_tau_s: float = 0.2
     min_course_speed_mps: float = 2.0  # below this a fix does not set the course
-
-
-@dataclass(frozen=True, slots=True)
-class SensorFrame:
-    """One HIL_SENSOR: accel m/s^2, gyro rad/s, mag gauss, pressures hPa, altitude m, deg C."""
-
-    t_s: float
-    xacc: float
-    yacc: float
-    zacc: float
-    xgyro: float
-    ygyro: float
-    zgyro: float
-    xmag: float
-    ymag: float
-    zmag: float
-    abs_pressure_hpa: float
-    diff_pressure_hpa: float
-    pressure_alt_m: float
-    temperature_degc: float
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,7 +109,7 @@ class Estimator:
             self._chi = wrap_pi(math.atan2(fix.ve_mps, fix.vn_mps) + self._chi_dot * age)
 
     # -- IMU + air data -------------------------------------------------------------------
-    def _init_attitude(self, s: SensorFrame, va: float) -> None:
+    def _init_attitude(self, s: HilSensor, va: float) -> None:
         # gravity direction from the accelerometer, less the turn's omega x (Va, 0, 0)
         gy = s.zgyro * va - s.yacc
         gz = -s.ygyro * va - s.zacc
@@ -145,28 +126,28 @@ class Estimator:
         if self._fix is None:
             self._chi = psi
 
-    def _mag_heading(self, s: SensorFrame, phi: float, theta: float) -> float:
+    def _mag_heading(self, s: HilSensor, phi: float, theta: float) -> float:
         cp, sp = math.cos(phi), math.sin(phi)
         ct, st = math.cos(theta), math.sin(theta)
         mx = s.xmag * ct + s.ymag * sp * st + s.zmag * cp * st
         my = s.ymag * cp - s.zmag * sp
         return math.atan2(-my, mx) + self.config.mag_declination_rad
 
-    def update(self, s: SensorFrame) -> Estimate:
-        """Process one sensor frame at time ``s.t_s``; returns the new estimate."""
+    def update(self, t_s: float, s: HilSensor) -> Estimate:
+        """Process one HIL_SENSOR (MAVLink units: hPa, degC) taken at `t_s`; the new estimate."""
         cfg = self.config
-        h_meas = s.pressure_alt_m - cfg.home.alt_m
-        density_kgpm3 = s.abs_pressure_hpa * 100.0 / (GAS_CONSTANT_AIR
-                                                      * (s.temperature_degc + 273.15))
-        va_meas = math.sqrt(2.0 * max(s.diff_pressure_hpa, 0.0) * 100.0 / density_kgpm3)
+        h_meas = s.pressure_alt - cfg.home.alt_m
+        density_kgpm3 = s.abs_pressure * 100.0 / (GAS_CONSTANT_AIR
+                                                      * (s.temperature + 273.15))
+        va_meas = math.sqrt(2.0 * max(s.diff_pressure, 0.0) * 100.0 / density_kgpm3)
         if self._t is None:
             self._init_attitude(s, va_meas)
             self._h = h_meas
             self._va = va_meas
             dt = 0.0
         else:
-            dt = s.t_s - self._t
-        self._t = s.t_s
+            dt = t_s - self._t
+        self._t = t_s
         if dt > 0.0:
             self._h += (h_meas - self._h) * dt / (cfg.altitude_tau_s + dt)
             self._va += (va_meas - self._va) * dt / (cfg.airspeed_tau_s + dt)
@@ -246,14 +227,14 @@ class Estimator:
         self._chi_dot = (gy * sp + gz * cp) / math.cos(theta)
         fix = self._fix
         if fix is not None:
-            age = s.t_s - fix.t_s
+            age = t_s - fix.t_s
             pn = self._fix_ned[0] + fix.vn_mps * age
             pe = self._fix_ned[1] + fix.ve_mps * age
             vg = math.hypot(fix.vn_mps, fix.ve_mps)
         else:
             pn = pe = vg = 0.0
         self._last = Estimate(
-            t_s=s.t_s, phi=phi, theta=theta, psi=psi, p=gx, q=gy, r=gz, va=self._va, h=self._h,
+            t_s=t_s, phi=phi, theta=theta, psi=psi, p=gx, q=gy, r=gz, va=self._va, h=self._h,
             chi=self._chi, chi_dot=self._chi_dot, vg=vg, pn=pn, pe=pe, gps_ok=fix is not None,
         )
         return self._last

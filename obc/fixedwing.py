@@ -12,16 +12,16 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from link import geo, hil
-from link.fastmav import HilSensor
 from obc.autopilot import PURSUIT_GAIN_PARAM, Autopilot
 from obc.autopilot import Command as AutopilotCommand
 from obc.config import ObcConfig
-from obc.estimator import Estimate, Estimator, EstimatorConfig, GpsFix, SensorFrame
+from obc.estimator import Estimate, Estimator, EstimatorConfig, GpsFix
 from obc.laws.base import LawOutput
 from obc.navigation import NavState
 from obc.params import ParamTable
 from obc.pursuit import compass_to_paper, wrap_pi
+from wire import geo, hil
+from wire.fastmav import HilSensor
 
 
 class FixedWingFlight:
@@ -35,9 +35,7 @@ class FixedWingFlight:
         self._est: Estimate | None = None
 
     def on_imu(self, time_s: float, s: HilSensor) -> None:
-        self._est = self._estimator.update(SensorFrame(
-            time_s, s.xacc, s.yacc, s.zacc, s.xgyro, s.ygyro, s.zgyro, s.xmag, s.ymag, s.zmag,
-            s.abs_pressure, s.diff_pressure, s.pressure_alt, s.temperature))
+        self._est = self._estimator.update(time_s, s)
 
     def on_gps(self, fix: GpsFix) -> None:
         self._estimator.update_gps(fix)

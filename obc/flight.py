@@ -12,16 +12,16 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-from link.fastmav import HilSensor
 from obc.estimator import GpsFix
 from obc.laws.base import LawOutput
 from obc.navigation import NavState
+from wire.fastmav import HilSensor
 
 
 @runtime_checkable
 class FlightControl(Protocol):
     def on_imu(self, time_s: float, sensor: HilSensor) -> None:
-        """Take one HIL_SENSOR frame (SI units as :mod:`link.hil` sends them) at sim time s."""
+        """Take one HIL_SENSOR frame (SI units as :mod:`wire.hil` sends them) at sim time s."""
         ...
 
     def on_gps(self, fix: GpsFix) -> None:
@@ -46,6 +46,6 @@ class FlightControl(Protocol):
         ...
 
     def controls(self, time_s: float, command: LawOutput | None) -> list[float]:
-        """The normalised actuator outputs (:mod:`link.hil`'s channel map) of the control
+        """The normalised actuator outputs (:mod:`wire.hil`'s channel map) of the control
         law's command in force at sim time s (None before the law's first update)."""
         ...

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from link import fastmav
+from wire import fastmav
 
 WAIT_S = 0.5  # wall time a frame waits for the one before it; only a lost frame costs it
 

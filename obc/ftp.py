@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import struct
 
-from link.hil import mavlink
+from wire.hil import mavlink
 
 _HEADER = struct.Struct("<HBBBBBBI")
 _PAYLOAD_LEN = 251  # FILE_TRANSFER_PROTOCOL.payload

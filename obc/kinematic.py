@@ -2,7 +2,7 @@
 
 The sim's unicycle turns at the commanded rate; this side estimates course and position from
 GPS fixes and the yaw gyro, and sends the law's course rate (the paper's omega = k * phi) on
-the turn-rate channel (see :mod:`link.hil`), held between the law's updates as the paper's
+the turn-rate channel (see :mod:`wire.hil`), held between the law's updates as the paper's
 1 Hz implementation does.
 """
 
@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import math
 
-from link import geo, hil
-from link.fastmav import HilSensor
 from obc.estimator import GpsFix
 from obc.laws.base import LawOutput
 from obc.navigation import DeadReckoner, NavState
+from wire import geo, hil
+from wire.fastmav import HilSensor
 
 GRAVITY_MPS2 = 9.80665
 SEA_LEVEL_DENSITY = 1.225  # kg/m^3: the airspeed shown is an indicated airspeed

@@ -13,8 +13,8 @@ import math
 import struct
 from dataclasses import dataclass
 
-from link.hil import mavlink
 from obc.params import ParamRejected, ParamTable
+from wire.hil import mavlink
 
 PARAM_TYPE = mavlink.MAV_PARAM_TYPE_REAL32
 STATUS_CHARS = 50  # STATUSTEXT.text

@@ -2,7 +2,7 @@
 
 It owns the sockets and the radio port, journals every input before the core sees it and every
 output the core produced, persists tuned parameters, and keeps lockstep radio traffic in step
-with the sim (the RADIO_RX / RADIO_TX byte counts of :mod:`link.hil`). Nothing here decides
+with the sim (the RADIO_RX / RADIO_TX byte counts of :mod:`wire.hil`). Nothing here decides
 anything the core could decide: replaying the journal into a fresh core reproduces the outputs.
 
 Ports: the HIL port (sim traffic), the GCS port (any ground station that sends to it becomes a
@@ -24,7 +24,6 @@ from pathlib import Path
 
 import serial
 
-from link import bytecount, fastmav, hil
 from obc import provenance
 from obc.answercost import AnswerCost
 from obc.config import ObcConfig, ObcEndpoints
@@ -33,6 +32,7 @@ from obc.frameorder import FrameOrder
 from obc.journal import HEADER_FORMAT, Channel, JournalWriter, Kind
 from obc.paramdefs import accepted_values
 from obc.params import read_values, write_values
+from wire import bytecount, fastmav, hil
 
 log = logging.getLogger("obc")
 
@@ -330,7 +330,7 @@ class ObcProcess:
         self._feed(Channel.SIM, data)
 
     def _radio_rx_count(self, datagram: bytes) -> int | None:
-        """The RADIO_RX count at the head of a sim datagram (see :mod:`link.hil`)."""
+        """The RADIO_RX count at the head of a sim datagram (see :mod:`wire.hil`)."""
         named = fastmav.unpack_named_int(datagram[:hil.first_packet_length(datagram)])
         if named is not None and named[0] == hil.RADIO_RX_NAME:
             return bytecount.from_int32(named[1])

@@ -1,7 +1,7 @@
 """What the flight-dynamics process is told at start: ``config/sim.json`` of a run.
 
 The launcher (or ``swarm configs``) resolves the scenario into a :class:`SimConfig` and writes
-it with :mod:`link.configfile`; ``swarm sim --config FILE`` reads it back with
+it with :mod:`wire.configfile`; ``swarm sim --config FILE`` reads it back with
 :meth:`SimConfig.load`. Every field is final: ports with the offset applied, addresses as
 (host, port), the sensor and wind models as their own dataclasses.
 """
@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from link import configfile, hil
-from link.geo import DEFAULT_HOME
 from sim.sensor_config import SensorConfig
+from wire import configfile, hil
+from wire.geo import DEFAULT_HOME
 
 KIND = "sim"  # the `process` of its configuration file
 

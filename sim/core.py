@@ -66,12 +66,12 @@ from typing import Any
 
 import numpy as np
 
-from link import fastmav, feed, hil
 from sim import hilmsgs
 from sim.config import SimConfig
 from sim.fleet import Fleet
 from sim.sensors import SensorSuite
 from sim.truth import Truth
+from wire import fastmav, feed, hil
 
 LINK = -1  # the destination of a datagram for the radio network (OBCs are 0..n-1)
 Datagram = tuple[int, bytes]  # (destination, payload)

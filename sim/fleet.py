@@ -32,7 +32,7 @@ class Fleet(Protocol):
         ...
 
     def apply_controls(self, uav: int, controls: Sequence[float]) -> bool:
-        """Take `uav`'s HIL_ACTUATOR_CONTROLS channels (:mod:`link.hil`), acting from the next
+        """Take `uav`'s HIL_ACTUATOR_CONTROLS channels (:mod:`wire.hil`), acting from the next
         :meth:`advance`; False, and the previous command kept, when a channel the model flies
         by is not a finite number."""
         ...

@@ -1,4 +1,4 @@
-"""Sensor samples of every UAV turned into the MAVLink HIL messages of :mod:`link.hil`."""
+"""Sensor samples of every UAV turned into the MAVLink HIL messages of :mod:`wire.hil`."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ from typing import Any
 
 import numpy as np
 
-from link import fastmav, hil
-from link.hil import mavlink
 from sim.sensors import BaroSample, GpsSample, ImuSample, hil_gps_fields
 from sim.truth import Truth
+from wire import fastmav, hil
+from wire.hil import mavlink
 
 
 def hil_sensor(codec: Any, time_us: int, imu: ImuSample, mag_gauss: np.ndarray,

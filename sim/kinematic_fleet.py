@@ -13,9 +13,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from link import hil
 from sim import sixdof as sd
 from sim import unicycle
+from wire import hil
 
 GRAVITY_MPS2 = sd.GRAVITY
 

@@ -33,13 +33,13 @@ from typing import Any
 
 import numpy as np
 
-from link import geo
 from sim.config import SimConfig
 from sim.core import LINK, Datagram, SimCore
 from sim.fleet import build_fleet
 from sim.sensors import SensorSuite
 from sim.tlog import TlogWriter
 from sim.truth import Truth
+from wire import geo
 
 TRUTH_HEADER = "time_s,uav,east_m,north_m,alt_m,course_deg,speed_mps"
 RECV_SLICE_US = 20_000  # lockstep: the kernel returns from a receive at least this often

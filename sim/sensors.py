@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from link.geo import GeoOrigin, ned_to_geodetic
 from sim import atmosphere
 from sim import sixdof as sd
 from sim.sensor_config import (  # noqa: F401  (re-exported: the models' settings)
@@ -37,6 +36,7 @@ from sim.sensor_config import (  # noqa: F401  (re-exported: the models' setting
     PitotConfig,
     SensorConfig,
 )
+from wire.geo import GeoOrigin, ned_to_geodetic
 
 
 @dataclass(frozen=True)

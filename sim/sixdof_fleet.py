@@ -1,7 +1,7 @@
 """The 6-DOF airframes of a run: every UAV flown by its OBC's surface and throttle commands.
 
 Starts trimmed in wings-level flight at the scenario's airspeed and each UAV's altitude (trim of
-:mod:`sim.trim`); HIL_ACTUATOR_CONTROLS channels (:mod:`link.hil`) map to deflections through
+:mod:`sim.trim`); HIL_ACTUATOR_CONTROLS channels (:mod:`wire.hil`) map to deflections through
 the airframe's limits (:func:`sim.sixdof.deflections`); wind (steady + Dryden gusts) advances
 once per frame, held over the frame's RK4 steps like the controls.
 """
@@ -13,11 +13,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from link import hil
 from sim import sixdof as sd
 from sim.airframe import Airframe
 from sim.trim import trim
 from sim.wind import DRYDEN_LEVELS, DrydenGusts, Wind
+from wire import hil
 
 
 class SixdofFleet:

@@ -14,7 +14,7 @@ import struct
 from collections.abc import Iterable
 from pathlib import Path
 
-from link.fastmav import packets
+from wire.fastmav import packets
 
 _TS = struct.Struct(">Q")
 

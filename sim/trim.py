@@ -33,6 +33,7 @@ from scipy.optimize import least_squares
 
 from sim import sixdof as sd
 from sim.airframe import Airframe
+from wire.plant import PlantModel
 
 
 class TrimError(RuntimeError):
@@ -63,27 +64,6 @@ class Trim:
         if math.isinf(self.turn_radius_m):
             return 0.0
         return self.airspeed_mps * math.cos(self.gamma_rad) / self.turn_radius_m
-
-
-@dataclass(frozen=True)
-class TransferFunctions:
-    va_trim: float
-    alpha_trim: float
-    theta_trim: float
-    delta_e_trim: float
-    delta_t_trim: float
-    a_phi1: float
-    a_phi2: float
-    a_beta1: float
-    a_beta2: float
-    a_theta1: float
-    a_theta2: float
-    a_theta3: float
-    a_V1: float
-    a_V2: float
-    a_V3: float
-    a_r1: float
-    a_r2: float
 
 
 def _state(va, alpha, beta, phi, theta, psi_dot) -> np.ndarray:
@@ -176,7 +156,7 @@ def thrust_derivatives(prm: np.ndarray, va: float, delta_t: float, h: float = 1e
     return d_va / (2.0 * h), d_dt / (2.0 * h)
 
 
-def transfer_functions(af: Airframe, t: Trim) -> TransferFunctions:
+def transfer_functions(af: Airframe, t: Trim) -> PlantModel:
     """The book's transfer-function coefficients of `af` at trim `t`."""
     gammas = sd.inertia_gammas(af)
     g3, g4, g8 = gammas[3], gammas[4], gammas[8]
@@ -191,7 +171,7 @@ def transfer_functions(af: Airframe, t: Trim) -> TransferFunctions:
     k_theta = rho * va * va * c * s / (2.0 * af.Jy_kgm2)
     prm = sd.pack_params(af, rho)[0]
     dT_dva, dT_ddt = thrust_derivatives(prm, va, t.delta_t)
-    return TransferFunctions(
+    return PlantModel(
         va_trim=va,
         alpha_trim=t.alpha_rad,
         theta_trim=t.theta_rad,

@@ -18,32 +18,33 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from link.geo import GeoOrigin
 from obc.autopilot import Autopilot, Command, autopilot_params
 from obc.autopilot_design import DesignChoices, Gains, PlantModel, SurfaceLimits, design_gains
-from obc.estimator import Estimate, Estimator, EstimatorConfig, GpsFix, SensorFrame
+from obc.estimator import Estimate, Estimator, EstimatorConfig, GpsFix
 from obc.paramdefs import new_table
 from obc.params import ParamTable
 from sim import sixdof as sd
 from sim.airframe import Airframe
 from sim.atmosphere import isa_density
 from sim.sensors import SensorConfig, SensorSuite
-from sim.trim import TransferFunctions, Trim, transfer_functions, trim
+from sim.trim import Trim, transfer_functions, trim
 from sim.wind import DRYDEN_LEVELS, DrydenGusts, Wind
+from wire.fastmav import HilSensor
+from wire.geo import GeoOrigin
 
 Guidance = Callable[[float, list[Estimate], np.ndarray], Sequence[Command]]
 
 
 def design_autopilot(
     af: Airframe, airspeed_mps: float, rho_kgm3: float, choices: DesignChoices | None = None
-) -> tuple[Trim, TransferFunctions, Gains]:
+) -> tuple[Trim, PlantModel, Gains]:
     """Trim `af`, linearise it and design the autopilot gains (sim.trim -> obc design)."""
     t = trim(af, airspeed_mps, rho_kgm3)
     tf = transfer_functions(af, t)
     limits = SurfaceLimits(
         af.aileron_max_rad, af.elevator_max_rad, af.rudder_max_rad, af.elevon_max_rad
     )
-    gains = design_gains(PlantModel(**vars(tf)), limits, choices)
+    gains = design_gains(tf, limits, choices)
     return t, tf, gains
 
 
@@ -247,8 +248,8 @@ class ClosedLoop:
         palt = baro.pressure_alt_m.tolist()
         temp = baro.temperature_degc.tolist()
         return [
-            est.update(SensorFrame(
-                t, *acc[i], *gyr[i], *mag[i], pa[i], dp[i], palt[i], temp[i]
+            est.update(t, HilSensor(
+                round(t * 1e6), *acc[i], *gyr[i], *mag[i], pa[i], dp[i], palt[i], temp[i], 0, 0
             ))
             for i, est in enumerate(self.estimators)
         ]

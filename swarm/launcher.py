@@ -456,10 +456,10 @@ class Supervisor:
         """Spread over hosts: an OBC whose worker left the cluster restarts on another worker
         (swarm.remote.RemoteRig.relocate); its configuration then binds that host and the sim
         is told where it listens."""
-        from link import configfile
         from obc.config import KIND as OBC_KIND
         from swarm.placement import host_of
         from swarm.remote import RemoteChild
+        from wire import configfile
 
         assert self.remote is not None and self.resolved is not None
         hosts = self.resolved.hosts

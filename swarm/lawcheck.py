@@ -12,8 +12,8 @@ seeded generator, so two runs of the checks see the same inputs:
 ``rate``           the rate parameter is in Hz, above 0 and at most the sensor frame rate the
                    OBC runs the law on (:data:`FRAME_RATE_HZ`); a broadcast rate of its own is
                    within ``RAD_BCAST_HZ``'s range.
-``outputs``        every answer has a mode of :data:`link.modes.CUSTOM_MODE`, a payload of at
-                   most :data:`link.lawpayload.MAX_VALUES` numbers, telemetry names of at most
+``outputs``        every answer has a mode of :data:`wire.modes.CUSTOM_MODE`, a payload of at
+                   most :data:`wire.lawpayload.MAX_VALUES` numbers, telemetry names of at most
                    10 characters (NAMED_VALUE_FLOAT); the optional hooks answer in kind.
 ``deterministic``  a chain of updates gives the same outputs again on the same instance and on
                    a fresh one, an update repeated with an old state gives its old answer, and
@@ -53,8 +53,6 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from link import lawpayload
-from link.modes import CUSTOM_MODE
 from obc.autopilot import AUTOPILOT_PARAMS
 from obc.laws.base import (
     Law,
@@ -69,6 +67,8 @@ from obc.laws.base import (
 from obc.paramdefs import OBC_PARAMS
 from obc.params import PARAM_ID_MAX_LEN, ParamSpec, ParamTable
 from swarm.scenario import SimSettings
+from wire import lawpayload
+from wire.modes import CUSTOM_MODE
 
 COURSE_RATE_LIMIT_RADPS = 2.0  # 72 deg of bank at 15 m/s: no fixed wing here turns harder
 FRAME_RATE_HZ = SimSettings().imu_rate_hz  # a scenario's HIL_SENSOR frames, the law's clock

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from link.modes import BLIND, FALLBACK_MODES, INIT, PURSUIT
 from obc import journal
 from swarm.scenario import Scenario
 from swarm.trajectory import Trajectory
+from wire.modes import BLIND, FALLBACK_MODES, INIT, PURSUIT
 
 # One UAV's modes: (sim time s from which it holds, mode), in time order.
 Timeline = list[tuple[float, str]]

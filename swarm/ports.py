@@ -19,7 +19,7 @@ import dataclasses
 import ipaddress
 from dataclasses import dataclass
 
-from link import hil
+from wire import hil
 
 FEED_OFFSET = hil.DEFAULT_LINK_FEED_PORT - hil.DEFAULT_SIM_PORT  # 30
 HIL_OFFSET = hil.DEFAULT_OBC_HIL_BASE - hil.DEFAULT_SIM_PORT  # 40

@@ -26,12 +26,12 @@ import numpy as np
 from groundstation.swarmstate import Geometry
 from groundstation.web.live import supervision_text
 from groundstation.web.recording import ParamChange, RecordedRun
-from link import geo
-from link.modes import CUSTOM_MODE
 from obc import journal
 from swarm import modes as modesmod
 from swarm import rundir
 from swarm.scenario import Scenario
+from wire import geo
+from wire.modes import CUSTOM_MODE
 
 RADIO_BIN_S = 1.0
 # Told before each file is read: every file load() reads (truth.csv first, then the

@@ -54,11 +54,11 @@ from pathlib import Path
 from typing import Any
 
 from link import frames as xbee
-from link.hil import mavlink
 from obc import journal, provenance
 from obc.config import ObcConfig
 from obc.core import ObcCore
 from obc.journal import HEADER_FORMAT, Channel, Kind, Record
+from wire.hil import mavlink
 
 _JOURNAL_NAME = re.compile(r"^uav-(\d+)(?:\.r(\d+))?\.journal$")
 IDENTICAL, DIVERGED, DAMAGED, UNUSABLE = "identical", "diverged", "damaged", "unusable"

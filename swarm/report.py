@@ -43,12 +43,12 @@ from typing import Any
 
 import numpy as np
 
-from link.modes import BLIND, PURSUIT
 from obc import formation
 from obc.laws.base import Prediction
 from swarm import modes as modesmod
 from swarm.closest import trajectory_closest
 from swarm.trajectory import Trajectory
+from wire.modes import BLIND, PURSUIT
 
 WINDOW_FRAC = 0.10
 WINDOW_MIN_S = 60.0

@@ -18,9 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from link import address, hil
 from link.config import LinkConfig
-from link.geo import DEFAULT_HOME
 from obc.laws import registry
 from obc.paramdefs import param_specs
 from obc.params import ParamSpec
@@ -31,6 +29,8 @@ from swarm.law_section import parse_law, parse_params
 from swarm.link_section import parse_link_section
 from swarm.ports import PortError, Ports, layout
 from swarm.schema import ConfigError, Section, check_float_list, load_yaml
+from wire import address, hil
+from wire.geo import DEFAULT_HOME
 
 
 @dataclass(frozen=True)

@@ -17,11 +17,11 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from link.fastmav import packets
 from obc import journal
 from obc.journal import Channel, Kind
 from sim.tlog import TlogWriter
 from swarm import replay
+from wire.fastmav import packets
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import random
 from dataclasses import dataclass
 from pathlib import Path
 
-from link import capacity, configfile
+from link import capacity
 from link.capacity import RadioPlan
 from link.config import KIND as LINK_KIND
 from link.config import LinkConfig, NetworkConfig
@@ -29,6 +29,7 @@ from swarm.altitude_section import layers_middle_m
 from swarm.errors import UsageError
 from swarm.runlayout import RunLayout, config_files
 from swarm.scenario import Scenario, obc_param_sources
+from wire import configfile
 
 
 @dataclass(frozen=True)

@@ -17,10 +17,10 @@ from typing import Any
 import yaml
 from sitl_util import ROOT, assert_no_process_left
 
-from link import fastmav
-from link.hil import mavlink, new_mavlink
 from obc import formation, journal
 from swarm.freeports import free_udp_block
+from wire import fastmav
+from wire.hil import mavlink, new_mavlink
 
 SPEED_MPS = 15.0
 K = 0.2

@@ -17,7 +17,7 @@ from typing import Any
 import yaml
 from sitl_util import ROOT
 
-from link import fastmav, hil
+from wire import fastmav, hil
 
 
 class HandObcs:

@@ -16,12 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from link import fastmav, feed, geo, hil
 from sim.config import SimConfig
 from sim.core import LINK, Datagram, SimCore
 from sim.fleet import build_fleet
 from sim.sensor_config import SensorConfig
 from sim.sensors import SensorSuite
+from wire import fastmav, feed, geo, hil
 
 N = 3
 FRAME_US = 20_000  # SimConfig.imu_rate_hz 50

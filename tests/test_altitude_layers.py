@@ -21,7 +21,6 @@ from sitl_util import assert_no_process_left, scenario_copy, swarm
 
 from groundstation import view
 from groundstation.web.recording import Recording
-from link import configfile
 from sim import sixdof as sd
 from sim.airframe import load_airframe
 from sim.atmosphere import isa_density
@@ -36,6 +35,7 @@ from swarm.sweep import fast, results
 from swarm.sweep import rows as rows_mod
 from swarm.sweep import spec as spec_mod
 from swarm.trajectory import read_truth, write_truth
+from wire import configfile
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = {

@@ -7,13 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from link.geo import GeoOrigin, geodetic_to_ned
-from obc.estimator import Estimator, EstimatorConfig, GpsFix, SensorFrame
+from obc.estimator import Estimator, EstimatorConfig, GpsFix
 from sim import sixdof as sd
 from sim.airframe import load_airframe
 from sim.atmosphere import isa_density
 from sim.sensors import GpsConfig, ImuConfig, SensorConfig, SensorSuite
 from sim.trim import trim
+from wire.fastmav import HilSensor
+from wire.geo import GeoOrigin, geodetic_to_ned
 
 HOME = GeoOrigin(12.99, 80.23, 20.0)
 RHO = isa_density(120.0)
@@ -40,10 +41,10 @@ def _fly(seconds, sensors: SensorConfig, turn_radius=math.inf, gps_every=10, see
         for f in suite.gps.due(t):
             est.update_gps(GpsFix(f.t_s, f.lat_deg[0], f.lon_deg[0], f.alt_m[0], f.vn_mps[0],
                                   f.ve_mps[0], f.vd_mps[0]))
-        e = est.update(SensorFrame(
-            t, *imu.accel_mps2[0], *imu.gyro_rps[0], *suite.mag.sample(x)[0],
+        e = est.update(t, HilSensor(
+            round(t * 1e6), *imu.accel_mps2[0], *imu.gyro_rps[0], *suite.mag.sample(x)[0],
             baro.abs_pressure_hpa[0], suite.pitot.sample(obs, params)[0],
-            baro.pressure_alt_m[0], baro.temperature_degc[0]))
+            baro.pressure_alt_m[0], baro.temperature_degc[0], 0, 0))
         yield t, x[0].copy(), obs[0].copy(), e
         sd.step(x, u, wind, params, 0.002, 10)
 
@@ -122,8 +123,9 @@ def test_bias_estimate_converges_to_the_true_bias():
 
 
 def test_estimator_is_deterministic():
-    frames = [SensorFrame(0.02 * k, 0.1, -0.05, -9.7, 0.01, 0.02, -0.01, 0.25, 0.0, 0.43,
-                          1000.0 + 0.01 * k, 1.3, 110.0, 14.0) for k in range(50)]
+    frames = [(0.02 * k, HilSensor(20_000 * k, 0.1, -0.05, -9.7, 0.01, 0.02, -0.01, 0.25, 0.0,
+                                   0.43, 1000.0 + 0.01 * k, 1.3, 110.0, 14.0, 0, 0))
+              for k in range(50)]
     fix = GpsFix(0.1, HOME.lat_deg + 1e-4, HOME.lon_deg, 130.0, 14.0, 3.0, 0.0)
     outs = []
     for _ in range(2):
@@ -132,10 +134,10 @@ def test_estimator_is_deterministic():
         for k, f in enumerate(frames):
             if k == 10:
                 est.update_gps(fix)
-            run.append(est.update(f))
+            run.append(est.update(*f))
         outs.append(run)
     assert outs[0] == outs[1]
     assert outs[0][-1].gps_ok and not outs[0][5].gps_ok
     # position extrapolated from the fix with its velocity
     north = geodetic_to_ned(HOME, fix.lat_deg, fix.lon_deg, fix.alt_m)[0]
-    assert outs[0][-1].pn == pytest.approx(north + 14.0 * (frames[-1].t_s - 0.1), abs=1e-9)
+    assert outs[0][-1].pn == pytest.approx(north + 14.0 * (frames[-1][0] - 0.1), abs=1e-9)

@@ -7,13 +7,13 @@ from __future__ import annotations
 import random
 from pathlib import Path
 
-from link import fastmav, hil
-from link.hil import mavlink, new_mavlink
 from obc import journal
 from obc.config import ObcConfig
 from obc.core import ObcCore
 from obc.journal import Channel, Kind
 from swarm import golden
+from wire import fastmav, hil
+from wire.hil import mavlink, new_mavlink
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / golden.GOLDEN_NAME
 SOURCE = GOLDEN / "journal" / "uav-2.journal"

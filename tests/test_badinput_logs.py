@@ -26,11 +26,11 @@ import pytest
 from pymavlink import mavutil
 from replay_util import current_run
 
-from link import fastmav
 from obc import journal
 from obc.journal import Channel, JournalWriter, Kind
 from sim.tlog import TlogWriter
 from swarm import cli, golden, replay
+from wire import fastmav
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "golden" / golden.GOLDEN_NAME

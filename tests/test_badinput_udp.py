@@ -21,11 +21,11 @@ import yaml
 from gcs_rig import Client, Rig, param_events
 from sitl_util import assert_no_process_left, scenario_copy, swarm
 
-from link import fastmav, hil
-from link.hil import mavlink
 from obc import journal
 from obc.journal import Channel, Kind
 from swarm import golden, replay
+from wire import fastmav, hil
+from wire.hil import mavlink
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / golden.GOLDEN_NAME
 DURATION_S = 60.0  # the rig keeps flying well after the fuzz, for the ground station check

@@ -20,7 +20,6 @@ import pytest
 import yaml
 from sitl_util import ROOT, assert_no_process_left, scenario_copy, swarm
 
-from link import configfile
 from link.config import NetworkConfig
 from obc import journal
 from obc.autopilot import AUTOPILOT_PARAMS
@@ -28,6 +27,7 @@ from obc.config import ObcConfig, ObcProcessConfig
 from sim.config import SimConfig
 from swarm import golden
 from swarm.commands import configs as configs_command
+from wire import configfile
 
 DOC = (ROOT / "docs" / "configs.md").read_text()
 README = (ROOT / "README.md").read_text()

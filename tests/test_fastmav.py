@@ -2,8 +2,8 @@
 
 import pytest
 
-from link import fastmav
-from link.hil import mavlink
+from wire import fastmav
+from wire.hil import mavlink
 
 
 def _codecs():

@@ -1,6 +1,6 @@
 """What standard ground stations meet: MAVLink FTP answered with the protocol's NAK, so
 MAVProxy's parameter download falls back to the parameter protocol at once, and the pursuit
-modes shown by name (ArduPlane's names, the documented mapping of link/modes.py).
+modes shown by name (ArduPlane's names, the documented mapping of wire/modes.py).
 
 One 3-UAV unicycle swarm (realtime x2; UAV 3 cannot see the target, so it flies `blind`) serves
 the module. Marked slow: about 40 s (MAVProxy takes seconds to start).
@@ -24,7 +24,7 @@ import yaml
 from gcs_rig import Client, Rig, circle_scenario
 from pymavlink import mavutil
 
-from link.hil import mavlink
+from wire.hil import mavlink
 
 pytestmark = pytest.mark.slow
 

@@ -19,11 +19,11 @@ from groundstation.paramclient import (
 )
 from groundstation.signing import GcsCodec
 from groundstation.swarmstate import Geometry, SwarmState, UavState
-from link import fastmav
-from link.hil import OBC_COMPID, mavlink, new_mavlink
 from obc import formation
 from obc.mavparams import ParamService
 from obc.paramdefs import new_table
+from wire import fastmav
+from wire.hil import OBC_COMPID, mavlink, new_mavlink
 
 
 class FakeObc:

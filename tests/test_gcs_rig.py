@@ -26,7 +26,7 @@ import pytest
 from gcs_rig import Client, Rig, circle_scenario, gcs, param_events
 
 from groundstation.swarmstate import RHO_USED_NAME
-from link.hil import mavlink
+from wire.hil import mavlink
 
 pytestmark = pytest.mark.slow
 

@@ -15,11 +15,11 @@ from gcs_rig import Client, Rig, gcs, param_events
 from sitl_util import scenario_copy
 
 from groundstation.signing import GcsCodec
-from link import fastmav
-from link.hil import mavlink, new_mavlink
 from obc import signing
 from obc.config import ObcConfig
 from obc.core import ObcCore
+from wire import fastmav
+from wire.hil import mavlink, new_mavlink
 
 PASSPHRASE = "correct horse battery staple"
 KEY = hashlib.sha256(PASSPHRASE.encode()).digest()  # what MAVProxy's `signing setup` uses

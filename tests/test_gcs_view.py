@@ -9,10 +9,10 @@ import pytest
 
 from groundstation import view
 from groundstation.swarmstate import Geometry, LinkLoad, SwarmState
-from link import fastmav, geo, modes
 from link.channel import RF_BITRATE_BPS
-from link.hil import OBC_COMPID, mavlink, new_mavlink
 from obc import formation
+from wire import fastmav, geo, modes
+from wire.hil import OBC_COMPID, mavlink, new_mavlink
 
 HOME = geo.GeoOrigin(47.397742, 8.545594, 488.0)
 TARGET = (20.0, -10.0)

@@ -19,11 +19,11 @@ from groundstation.swarmstate import Geometry, SwarmState
 from groundstation.web import protocol, snapshot
 from groundstation.web.recording import Recording
 from groundstation.web.server import STATIC_DIR, WebServer
-from link.modes import CUSTOM_MODE
 from obc import formation
 from swarm import recorded
 from swarm.scenario import load as load_scenario
 from swarm.trajectory import read_truth
+from wire.modes import CUSTOM_MODE
 
 GOLDEN = Path(__file__).parent / "golden" / "sixdof-3"
 # Table I of the paper (7 agents, d = 3): rho and the separations of its eq. 26
@@ -172,7 +172,7 @@ def test_a_recording_has_the_journals_gains_modes_and_radio(golden_recording: Re
 
 def test_a_recording_names_each_mode_from_the_first_sample() -> None:
     """Every OBC of the golden run journaled its first record at 0 s and its first pursuit
-    step at 1 s: in between it is in init (link.modes), as swarm.modes.shares counts it."""
+    step at 1 s: in between it is in init (wire.modes), as swarm.modes.shares counts it."""
     seen: list[tuple[list[str], int]] = []
     run = recorded.load(GOLDEN, load_scenario(GOLDEN / "scenario.yaml"),
                         lambda files, i: seen.append(([f.name for f in files], i)))
@@ -323,11 +323,11 @@ def test_the_server_signs_writes_and_the_key_never_reaches_a_page(signed: bool) 
     from groundstation.signing import GcsCodec
     from groundstation.station import GroundStation
     from groundstation.web.live import LiveFace
-    from link import fastmav
-    from link.hil import OBC_COMPID, mavlink, new_mavlink
     from obc.config import ObcConfig
     from obc.core import ObcCore
     from obc.signing import now_timestamp
+    from wire import fastmav
+    from wire.hil import OBC_COMPID, mavlink, new_mavlink
 
     key = hashlib.sha256(b"web gcs test key").digest()
     core = ObcCore(ObcConfig(sysid=1, n_uavs=2, signing=True,

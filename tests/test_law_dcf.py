@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 from law_flight_util import fly
 
-from link.modes import CUSTOM_MODE, HOLD, PURSUIT, TARGET_ONLY
 from obc.laws import dcf, gvf
 from obc.laws.base import Law, LawContext, LawInputs, Neighbour, OwnState, TargetInfo
 from obc.laws.ops import SCALAR, array_ops
 from obc.params import PARAM_ID_MAX_LEN
+from wire.modes import CUSTOM_MODE, HOLD, PURSUIT, TARGET_ONLY
 
 LAW = dcf.DistributedCircularFormation()
 DEFAULTS = {spec.name: spec.default for spec in LAW.params}

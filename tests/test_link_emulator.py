@@ -18,13 +18,13 @@ from pathlib import Path
 
 import pytest
 
-from link import feed as fd
 from link import frames as F
 from link.channel import CCA_S, TURNAROUND_S
 from link.config import LinkConfig
 from link.emulator import Emulator
 from link.firmware import address64
 from link.node import AtResponse, RxPacket, TxStatus, XBeeRadio
+from wire import feed as fd
 
 BYTE_S = 10 / 115200
 

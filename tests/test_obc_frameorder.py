@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import pytest
 
-from link import fastmav, hil
 from obc.config import ObcConfig, ObcProcessConfig
 from obc.core import ObcCore
 from obc.frameorder import WAIT_S, FrameOrder, frame_time_us
 from obc.journal import Channel
+from wire import fastmav, hil
 
 PERIOD_US = 20_000  # the sim's 50 Hz IMU frames
 
@@ -100,7 +100,7 @@ def test_the_period_must_be_positive() -> None:
 
 
 def test_a_bad_period_in_an_obc_configuration_is_named() -> None:
-    from link.configfile import ConfigFileError
+    from wire.configfile import ConfigFileError
 
     good = ObcProcessConfig(ObcConfig(1, 3, lockstep=True), _endpoints(), lockstep_frame_us=20)
     data = {"config": good.config.to_dict(), "endpoints": {

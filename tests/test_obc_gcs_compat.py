@@ -9,13 +9,13 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
-from link import fastmav, modes
-from link.hil import mavlink, new_mavlink
 from obc import journal
 from obc.config import ObcConfig
 from obc.core import ObcCore
 from obc.journal import Channel, Kind
 from swarm import golden
+from wire import fastmav, modes
+from wire.hil import mavlink, new_mavlink
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / golden.GOLDEN_NAME
 FTP_HEADER = struct.Struct("<HBBBBBBI")  # mavlink.io/en/services/ftp.html, "Payload Format"

@@ -24,7 +24,6 @@ from groundstation import swarmstate, view
 from groundstation.swarmstate import Geometry, SwarmState
 from groundstation.web import snapshot
 from link import channel as radio_channel
-from link import geo, modes
 from link.config import LinkConfig
 from link.network import Network
 from obc import formation
@@ -39,9 +38,10 @@ from swarm import recorded, scenario
 from swarm.altitude_section import DEFAULT_ALTITUDE_M
 from swarm.commands import design as design_cmd
 from swarm.commands import gcs as gcs_cmd
+from wire import geo, modes
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("sim", "obc", "link", "swarm", "groundstation")
+PACKAGES = ("wire", "sim", "obc", "link", "swarm", "groundstation")
 GOLDEN = ROOT / "tests" / "golden" / "sixdof-3"
 
 
@@ -77,7 +77,7 @@ def test_every_mode_the_law_reports_is_on_the_wire_table() -> None:
             for target in (TargetInfo(1.0, 0.0), TargetInfo())}
     assert seen == {"target-only", "hold"}
     assert seen <= set(modes.CUSTOM_MODE)
-    assert _holding(r'"target-only"') == ["link/modes.py"]
+    assert _holding(r'"target-only"') == ["wire/modes.py"]
     assert _holding(r'(?<![\w-])"target"\s*(if|else)') == []  # no renamed copy
 
 
@@ -120,15 +120,15 @@ def test_the_default_home_point_is_written_once() -> None:
     assert (o.home_lat_deg, o.home_lon_deg, o.home_alt_m) == (home.lat_deg, home.lon_deg,
                                                              home.alt_m)
     assert scenario.SimSettings().home == (home.lat_deg, home.lon_deg, home.alt_m)
-    assert _holding(r"47\.397742") == ["link/geo.py"]
+    assert _holding(r"47\.397742") == ["wire/geo.py"]
 
 
 
 def test_the_airframe_models_are_named_once() -> None:
-    """The scenario reader and both process configurations accept the models link.hil names."""
-    from link import hil
+    """The scenario reader and both process configurations accept the models wire.hil names."""
+    from wire import hil
 
-    assert _holding(r'\("unicycle", "sixdof"\)') == ["link/hil.py"]
+    assert _holding(r'\("unicycle", "sixdof"\)') == ["wire/hil.py"]
     for model in hil.MODELS:
         assert scenario.from_mapping({"name": "m", "duration": 1.0, "model": model, "agents": {
             "speed": 15.0, "k": 0.1, "rho": [0.5, 0.5],
@@ -143,7 +143,7 @@ def test_the_airframe_models_are_named_once() -> None:
     (":14550", "127.0.0.1", ("127.0.0.1", 14550)),
 ])
 def test_host_port_parses(text: str, default: str | None, expected: tuple[str, int]) -> None:
-    from link import address
+    from wire import address
 
     assert address.parse_host_port(text, default) == expected
 
@@ -151,7 +151,7 @@ def test_host_port_parses(text: str, default: str | None, expected: tuple[str, i
 @pytest.mark.parametrize("text", ["14550", "host:", "host:0", "host:65536", "host:14x", ":14550",
                                   14550, None])
 def test_host_port_refuses_naming_the_text(text: object) -> None:
-    from link import address
+    from wire import address
 
     with pytest.raises(address.AddressError, match=re.escape(repr(text))):
         address.parse_host_port(text)
@@ -160,21 +160,21 @@ def test_host_port_refuses_naming_the_text(text: object) -> None:
 def test_host_port_is_parsed_in_one_place() -> None:
     """The scenario's ports.gcs_out and `swarm gcs --udp` take the same text the same way;
     sim/process.py keeps its own reader only until its configuration is typed (issue 17)."""
-    from link import address
+    from wire import address
 
     with pytest.raises(scenario.ConfigError, match=re.escape(address.ALLOWED)):
         scenario._host_port("host:0", "f.yaml", "ports.gcs_out")
     assert scenario._host_port("gcs.local:14550", "f.yaml", "ports.gcs_out") == \
         ("gcs.local", 14550)
     holding = _holding(r'rpartition\(":"\)')
-    assert "link/address.py" in holding
-    assert set(holding) <= {"link/address.py", "sim/process.py"}
+    assert "wire/address.py" in holding
+    assert set(holding) <= {"wire/address.py", "sim/process.py"}
 
 
 # -- wrap-safe byte counts -------------------------------------------------------------------------
 
 def test_byte_counts_compare_across_the_wrap() -> None:
-    from link import bytecount
+    from wire import bytecount
 
     top = bytecount.MODULUS - 1
     assert bytecount.add(top, 1) == 0 and bytecount.add(top, 5) == 4
@@ -193,7 +193,7 @@ def test_byte_counts_compare_across_the_wrap() -> None:
 
 
 def test_the_wrap_safe_comparison_is_written_once() -> None:
-    assert _holding(r"1 << 31|1 << 32|0x1_0000_0000|U32 // 2") == ["link/bytecount.py"]
+    assert _holding(r"1 << 31|1 << 32|0x1_0000_0000|U32 // 2") == ["wire/bytecount.py"]
 
 
 # -- journal channel -> core entry point -----------------------------------------------------------

@@ -14,10 +14,10 @@ import pytest
 from replay_util import current_run
 
 from link import frames as xbee
-from link.hil import mavlink
 from obc import journal
 from obc.journal import Channel, JournalWriter, Kind, Record
 from swarm import cli, replay
+from wire.hil import mavlink
 
 Edit = Callable[[int, Record], list[Record]]
 

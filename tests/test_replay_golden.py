@@ -16,11 +16,11 @@ from pathlib import Path
 import pytest
 from sitl_util import produced
 
-from link import fastmav
 from obc import journal
 from obc.config import ObcConfig
 from obc.journal import Channel, Kind
 from swarm import golden, replay, scenario, wiring
+from wire import fastmav
 
 ROOT = Path(__file__).resolve().parents[1]
 GOLDEN = ROOT / "tests" / "golden" / golden.GOLDEN_NAME

@@ -14,11 +14,11 @@ from pathlib import Path
 import yaml
 from replay_util import golden_inputs, record
 
-from link import fastmav
-from link.hil import mavlink, new_mavlink
 from obc import journal, signing
 from obc.journal import JournalWriter, Kind
 from swarm import cli, golden, replay
+from wire import fastmav
+from wire.hil import mavlink, new_mavlink
 
 PASSPHRASE = "replay signing test"
 KEY = hashlib.sha256(PASSPHRASE.encode()).digest()

@@ -19,9 +19,9 @@ import pytest
 import yaml
 from sitl_util import assert_no_process_left, swarm
 
-from link import hil
 from swarm import scenario
 from swarm.ports import Ports
+from wire import hil
 
 pytestmark = pytest.mark.slow
 

@@ -1,4 +1,4 @@
-"""link.geo: the one NED <-> latitude/longitude conversion both sides of the wire use."""
+"""wire.geo: the one NED <-> latitude/longitude conversion both sides of the wire use."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from link.geo import GeoOrigin, geodetic_to_ned, ned_to_geodetic
+from wire.geo import GeoOrigin, geodetic_to_ned, ned_to_geodetic
 
 
 def test_round_trip_is_exact_for_floats_and_arrays():

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from link.geo import GeoOrigin, geodetic_to_ned
 from sim import atmosphere
 from sim import sixdof as sd
 from sim.airframe import load_airframe
@@ -21,6 +20,7 @@ from sim.sensors import (
     SensorSuite,
     hil_gps_fields,
 )
+from wire.geo import GeoOrigin, geodetic_to_ned
 
 HOME = GeoOrigin(12.99, 80.23, 35.0)
 

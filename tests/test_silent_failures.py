@@ -19,10 +19,10 @@ from groundstation.links import UdpLink
 from groundstation.signing import GcsCodec
 from link.config import LinkConfig
 from link.emulator import Emulator
-from link.hil import mavlink
+from wire.hil import mavlink
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("sim", "obc", "link", "swarm", "groundstation")
+PACKAGES = ("wire", "sim", "obc", "link", "swarm", "groundstation")
 
 
 def _reason(lines: list[str], k: int) -> bool:

@@ -27,7 +27,7 @@ from sim_core_util import (
 )
 from sitl_util import scenario_copy
 
-from link import feed, hil
+from wire import feed, hil
 
 COMMAND_FROM_US = 500_000  # answers from this frame on command the turn rate TURN_CMD
 HOLD_AT_US = 700_000  # UAV 3's answer to this frame is held back

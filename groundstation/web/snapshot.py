@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 from groundstation.swarmstate import SwarmState, UavState
-from link import modes
 from obc import formation
+from wire import modes
 
 SILENT_S = 3.0  # a UAV unheard this long is drawn as silent (3 telemetry periods at 1 Hz)
 FALLBACK_MODES = {modes.CUSTOM_MODE[m]: m for m in modes.FALLBACK_MODES}

@@ -97,7 +97,7 @@ class LawInputs:
 
 @dataclass(frozen=True, slots=True)
 class LawOutput:
-    mode: str  # one of link.modes.CUSTOM_MODE (reported in HEARTBEAT.custom_mode)
+    mode: str  # one of wire.modes.CUSTOM_MODE (reported in HEARTBEAT.custom_mode)
     course_rate_radps: float  # the lateral command, CCW positive
     bearing_rad: float | None = None  # instead, a course error for the 6-DOF course loop
     airspeed_mps: float | None = None  # set points; None: the scenario's cruise values

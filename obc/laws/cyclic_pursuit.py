@@ -25,11 +25,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from link.hil import TELEMETRY_PHI_NAME, TELEMETRY_RHO_USED_NAME
-from link.modes import BLIND, HOLD, PURSUIT, TARGET_ONLY
 from obc import pursuit
 from obc.laws.base import BatchInputs, LawBase, LawContext, LawInputs, LawOutput
 from obc.params import ParamSpec
+from wire.hil import TELEMETRY_PHI_NAME, TELEMETRY_RHO_USED_NAME
+from wire.modes import BLIND, HOLD, PURSUIT, TARGET_ONLY
 
 PHI_NAME = TELEMETRY_PHI_NAME.decode()
 RHO_USED_NAME = TELEMETRY_RHO_USED_NAME.decode()

@@ -65,11 +65,11 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from link.modes import HOLD, PURSUIT, TARGET_ONLY
 from obc.laws.base import BatchInputs, LawBase, LawContext, LawInputs, LawOutput, Prediction
 from obc.laws.gvf import circle_course_rate
 from obc.laws.ops import SCALAR, Ops, array_ops, wrap_pi
 from obc.params import ParamSpec
+from wire.modes import HOLD, PURSUIT, TARGET_ONLY
 
 MAX_NEIGHBOURS = 4  # Paparazzi's DCF_MAX_NEIGHBORS
 MIN_RADIUS_M = 1.0  # below this tracked radius, Paparazzi's safe mode ...

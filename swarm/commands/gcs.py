@@ -179,10 +179,10 @@ def build_station(args: argparse.Namespace, run_dir: Path | None) -> Any:
     from groundstation.signing import GcsCodec, key_from
     from groundstation.station import GroundStation
     from groundstation.swarmstate import Geometry, SwarmState
-    from link import geo
-    from link.address import parse_host_port
-    from link.hil import DEFAULT_HOST
     from obc.signing import SigningKeyError
+    from wire import geo
+    from wire.address import parse_host_port
+    from wire.hil import DEFAULT_HOST
 
     ends: dict[str, Any] | None = None
     scn = None

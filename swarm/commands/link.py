@@ -87,8 +87,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _resolved(path: str) -> NetworkConfig | None:
     """The file's NetworkConfig when it is a resolved configuration file, else None."""
-    from link import configfile
     from link.config import NetworkConfig
+    from wire import configfile
 
     try:
         doc = json.loads(Path(path).read_text(encoding="utf-8"))

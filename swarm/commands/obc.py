@@ -33,10 +33,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     # Imports stay light: this process must not load the simulator's libraries (numba,
     # scipy, matplotlib); everything designed from the airframe is already in the file.
-    from link.configfile import ConfigFileError
     from obc import process
     from obc.config import ObcProcessConfig
     from swarm.runlayout import RunLayout
+    from wire.configfile import ConfigFileError
 
     try:
         start = ObcProcessConfig.load(args.config)

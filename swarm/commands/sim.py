@@ -74,8 +74,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _load(path: str) -> SimConfig:
-    from link.configfile import ConfigFileError
     from sim.config import SimConfig
+    from wire.configfile import ConfigFileError
 
     try:
         return SimConfig.load(path)

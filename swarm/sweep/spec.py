@@ -53,7 +53,6 @@ from typing import Any
 import numpy as np
 import yaml
 
-from link import hil
 from swarm import scenario as scenario_mod
 from swarm.scenario import Scenario
 from swarm.schema import MISSING, ConfigError, Section, load_yaml
@@ -63,6 +62,7 @@ from swarm.sweep import sensitivity as sensitivity_mod
 from swarm.sweep.boundary import Boundary
 from swarm.sweep.schedule import Until
 from swarm.sweep.sensitivity import Sensitivity
+from wire import hil
 
 LEVELS = ("unicycle", "rig")
 DRAW_KINDS = ("random", "uniform", "choice")

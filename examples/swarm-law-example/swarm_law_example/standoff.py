@@ -34,9 +34,9 @@ import math
 from collections.abc import Mapping
 from typing import ClassVar
 
-from link.modes import HOLD, PURSUIT
 from obc.laws.base import LawBase, LawContext, LawInputs, LawOutput, Prediction
 from obc.params import ParamSpec
+from wire.modes import HOLD, PURSUIT
 
 MIN_GROUND_SPEED_MPS = 1.0  # slower: no ground course to steer by, hold
 AT_TARGET_M = 1.0  # closer: the field points out in every direction, fly straight

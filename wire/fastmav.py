@@ -13,8 +13,8 @@ from __future__ import annotations
 import struct
 from typing import Any, NamedTuple
 
-from link import bytecount
-from link.hil import MAVLINK2_MAGIC, mavlink
+from wire import bytecount
+from wire.hil import MAVLINK2_MAGIC, mavlink
 
 _HEADER = struct.Struct("<BBBBBBBHB")
 _CRC = struct.Struct("<H")
@@ -149,8 +149,8 @@ def pack(msg: Any, codec: Any) -> bytes:
 
 
 def pack_named_int(codec: Any, time_boot_ms: int, name: bytes, count: int) -> bytes:
-    """NAMED_VALUE_INT (the lockstep byte counts of :mod:`link.hil`): `count` modulo 2^32,
-    sent as the int32 of the same bits (read it back with :func:`link.bytecount.from_int32`)."""
+    """NAMED_VALUE_INT (the lockstep byte counts of :mod:`wire.hil`): `count` modulo 2^32,
+    sent as the int32 of the same bits (read it back with :func:`wire.bytecount.from_int32`)."""
     return NAMED_VALUE_INT.pack(codec, time_boot_ms & 0xFFFFFFFF, bytecount.to_int32(count),
                                 name)
 

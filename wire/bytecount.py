@@ -1,7 +1,7 @@
 """Cumulative byte counts that travel as uint32 (the lockstep radio counts) and wrap.
 
 The radio network counts the bytes it wrote to each radio port and read from it; the sim relays
-those counts to the OBCs and back (:mod:`link.hil`, :mod:`link.feed`). Each side compares its
+those counts to the OBCs and back (:mod:`wire.hil`, :mod:`wire.feed`). Each side compares its
 own count with the other's modulo 2^32, so a long run that wraps the counter still syncs: a
 count has reached a target when it is at most half the counter's range past it.
 """

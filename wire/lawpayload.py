@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import struct
 
-from link.hil import mavlink
+from wire.hil import mavlink
 
 PAYLOAD_TYPE = 32770  # swarm-hils control-law payload
 MAX_VALUES = 15  # 4 + 15 * 8 = 124 of TUNNEL's 128 payload bytes
