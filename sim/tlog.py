@@ -4,7 +4,7 @@ The format pymavlink's ``mavlogfile``, ``mavlogdump.py`` and MAVExplorer read. T
 buffers in memory and hands the buffer to the kernel when flushed (the sim, writing live tlogs
 with ``--tlog``, flushes every 0.2 s of wall time), so a killed process loses at most that much
 and the file is always readable up to its last whole packet. ``swarm tlog`` writes them from
-the journals (swarm/tlogs.py).
+the journals (swarm/runs/tlogs.py).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ import sys
 
 from swarm import commands
 from swarm.errors import UserError
-from swarm.schema import ConfigError
+from swarm.scenario.schema import ConfigError
 
 
 def _command_names() -> list[str]:

@@ -38,7 +38,7 @@ class RunLayout:
 
     @property
     def config_dir(self) -> Path:
-        """Each process's resolved configuration (see :mod:`swarm.wiring`)."""
+        """Each process's resolved configuration (see :mod:`swarm.scenario.wiring`)."""
         return self.root / "config"
 
     def make(self) -> None:

@@ -3,7 +3,7 @@
 # circular formation (obc/laws/dcf.py) set to the same formation (radius 64.86 m, separations
 # 127.23, 120.63, 112.15 deg; gain 3 m/rad), in steady wind from the north of 0, 2, 4 and 6 m/s,
 # from 1000 random starts per cell at the unicycle level (the law told the ground course and
-# speed, its course rate flown as a constant-airspeed turn in the wind: swarm/lawflight.py).
+# speed, its course rate flown as a constant-airspeed turn in the wind: swarm/laws/flight.py).
 name: laws-in-wind
 base: ../scenarios/paper-fig6-three.yaml
 level: unicycle

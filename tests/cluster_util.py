@@ -1,5 +1,5 @@
 """Helpers of the tests of a swarm spread over the network namespace hosts of
-:mod:`swarm.netns` (`swarm run --scheduler`): the hosts or a skip, a spread run
+:mod:`swarm.rig.netns` (`swarm run --scheduler`): the hosts or a skip, a spread run
 launched from the scheduler's host, the radio bytes a journal holds."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import pytest
 
 from obc import journal
 from obc.journal import Channel, Kind
-from swarm.netns import ROOT, Hosts, NamespacesUnavailable
+from swarm.rig.netns import ROOT, Hosts, NamespacesUnavailable
 
 
 def radio_bytes(j: journal.Journal) -> bytes:

@@ -18,7 +18,7 @@ import yaml
 from sitl_util import ROOT, assert_no_process_left
 
 from obc import formation, journal
-from swarm.freeports import free_udp_block
+from swarm.rig.freeports import free_udp_block
 from wire import fastmav
 from wire.hil import mavlink, new_mavlink
 

@@ -15,7 +15,7 @@ from obc import journal
 from obc.config import ObcConfig
 from obc.core import ObcCore
 from obc.journal import Channel, JournalWriter, Kind
-from swarm import golden
+from swarm.rig import golden
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / golden.GOLDEN_NAME
 N_UAVS = 3

@@ -16,7 +16,7 @@ import yaml
 
 from obc import journal
 from obc.journal import Kind
-from swarm.freeports import free_udp_block
+from swarm.rig.freeports import free_udp_block
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -28,13 +28,16 @@ from sim.config import KIND as SIM_KIND
 from sim.config import SimConfig
 from sim.fleet import build_fleet
 from sim.trim import trim
-from swarm import recorded, rundir, scenario, wiring
-from swarm.closest import closest_approach, closest_columns
-from swarm.simulate import simulate
-from swarm.sweep import fast, results
+from swarm.flight import batch
+from swarm.flight.simulate import simulate
+from swarm.runs import recorded, rundir
+from swarm.runs.closest import closest_approach, closest_columns
+from swarm.runs.trajectory import read_truth, write_truth
+from swarm.scenario import model as scenario
+from swarm.scenario import wiring
+from swarm.sweep import results
 from swarm.sweep import rows as rows_mod
 from swarm.sweep import spec as spec_mod
-from swarm.trajectory import read_truth, write_truth
 from wire import configfile
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -193,7 +196,7 @@ def test_simulate_flies_each_uav_at_its_layer_and_reports_both_approaches(tmp_pa
     flat = simulate(_scn(100))
     np.testing.assert_array_equal(flat.east_m, traj.east_m)
     # the sweep's fast path gives the same row
-    row = fast.rows([scn])[0]
+    row = batch.rows([scn])[0]
     for name in ("min_distance_m", "min_distance_time_s", "min_distance_3d_m",
                  "min_distance_3d_time_s"):
         assert row[name] == pytest.approx(m[name], abs=1e-6), name

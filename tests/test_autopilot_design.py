@@ -16,7 +16,7 @@ from obc.autopilot_design import DesignChoices, PlantModel, SurfaceLimits, desig
 from obc.params import PARAM_ID_MAX_LEN
 from sim.airframe import load_airframe
 from sim.atmosphere import isa_density
-from swarm.closed_loop import design_autopilot
+from swarm.scenario.autopilot import design_autopilot
 
 # Beard & McLain chap5_check values (Aerosonde, 25 m/s)
 AEROSONDE_TF = PlantModel(

@@ -11,11 +11,11 @@ import math
 
 import numpy as np
 import pytest
+from closed_loop import ClosedLoop, ClosedLoopConfig
 
 from obc.autopilot import Autopilot, Command
 from obc.estimator import Estimate
 from sim.airframe import load_airframe
-from swarm.closed_loop import ClosedLoop, ClosedLoopConfig
 
 AIRFRAMES = [("zagi", 15.0), ("aerosonde", 25.0)]
 STEP_AT = 1.0

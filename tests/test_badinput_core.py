@@ -11,7 +11,7 @@ from obc import journal
 from obc.config import ObcConfig
 from obc.core import ObcCore
 from obc.journal import Channel, Kind
-from swarm import golden
+from swarm.rig import golden
 from wire import fastmav, hil
 from wire.hil import mavlink, new_mavlink
 

@@ -29,7 +29,9 @@ from replay_util import current_run
 from obc import journal
 from obc.journal import Channel, JournalWriter, Kind
 from sim.tlog import TlogWriter
-from swarm import cli, golden, replay
+from swarm import cli
+from swarm.rig import golden
+from swarm.runs import replay
 from wire import fastmav
 
 ROOT = Path(__file__).resolve().parents[1]

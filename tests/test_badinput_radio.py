@@ -27,7 +27,8 @@ from link import frames as xbee
 from link.node import MavlinkOverXBee, MavlinkPacket, XBeeStream
 from obc import journal
 from obc.journal import Channel, Kind
-from swarm import golden, replay
+from swarm.rig import golden
+from swarm.runs import replay
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / golden.GOLDEN_NAME
 DURATION_S = 30.0

@@ -13,8 +13,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from swarm import cli, scenario
-from swarm.schema import ConfigError
+from swarm import cli
+from swarm.scenario import model as scenario
+from swarm.scenario.schema import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = {

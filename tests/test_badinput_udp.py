@@ -23,7 +23,8 @@ from sitl_util import assert_no_process_left, scenario_copy, swarm
 
 from obc import journal
 from obc.journal import Channel, Kind
-from swarm import golden, replay
+from swarm.rig import golden
+from swarm.runs import replay
 from wire import fastmav, hil
 from wire.hil import mavlink
 

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from swarm import bench
-from swarm.bench_rig import (
+from swarm.bench import suite as bench
+from swarm.bench.rig import (
     RigSpec,
     Snapshot,
     read_stat,
@@ -22,8 +22,8 @@ from swarm.bench_rig import (
     scenario,
     window_rates,
 )
-from swarm.freeports import free_udp_block
-from swarm.scenario import from_mapping
+from swarm.rig.freeports import free_udp_block
+from swarm.scenario.model import from_mapping
 
 ROOT = Path(__file__).resolve().parents[1]
 REQUIRED = ("fdm_us_per_uav_step", "jsbsim_us_per_step", "lockstep_rtf", "realtime",

@@ -25,8 +25,8 @@ from obc import journal
 from obc.autopilot import AUTOPILOT_PARAMS
 from obc.config import ObcConfig, ObcProcessConfig
 from sim.config import SimConfig
-from swarm import golden
 from swarm.commands import configs as configs_command
+from swarm.rig import golden
 from wire import configfile
 
 DOC = (ROOT / "docs" / "configs.md").read_text()

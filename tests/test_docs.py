@@ -24,8 +24,10 @@ from obc.autopilot import AUTOPILOT_PARAMS
 from obc.laws import registry
 from obc.paramdefs import OBC_PARAMS
 from sim import sensor_config
-from swarm import bench_report, rundir, scenario
+from swarm.bench import report as bench_report
 from swarm.cli import _command_names
+from swarm.runs import rundir
+from swarm.scenario import model as scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"

@@ -30,7 +30,7 @@ from sitl_util import assert_no_process_left, pid_alive, scenario_copy, swarm
 from obc import journal
 from obc.journal import Channel, Kind
 from obc.process import JOURNAL_FLUSH_S
-from swarm.trajectory import read_truth
+from swarm.runs.trajectory import read_truth
 
 KILL_AT_S = 40.0  # long enough to see truth.csv grow a few times (its speed, below)
 

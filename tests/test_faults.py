@@ -22,7 +22,7 @@ from sitl_util import ROOT, assert_no_process_left, descendants, scenario_copy
 from obc import formation
 from obc.journal import Channel, Kind
 from obc.journal import read as read_journal
-from swarm.trajectory import read_truth
+from swarm.runs.trajectory import read_truth
 
 pytestmark = pytest.mark.slow
 

@@ -19,7 +19,7 @@ import pytest
 from gcs_rig import SPEED_MPS, K, Rig, circle_scenario, gcs, param_events
 
 from obc import formation
-from swarm.trajectory import read_truth
+from swarm.runs.trajectory import read_truth
 
 pytestmark = pytest.mark.slow
 

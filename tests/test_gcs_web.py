@@ -20,9 +20,9 @@ from groundstation.web import protocol, snapshot
 from groundstation.web.recording import Recording
 from groundstation.web.server import STATIC_DIR, WebServer
 from obc import formation
-from swarm import recorded
-from swarm.scenario import load as load_scenario
-from swarm.trajectory import read_truth
+from swarm.runs import recorded
+from swarm.runs.trajectory import read_truth
+from swarm.scenario.model import load as load_scenario
 from wire.modes import CUSTOM_MODE
 
 GOLDEN = Path(__file__).parent / "golden" / "sixdof-3"
@@ -172,7 +172,7 @@ def test_a_recording_has_the_journals_gains_modes_and_radio(golden_recording: Re
 
 def test_a_recording_names_each_mode_from_the_first_sample() -> None:
     """Every OBC of the golden run journaled its first record at 0 s and its first pursuit
-    step at 1 s: in between it is in init (wire.modes), as swarm.modes.shares counts it."""
+    step at 1 s: in between it is in init (wire.modes), as swarm.runs.modes.shares counts it."""
     seen: list[tuple[list[str], int]] = []
     run = recorded.load(GOLDEN, load_scenario(GOLDEN / "scenario.yaml"),
                         lambda files, i: seen.append(([f.name for f in files], i)))

@@ -29,7 +29,7 @@ from web_browser import WebGcs, browser, console_errors, markers, need_browser, 
 from obc import formation
 from obc.laws.cyclic_pursuit import CyclicPursuit
 from obc.paramdefs import OBC_PARAMS
-from swarm.trajectory import read_truth
+from swarm.runs.trajectory import read_truth
 
 pytestmark = pytest.mark.slow
 

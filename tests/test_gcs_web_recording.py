@@ -15,7 +15,7 @@ from sitl_util import ROOT
 from web_browser import browser, console_errors, markers, screenshot, wait, web_gcs
 
 from swarm import cli
-from swarm.trajectory import read_truth
+from swarm.runs.trajectory import read_truth
 
 GOLDEN = Path(__file__).parent / "golden" / "sixdof-3"
 # Every table's box and every column header's, with the header's text width beside its own:

@@ -26,8 +26,8 @@ from law_flight_util import fly
 
 from obc import formation
 from obc.laws.base import LawInputs, OwnState, TargetInfo
-from swarm import lawcheck
-from swarm.trajectory import read_truth
+from swarm.laws import check as lawcheck
+from swarm.runs.trajectory import read_truth
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "examples" / "swarm-law-example"

@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 from obc import journal
-from swarm import scenario
-from swarm.schema import ConfigError
+from swarm.scenario import model as scenario
+from swarm.scenario.schema import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent

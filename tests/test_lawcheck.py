@@ -13,7 +13,7 @@ import broken_laws
 import pytest
 
 from obc.laws import dcf, registry
-from swarm import lawcheck
+from swarm.laws import check as lawcheck
 
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from link.config import LinkConfig
-from swarm.link_section import load_link_config, parse_link_section
-from swarm.schema import ConfigError
+from swarm.scenario.link_section import load_link_config, parse_link_section
+from swarm.scenario.schema import ConfigError
 
 
 def test_absent_section_gives_the_documented_defaults() -> None:

@@ -49,7 +49,7 @@ def test_an_obc_decodes_its_neighbour_and_ground_stations_only():
     from obc.config import ObcConfig
     from obc.core import ObcCore
     from obc.laws.base import LawContext
-    from swarm import golden
+    from swarm.rig import golden
 
     j = journal.read(Path(__file__).resolve().parent / "golden" / golden.GOLDEN_NAME
                      / "journal" / "uav-1.journal")

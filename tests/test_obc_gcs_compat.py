@@ -13,7 +13,7 @@ from obc import journal
 from obc.config import ObcConfig
 from obc.core import ObcCore
 from obc.journal import Channel, Kind
-from swarm import golden
+from swarm.rig import golden
 from wire import fastmav, modes
 from wire.hil import mavlink, new_mavlink
 

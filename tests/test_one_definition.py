@@ -33,11 +33,12 @@ from obc.journal import Channel, JournalWriter, Kind
 from obc.laws.base import LawInputs, OwnState, TargetInfo
 from obc.laws.cyclic_pursuit import CyclicPursuit
 from sim.config import SimConfig, WindSettings
-from swarm import modes as swarm_modes
-from swarm import recorded, scenario
-from swarm.altitude_section import DEFAULT_ALTITUDE_M
 from swarm.commands import design as design_cmd
 from swarm.commands import gcs as gcs_cmd
+from swarm.runs import modes as swarm_modes
+from swarm.runs import recorded
+from swarm.scenario import model as scenario
+from swarm.scenario.altitude_section import DEFAULT_ALTITUDE_M
 from wire import geo, modes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -82,8 +83,8 @@ def test_every_mode_the_law_reports_is_on_the_wire_table() -> None:
 
 
 def test_mode_events_are_read_from_journals_by_one_reader(tmp_path: Path) -> None:
-    """swarm.modes (reports) and swarm.recorded (the web page's playback) read the same mode
-    changes, and an event record that decodes to something else than an object (or a mode
+    """swarm.runs.modes (reports) and swarm.runs.recorded (the web page's playback) read the
+    same mode changes, and an event record that decodes to something else than an object (or a mode
     event without its fields) is skipped by both, not a crash of either."""
     run = tmp_path / "run"
     shutil.copytree(GOLDEN, run)
@@ -214,7 +215,7 @@ _DEFAULTED = {"_sim": None, "_supervision": None, "_signing": None, "_wind": Non
 
 
 def test_the_scenario_reader_takes_its_defaults_from_the_dataclasses() -> None:
-    tree = ast.parse((ROOT / "swarm" / "scenario.py").read_text(encoding="utf-8"))
+    tree = ast.parse((ROOT / "swarm" / "scenario" / "model.py").read_text(encoding="utf-8"))
     literal: list[str] = []
     for fn in tree.body:
         if not isinstance(fn, ast.FunctionDef) or fn.name not in _DEFAULTED:

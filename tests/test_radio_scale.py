@@ -25,7 +25,7 @@ from link.capacity import plan
 from link.config import LinkConfig
 from link.network import Network
 from obc import formation
-from swarm.freeports import free_udp_block
+from swarm.rig.freeports import free_udp_block
 from tests.sitl_util import assert_no_process_left, scenario_copy, swarm
 
 FRAME_S = 0.02
@@ -35,7 +35,7 @@ PERIOD_S = 0.5
 # collisions to break the formation in three of five runs; at half speed none is late and none
 # collides. A busy loop taking 0.15 of a core makes it 13 % (42 frames missed) at full speed and
 # d = 6 for 4: that is 50 on-board computers sharing two cores, not the radio. Whether a run
-# kept up is the run's own verdict (summary.json's realtime block, swarm/realtime.py).
+# kept up is the run's own verdict (summary.json's realtime block, swarm/runs/realtime.py).
 
 
 def _two_senders_one_frame(seed: int, periods: int = 300) -> tuple[list[int], int]:
@@ -215,7 +215,7 @@ def test_30_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path
 
 @pytest.mark.slow
 def test_50_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    # half speed: fifty OBC processes on two cores answer on time (see swarm/realtime.py)
+    # half speed: fifty OBC processes on two cores answer on time (see swarm/runs/realtime.py)
     _scale_run(tmp_path, 50, ["--realtime", "--speed", "0.5"], 75, 1.0)
 
 

@@ -1,8 +1,8 @@
 """Whether a realtime run held real time (issue 24 item 2): summary.json's `realtime` verdict.
 
-The verdict is a pure function of the sim's counts and the steal share (swarm/realtime.py),
+The verdict is a pure function of the sim's counts and the steal share (swarm/runs/realtime.py),
 checked here on the runs its bounds come from (docs/radio.md, docs/multihost.md); the steal
-share comes from /proc/stat (swarm/steal.py); and two short realtime rig runs of three UAVs
+share comes from /proc/stat (swarm/rig/steal.py); and two short realtime rig runs of three UAVs
 check it end to end: a quiet one holds real time, one whose OBC is held back for a second of
 wall time (SIGSTOP, as tests/test_faults.py does) does not, and `swarm run` says so in one line.
 """
@@ -18,8 +18,9 @@ import pytest
 from sitl_util import assert_no_process_left
 from test_faults import Run
 
-from swarm import realtime, steal
-from swarm.realtime import LATE_MAX, STEAL_MAX, judge
+from swarm.rig import steal
+from swarm.runs import realtime
+from swarm.runs.realtime import LATE_MAX, STEAL_MAX, judge
 
 
 def _counters(frames: int, missed: int = 0, late: int = 0) -> dict[str, int]:

@@ -16,7 +16,8 @@ from replay_util import current_run
 from link import frames as xbee
 from obc import journal
 from obc.journal import Channel, JournalWriter, Kind, Record
-from swarm import cli, replay
+from swarm import cli
+from swarm.runs import replay
 from wire.hil import mavlink
 
 Edit = Callable[[int, Record], list[Record]]

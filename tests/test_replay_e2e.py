@@ -18,7 +18,7 @@ from sitl_util import assert_no_process_left, produced, scenario_copy, swarm
 from link import frames as xbee
 from obc import journal
 from obc.journal import Channel, Kind
-from swarm import replay
+from swarm.runs import replay
 
 DURATION_S = 20.0
 FRAMES = 1000  # 20 s at 50 Hz

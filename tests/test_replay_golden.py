@@ -3,7 +3,7 @@
 A failure here means the on-board code now does something else with the same inputs than when
 the golden run was recorded; the message names the first divergence (sim time, channel,
 message, field, recorded and replayed value). If the change is deliberate, re-record with
-``python -m swarm.golden record`` and commit tests/golden/ (see swarm/golden.py).
+``python -m swarm.rig.golden record`` and commit tests/golden/ (see swarm/rig/golden.py).
 """
 
 from __future__ import annotations
@@ -19,7 +19,10 @@ from sitl_util import produced
 from obc import journal
 from obc.config import ObcConfig
 from obc.journal import Channel, Kind
-from swarm import golden, replay, scenario, wiring
+from swarm.rig import golden
+from swarm.runs import replay
+from swarm.scenario import model as scenario
+from swarm.scenario import wiring
 from wire import fastmav
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +61,7 @@ def test_golden_run_exercises_the_on_board_code() -> None:
 
 
 def test_golden_run_is_small_and_of_the_current_scenario_and_wiring() -> None:
-    """Recorded from swarm.golden's scenario, with the OBC configuration the current wiring
+    """Recorded from swarm.rig.golden's scenario, with the OBC configuration the current wiring
     gives it (parameter defaults, designed autopilot gains): when that changes, the golden
     run no longer is what a run does now, and must be re-recorded."""
     size = sum(p.stat().st_size for p in GOLDEN.rglob("*") if p.is_file())
@@ -67,7 +70,7 @@ def test_golden_run_is_small_and_of_the_current_scenario_and_wiring() -> None:
     kept = scenario.load(GOLDEN / "scenario.yaml")
     for part in ("name", "model", "duration_s", "seed", "target_en_m", "agents", "wind"):
         assert getattr(kept, part) == getattr(wanted, part), \
-            f"swarm.golden's scenario changed ({part}): re-record"
+            f"swarm.rig.golden's scenario changed ({part}): re-record"
     scn = wiring.with_designed_autopilot(wanted)
     for uav in range(1, N_UAVS + 1):
         header = journal.read(GOLDEN / "journal" / f"uav-{uav}.journal").header
@@ -93,7 +96,7 @@ def test_swarm_replay_command_on_the_golden_run() -> None:
 
 @pytest.mark.slow
 def test_re_recording_gives_the_golden_outputs(tmp_path: Path) -> None:
-    """About 15 s: `python -m swarm.golden record` into a temporary directory, with the current
+    """About 15 s: `python -m swarm.rig.golden record` into a temporary directory, with the current
     code, gives the committed golden run's outputs, events and ground truth exactly.
 
     This is whole-run determinism of the 6-DOF lockstep rig (sim, radio network, OBCs). The
@@ -101,7 +104,7 @@ def test_re_recording_gives_the_golden_outputs(tmp_path: Path) -> None:
     differ by one between recordings (see tests/test_replay_e2e.py).
     """
     out = tmp_path / "golden"
-    proc = subprocess.run([sys.executable, "-m", "swarm.golden", "record", "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "swarm.rig.golden", "record", "--out", str(out)],
                           capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (out / "truth.csv").read_bytes() == (GOLDEN / "truth.csv").read_bytes()

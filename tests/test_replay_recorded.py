@@ -16,7 +16,9 @@ from replay_util import golden_inputs, record
 
 from obc import journal, signing
 from obc.journal import JournalWriter, Kind
-from swarm import cli, golden, replay
+from swarm import cli
+from swarm.rig import golden
+from swarm.runs import replay
 from wire import fastmav
 from wire.hil import mavlink, new_mavlink
 

@@ -11,8 +11,8 @@ import pytest
 
 from obc import formation
 from obc.journal import Channel, JournalWriter, Kind
-from swarm import modes, report
-from swarm.trajectory import Trajectory
+from swarm.runs import modes, report
+from swarm.runs.trajectory import Trajectory
 
 RHO = [0.1, 0.2, 0.5, 0.6, 0.4, 0.3, 0.8]  # the paper's Table I
 V, K, D = 15.0, 0.1, 3

@@ -19,8 +19,8 @@ import pytest
 import yaml
 from sitl_util import assert_no_process_left, swarm
 
-from swarm import scenario
-from swarm.ports import Ports
+from swarm.scenario import model as scenario
+from swarm.scenario.ports import Ports
 from wire import hil
 
 pytestmark = pytest.mark.slow

@@ -29,11 +29,11 @@ from sitl_util import produced, scenario_copy, swarm
 from obc import journal
 from obc.journal import Kind
 from sim.process import parse_move
-from swarm import scenario
-from swarm.netns import ROOT, start_cluster, worker_env
-from swarm.placement import UnknownWorker, host_of, pins_by_address, place
-from swarm.remote import FileShipper, FileSink
-from swarm.wiring import HostAddresses, RunOptions, resolve
+from swarm.rig.netns import ROOT, start_cluster, worker_env
+from swarm.rig.remote import FileShipper, FileSink
+from swarm.scenario import model as scenario
+from swarm.scenario.placement import UnknownWorker, host_of, pins_by_address, place
+from swarm.scenario.wiring import HostAddresses, RunOptions, resolve
 
 DURATION_S = 60.0
 N_UAVS = 7  # the paper's Table I
@@ -161,14 +161,14 @@ def test_shipped_chunks_rebuild_what_a_process_wrote(tmp_path: Path) -> None:
     assert not list(dst.rglob("*.tmp"))
     assert _ship(shipper, sink, base) == 0  # nothing new, nothing sent
     with pytest.raises(ValueError, match="outside the run directory"):
-        from swarm.remote import FileChunk
+        from swarm.rig.remote import FileChunk
         sink.write(FileChunk("../escape", 0, b"x", True))
 
 
 def test_a_worker_ships_all_its_processes_files_in_one_message(tmp_path: Path) -> None:
     from distributed import Client, LocalCluster, Queue
 
-    from swarm.remote import SHIP_EVERY_S, WorkerShipper, shipper_name
+    from swarm.rig.remote import SHIP_EVERY_S, WorkerShipper, shipper_name
 
     dirs = [tmp_path / name for name in ("obc-1", "obc-2")]
     for i, d in enumerate(dirs, start=1):
@@ -220,7 +220,7 @@ class _RefusingQueue:
 
 
 def test_a_shipment_that_did_not_go_is_sent_again_whole(tmp_path: Path) -> None:
-    from swarm.remote import WorkerShipper
+    from swarm.rig.remote import WorkerShipper
 
     src = tmp_path / "obc-1"
     (src / "journal").mkdir(parents=True)
@@ -244,7 +244,7 @@ def test_a_worker_whose_lease_lapses_stops_the_run_s_processes(tmp_path: Path,
     SIGTERM, and SIGKILL one lease later (here one that ignores SIGTERM)."""
     from distributed import Client, LocalCluster, Queue
 
-    from swarm import remote
+    from swarm.rig import remote
 
     monkeypatch.setattr(remote, "LEASE_S", 1.0)  # the worker runs in this process
     ignores_term = [sys.executable, "-c", "import signal, time; "

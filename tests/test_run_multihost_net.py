@@ -36,9 +36,9 @@ from udp_relay import DelayLine, NetProfile, RouteStats, serve
 
 from obc import journal
 from obc.journal import Kind
-from swarm import scenario
-from swarm.netns import ROOT, start_cluster, worker_env
-from swarm.placement import host_of, place
+from swarm.rig.netns import ROOT, start_cluster, worker_env
+from swarm.scenario import model as scenario
+from swarm.scenario.placement import host_of, place
 
 N_UAVS = 7  # the paper's Table I
 DURATION_S = 30.0

@@ -1,5 +1,5 @@
 """Thirty UAVs in realtime over three hosts (issue 18): a Dask scheduler and two workers, each in
-a network namespace of its own (swarm/netns.py), the sim and the radio network on hostA, the
+a network namespace of its own (swarm/rig/netns.py), the sim and the radio network on hostA, the
 thirty 6-DOF OBCs spread over hostA and hostB, two minutes of sim time at 1x.
 
 Issue 18's target: p99 frame lateness under 2 ms and no missed frame. The whole cluster and rig
@@ -11,7 +11,7 @@ ours can make up for) and the run misses the target, the rig cannot be judged: t
 and says so (runs at 2.7 %, 11.7 % and 14 % steal had p99 3.6, 18 and 158 ms and missed 11, 52
 and 270 frames).
 
-The scenario is `swarm bench`'s realtime one (swarm/bench_rig.py: Zagis at 15 m/s, equal rho,
+The scenario is `swarm bench`'s realtime one (swarm/bench/rig.py: Zagis at 15 m/s, equal rho,
 random starts, radios on). About 2.5 minutes of wall time; marked slow.
 """
 
@@ -25,10 +25,10 @@ import pytest
 import yaml
 from cluster_util import hosts_or_skip
 
-from swarm.bench_rig import RigSpec, scenario
-from swarm.netns import ROOT, start_cluster, worker_env
-from swarm.placement import host_of
-from swarm.realtime import STEAL_MAX
+from swarm.bench.rig import RigSpec, scenario
+from swarm.rig.netns import ROOT, start_cluster, worker_env
+from swarm.runs.realtime import STEAL_MAX
+from swarm.scenario.placement import host_of
 
 N_UAVS = 30
 SIM_S = 120.0

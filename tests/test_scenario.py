@@ -14,10 +14,11 @@ import pytest
 import yaml
 
 from link.config import LinkConfig
-from swarm import cli, scenario
-from swarm.freeports import free_udp_block
-from swarm.schema import ConfigError
-from swarm.simulate import simulate
+from swarm import cli
+from swarm.flight.simulate import simulate
+from swarm.rig.freeports import free_udp_block
+from swarm.scenario import model as scenario
+from swarm.scenario.schema import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml"))

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from swarm import scenario
-from swarm.schema import ConfigError
+from swarm.scenario import model as scenario
+from swarm.scenario.schema import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 # UAV i is MAVLink system i, the sim is system 250, and a system id is one byte

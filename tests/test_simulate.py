@@ -8,9 +8,10 @@ from pathlib import Path
 import pytest
 from numpy.testing import assert_allclose
 
-from swarm import cli, scenario
-from swarm.simulate import simulate
-from swarm.trajectory import read_truth
+from swarm import cli
+from swarm.flight.simulate import simulate
+from swarm.runs.trajectory import read_truth
+from swarm.scenario import model as scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 # Daingade et al., ICC 2015, Table I: separations f12..f71 (deg) and radius (m).
@@ -51,7 +52,7 @@ def test_simulate_matches_table1(tmp_path, capsys, name):
 
 def test_limited_information_settles_with_d3():
     scn = scenario.load(ROOT / "scenarios" / "paper-fig5b-limited.yaml")
-    from swarm import report
+    from swarm.runs import report
 
     traj = simulate(scn)
     s = report.summary(scn.name, scn.model, traj, scn.target_en_m, list(scn.agents.rho),
@@ -69,7 +70,7 @@ def test_unsettled_run_says_so():
         "name": "fragile", "duration": 1500,
         "agents": {"speed": 15, "k": 0.2, "rho": [0.9, 0.8, 0.7],
                    "initial": {"random": {"seed": 1, "half_width": 300}}}})
-    from swarm import report
+    from swarm.runs import report
 
     traj = simulate(scn)
     s = report.summary(scn.name, scn.model, traj, scn.target_en_m, list(scn.agents.rho),
@@ -81,7 +82,7 @@ def test_unsettled_run_says_so():
 
 def test_fig6_scenario_encircles_with_d1():
     scn = scenario.load(ROOT / "scenarios" / "paper-fig6-three.yaml")
-    from swarm import report
+    from swarm.runs import report
 
     traj = simulate(scn)
     s = report.summary(scn.name, scn.model, traj, scn.target_en_m, list(scn.agents.rho),

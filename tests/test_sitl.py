@@ -24,7 +24,7 @@ from sitl_util import ROOT, assert_no_process_left, scenario_copy, swarm
 from obc import formation
 from obc.journal import Channel, Kind
 from obc.journal import read as read_journal
-from swarm.realtime import ADVICE
+from swarm.runs.realtime import ADVICE
 
 pytestmark = pytest.mark.slow
 

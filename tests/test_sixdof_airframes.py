@@ -76,7 +76,7 @@ def test_missing_and_unknown_airframes(tmp_path):
 def _lateral_closed_loop_poles(af) -> np.ndarray:
     """Lateral states (v, p, r, phi) linearised about the wings-level 15 m/s trim, closed with
     the designed roll PD (delta_a = -kp phi - kd p)."""
-    from swarm.closed_loop import design_autopilot
+    from swarm.scenario.autopilot import design_autopilot
 
     t, _, gains = design_autopilot(af, 15.0, RHO)
     prm = sd.pack_params(af, RHO)[0]

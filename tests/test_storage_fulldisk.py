@@ -19,7 +19,7 @@ import pytest
 from sitl_util import assert_no_process_left, scenario_copy, swarm
 
 from obc import journal
-from swarm.trajectory import read_truth
+from swarm.runs.trajectory import read_truth
 
 SIZE = "3m"
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from sitl_util import assert_no_process_left, scenario_copy, swarm
 
-from swarm.volume import run_volume
+from swarm.runs.volume import run_volume
 
 N_UAVS = 7
 DURATION_S = 120.0

@@ -16,7 +16,7 @@ import yaml
 from scipy.optimize import minimize
 from sweep_util import intrinsic, read_rows
 
-from swarm.schema import ConfigError
+from swarm.scenario.schema import ConfigError
 from swarm.sweep import engine, rows
 from swarm.sweep import spec as spec_mod
 from swarm.sweep.boundary import Boundary, bisect, fit

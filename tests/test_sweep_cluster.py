@@ -13,7 +13,7 @@ import yaml
 from cluster_util import hosts_or_skip
 from sweep_util import intrinsic, read_rows
 
-from swarm.netns import ROOT, start_cluster, worker_env
+from swarm.rig.netns import ROOT, start_cluster, worker_env
 
 RIG = {
     "name": "rig-cluster",

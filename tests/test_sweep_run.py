@@ -17,11 +17,11 @@ import yaml
 from numpy.testing import assert_allclose
 from sweep_util import intrinsic, read_rows
 
-from swarm import modes, report
-from swarm.simulate import simulate
+from swarm.flight.metrics import METRIC_COLUMNS, unicycle_metrics
+from swarm.flight.simulate import simulate
+from swarm.runs import modes, report
 from swarm.sweep import rows, stats
 from swarm.sweep import spec as spec_mod
-from swarm.sweep.metrics import METRIC_COLUMNS, unicycle_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 # Figs. 6-8's fragile gains: some starts encircle, some do not.
@@ -125,7 +125,7 @@ def test_fast_path_rows_equal_swarm_simulate_run_by_run(tmp_path):
     sim = swarm("simulate", str(scn_file), "--out", str(tmp_path / "one"), "--quiet")
     assert sim.returncode == 0, sim.stderr
     summary = json.loads((tmp_path / "one" / "summary.json").read_text())
-    from swarm.sweep.metrics import fallback_share_of, metrics
+    from swarm.flight.metrics import fallback_share_of, metrics
 
     # the closest approach too: summary.json's measured block carries it
     from_file = metrics(summary, summary["measured"], fallback_share_of(summary),

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from swarm.schema import ConfigError
+from swarm.scenario.schema import ConfigError
 from swarm.sweep import results
 from swarm.sweep import spec as spec_mod
 

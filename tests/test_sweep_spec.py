@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from swarm import cli
-from swarm.schema import ConfigError
+from swarm.scenario.schema import ConfigError
 from swarm.sweep import spec as spec_mod
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -13,7 +13,7 @@ import pytest
 import yaml
 from sweep_util import intrinsic
 
-from swarm.schema import ConfigError
+from swarm.scenario.schema import ConfigError
 from swarm.sweep import engine, rows, stats
 from swarm.sweep import spec as spec_mod
 from swarm.sweep.schedule import Until

@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from swarm import launcher
-from swarm.syscalls import sched_setattr_number
+from swarm.rig import launcher
+from swarm.rig.syscalls import sched_setattr_number
 
 # Linux: arch/x86/entry/syscalls/syscall_64.tbl (x86-64) and include/uapi/asm-generic/unistd.h
 # (__NR_sched_setattr 274, used by aarch64 and riscv64).

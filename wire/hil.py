@@ -71,7 +71,7 @@ RADIO_TX_NAME = b"RADIO_TX"
 MSG_ID_NAMED_VALUE_INT = mavlink.MAVLINK_MSG_ID_NAMED_VALUE_INT
 
 # Default UDP ports (a scenario's `ports:` section or the command line changes them; from 20
-# UAVs on, swarm.ports moves the sim, feed and HIL ports past the ground-station ports).
+# UAVs on, swarm.scenario.ports moves the sim, feed and HIL ports past the ground-station ports).
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_SIM_PORT = 14560  # the sim's one socket, every OBC answers there
 DEFAULT_OBC_HIL_BASE = 14600  # UAV i listens for sim traffic on base + i

@@ -2,7 +2,7 @@
 
 Pure: a :class:`RecordedRun` holds what the run wrote (ground truth, and from the journals the
 gains in force, the pursuit modes and the events, each at its sim time; the radio bytes the
-OBCs wrote), already read from the files by the command line (:mod:`swarm.recorded`).
+OBCs wrote), already read from the files by the command line (:mod:`swarm.runs.recorded`).
 :meth:`Recording.frame` fills a :class:`~groundstation.swarmstate.SwarmState` with the sample
 of ``truth.csv`` at or before a time and renders it with :func:`groundstation.web.snapshot
 .snapshot`, so the picture, the prediction and the table are made by the same code as live.

@@ -183,7 +183,7 @@ class Law(Protocol):
     # Optional, for sweeps: the same law over numpy arrays of many runs at once,
     #     update_batch(inputs: BatchInputs, params: {name: array (runs, n)}, state)
     #         -> (course rates (runs, n), payloads (runs, n, values) or None, state)
-    # equal to update() of each UAV of each run (swarm.lawflight flies it; without it, the
+    # equal to update() of each UAV of each run (swarm.flight.laws flies it; without it, the
     # sweeps call update() UAV by UAV).
 
 

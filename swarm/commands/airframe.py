@@ -19,8 +19,8 @@ from obc.autopilot import autopilot_params
 from sim.airframe import AirframeError, available_airframes, load_airframe
 from sim.atmosphere import isa_density
 from sim.trim import TrimError
-from swarm.closed_loop import design_autopilot
 from swarm.errors import UsageError, UserError
+from swarm.scenario.autopilot import design_autopilot
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

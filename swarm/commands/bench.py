@@ -19,7 +19,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from swarm import bench, bench_report
+from swarm.bench import report as bench_report
+from swarm.bench import suite as bench
 from swarm.errors import UsageError
 
 

@@ -10,8 +10,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from swarm import rundir, scenario
 from swarm.errors import UsageError
+from swarm.runs import rundir
+from swarm.scenario import model as scenario
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarm.compare import compare, markdown
+    from swarm.flight.compare import compare, markdown
 
     if args.duration is not None and args.duration <= 0:
         raise UsageError(f"--duration {args.duration}: must be a positive number of seconds")

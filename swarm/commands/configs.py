@@ -35,9 +35,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarm import scenario
     from swarm.commands.run import checked_clock
-    from swarm.wiring import RunOptions, resolve, write_configs
+    from swarm.scenario import model as scenario
+    from swarm.scenario.wiring import RunOptions, resolve, write_configs
 
     speed = checked_clock(args)
     scn = scenario.load(args.scenario)

@@ -161,7 +161,7 @@ def _split(args: argparse.Namespace) -> tuple[Path | None, list[str]]:
 # -- building the ground station -----------------------------------------------------------------
 
 def _read_run_dir(run_dir: Path) -> tuple[dict[str, Any], Any]:
-    from swarm import scenario
+    from swarm.scenario import model as scenario
 
     ends_path = run_dir / "endpoints.json"
     try:
@@ -189,7 +189,7 @@ def build_station(args: argparse.Namespace, run_dir: Path | None) -> Any:
     if run_dir is not None:
         ends, scn = _read_run_dir(run_dir)
     elif args.scenario is not None:
-        from swarm import scenario
+        from swarm.scenario import model as scenario
 
         scn = scenario.load(args.scenario)
     if run_dir is None and not args.radio and not args.udp:
@@ -408,9 +408,9 @@ def _collector_paused() -> Iterator[None]:
 def _recorded_face(run_dir: Path) -> Any | None:
     """The recording of a finished run, or None when the run is still flying."""
     from groundstation.web.recording import Recording
-    from swarm import recorded, rundir
-    from swarm.scenario import load
-    from swarm.trajectory import TruthFileError
+    from swarm.runs import recorded, rundir
+    from swarm.runs.trajectory import TruthFileError
+    from swarm.scenario.model import load
 
     ends_path = run_dir / "endpoints.json"
     if ends_path.exists():

@@ -4,7 +4,7 @@
 the entry points of group ``swarm_hils.laws`` of the installed packages) and where it comes
 from; ``swarm law params NAME`` prints a law's OBC parameters (name, default, unit, range,
 meaning), as ``docs/parameters.md`` does for the built-ins. ``swarm law check NAME`` runs the
-conformance checks of :mod:`swarm.lawcheck` on it: one line per check, exit 0 if all pass, 1 if
+conformance checks of :mod:`swarm.laws.check` on it: one line per check, exit 0 if all pass, 1 if
 any fails, 2 (one line) if the law cannot be loaded or a ``--param NAME=VALUE`` is not one its
 OBC would accept.
 """
@@ -16,8 +16,8 @@ import argparse
 from obc.laws import registry
 from obc.laws.base import Law, LawError
 from obc.params import ParamRejected
-from swarm import lawcheck
 from swarm.errors import UsageError
+from swarm.laws import check as lawcheck
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

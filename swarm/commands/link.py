@@ -104,7 +104,7 @@ def _resolved(path: str) -> NetworkConfig | None:
 
 def _from_options(args: argparse.Namespace) -> tuple[LinkConfig, int, str, str | None]:
     from link.config import LinkConfig  # noqa: F811 (the class, not only its annotation)
-    from swarm.link_section import load_link_config
+    from swarm.scenario.link_section import load_link_config
 
     if args.nodes is None or args.dir is None:
         raise UsageError("--nodes and --dir are required (or --config with a radio network "

@@ -6,7 +6,7 @@
 Each journal (uav-N.journal, and uav-N.rK.journal for restarts) is fed, input by input, to a
 new OBC core built by the current code from the journal's header; every output (channel,
 sim time, bytes), every core event and the final drop counters must be what was recorded
-(the contract is in swarm/replay.py). One line per journal: `identical` with its records,
+(the contract is in swarm/runs/replay.py). One line per journal: `identical` with its records,
 frames and sim time span; or `DIVERGED` with the first difference: sim time, channel,
 message, field, recorded and replayed value; or `DAMAGED`; or `UNUSABLE` and why. Each line
 also names the version that recorded the journal beside the one replaying it. A journal
@@ -43,7 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarm import replay
+    from swarm.runs import replay
 
     try:
         results = replay.replay_run(args.run_dir, args.uav, args.key)

@@ -17,9 +17,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from swarm import rundir, scenario
 from swarm.errors import UserError
-from swarm.replay import DAMAGED_EXIT
+from swarm.runs import rundir
+from swarm.runs.replay import DAMAGED_EXIT
+from swarm.scenario import model as scenario
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarm.report import comparison_table
+    from swarm.runs.report import comparison_table
 
     out = args.run_dir
     if not (out / rundir.SCENARIO_FILE).is_file():

@@ -13,9 +13,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from swarm import rundir, scenario
 from swarm.errors import UsageError
-from swarm.realtime import ADVICE
+from swarm.runs import rundir
+from swarm.runs.realtime import ADVICE
+from swarm.scenario import model as scenario
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -61,8 +62,8 @@ def checked_clock(args: argparse.Namespace) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarm import launcher
-    from swarm.report import comparison_table
+    from swarm.rig import launcher
+    from swarm.runs.report import comparison_table
 
     speed = checked_clock(args)
     if args.radio_via is not None and args.scheduler is None:

@@ -84,8 +84,8 @@ def _load(path: str) -> SimConfig:
 
 
 def _resolve(args: argparse.Namespace) -> SimConfig:
-    from swarm import scenario
-    from swarm.wiring import sim_config, with_port_offset
+    from swarm.scenario import model as scenario
+    from swarm.scenario.wiring import sim_config, with_port_offset
 
     if args.speed <= 0:
         raise UsageError(f"--speed {args.speed}: must be positive")

@@ -10,11 +10,12 @@ import argparse
 import time
 from pathlib import Path
 
-from swarm import rundir, scenario
 from swarm.errors import UsageError, UserError
+from swarm.flight.simulate import simulate
 from swarm.progress import ProgressLine
-from swarm.simulate import simulate
-from swarm.trajectory import write_truth
+from swarm.runs import rundir
+from swarm.runs.trajectory import write_truth
+from swarm.scenario import model as scenario
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -45,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise UserError(f"cannot write {out / rundir.TRUTH_FILE}: {exc.strerror}") from None
     s = rundir.write_summary(out, scn, traj, {"wall_time_s": wall})
-    from swarm.report import comparison_table
+    from swarm.runs.report import comparison_table
 
     print(comparison_table(s))
     print(f"simulated {duration:g} s in {wall:.2f} s of wall time; run directory: {out}")

@@ -4,7 +4,7 @@
 
 One tlog per UAV (default RUN_DIR/tlog/uav-N.tlog) with the sim <-> OBC traffic its OBC
 journaled: the sim's sensor datagrams and the OBC's actuator answers, stamped with the run's
-start time plus sim time (swarm/tlogs.py), for pymavlink's mavlogdump.py and MAVExplorer. A
+start time plus sim time (swarm/runs/tlogs.py), for pymavlink's mavlogdump.py and MAVExplorer. A
 journal cut short or damaged gives what is readable of it, and a line saying so.
 
 Exit status: 0 written; 1 a tlog could not be written (the line says which and why); 2 no
@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarm import replay, tlogs
+    from swarm.runs import replay, tlogs
 
     if not args.run_dir.is_dir():
         raise UsageError(f"{args.run_dir}: no such run directory")

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm.schema import Section
+from swarm.scenario.schema import Section
 from swarm.sweep import stats as st
 
 MAX_STEPS = 10

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from swarm import rundir
 from swarm.errors import UsageError
+from swarm.flight.metrics import METRIC_COLUMNS, unicycle_metrics
+from swarm.runs import rundir
 from swarm.sweep import engine, rows
-from swarm.sweep.metrics import METRIC_COLUMNS, unicycle_metrics
 from swarm.sweep.tasks import fly_rig_into, key_row, rig_row
 
 # A row recomputed by `swarm simulate` agrees with the fast path's to rounding.
@@ -62,8 +62,8 @@ def rerun(sweep_dir: Path, rid: str, out: Path | None) -> Rerun:
         fly_rig_into(run, target)
         row, _ = rig_row(spec, run, target)
     else:
-        from swarm.simulate import simulate
-        from swarm.trajectory import write_truth
+        from swarm.flight.simulate import simulate
+        from swarm.runs.trajectory import write_truth
 
         scn = run.scenario
         rundir.prepare(target, scn)

@@ -18,7 +18,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from swarm.sweep.metrics import METRIC_COLUMNS
+from swarm.flight.metrics import METRIC_COLUMNS
 
 KEY_COLUMNS = ("run_id", "cell", "index", "seed")
 # `version`: the swarm-hils that flew the row (obc/provenance.py); `realtime_held`: rig level,

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from swarm.schema import ConfigError, Section
+from swarm.scenario.schema import ConfigError, Section
 from swarm.sweep import stats as st
 
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm.schema import ConfigError, Section
+from swarm.scenario.schema import ConfigError, Section
 
 DEFAULT_SAMPLES = 128
 SEED_SPAN = 2**31 - 1  # the starts' seed is the starts' input times this

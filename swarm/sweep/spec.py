@@ -34,7 +34,7 @@ which worker flies it or when.
 
 The whole file is checked before anything runs: every cell's scenario is built and validated,
 with each draw at its extremes, so a bad value is reported at once with the file, the field, the
-value and what is allowed (:class:`swarm.schema.ConfigError`).
+value and what is allowed (:class:`swarm.scenario.schema.ConfigError`).
 """
 
 from __future__ import annotations
@@ -53,9 +53,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from swarm import scenario as scenario_mod
-from swarm.scenario import Scenario
-from swarm.schema import MISSING, ConfigError, Section, load_yaml
+from swarm.scenario import model as scenario_mod
+from swarm.scenario.model import Scenario
+from swarm.scenario.schema import MISSING, ConfigError, Section, load_yaml
 from swarm.sweep import boundary as boundary_mod
 from swarm.sweep import schedule
 from swarm.sweep import sensitivity as sensitivity_mod

@@ -24,10 +24,10 @@ from typing import Any
 import yaml
 
 from obc import provenance
-from swarm.closest import trajectory_closest
-from swarm.freeports import free_udp_block
-from swarm.launcher import die_with_parent
-from swarm.sweep.metrics import end_centre, fallback_share_of, metrics
+from swarm.flight.metrics import end_centre, fallback_share_of, metrics
+from swarm.rig.freeports import free_udp_block
+from swarm.rig.launcher import die_with_parent
+from swarm.runs.closest import trajectory_closest
 from swarm.sweep.spec import MISSING, RunSpec, SweepSpec, get_path
 
 RIG_TIMEOUT_S = 4 * 3600.0  # a rig run hung past this is killed and counted failed
@@ -57,17 +57,17 @@ def key_row(spec: SweepSpec, run: RunSpec) -> dict[str, Any]:
 
 def fly_unicycle(spec: SweepSpec, keys: list[tuple[str, int]]) -> list[dict[str, Any]]:
     """Rows of unicycle-level runs, flown together by the fast path."""
-    from swarm.sweep import fast
+    from swarm.flight import batch
 
     started = time.perf_counter()
     cells = {c.id: c for c in spec.cells()}
     runs = [spec.run(cells[cid], idx) for cid, idx in keys]
     groups: dict[tuple[object, ...], list[int]] = {}
     for i, run in enumerate(runs):
-        groups.setdefault(fast.batch_key(run.scenario), []).append(i)
+        groups.setdefault(batch.batch_key(run.scenario), []).append(i)
     measured: list[dict[str, Any] | None] = [None] * len(runs)
     for members in groups.values():
-        for i, m in zip(members, fast.rows([runs[i].scenario for i in members]), strict=True):
+        for i, m in zip(members, batch.rows([runs[i].scenario for i in members]), strict=True):
             measured[i] = m
     wall = (time.perf_counter() - started) / len(runs)
     where = worker_name()
@@ -117,7 +117,7 @@ def fly_rig_into(run: RunSpec, out: Path) -> None:
 def rig_row(spec: SweepSpec, run: RunSpec, run_dir: Path) -> tuple[dict[str, Any],
                                                                    dict[str, Any]]:
     """The row and the summary of a finished rig run directory."""
-    from swarm.trajectory import read_truth
+    from swarm.runs.trajectory import read_truth
 
     summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
     traj = read_truth(run_dir / "truth.csv", run.scenario.n)

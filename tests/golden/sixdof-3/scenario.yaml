@@ -1,4 +1,4 @@
-# the golden run's scenario as resolved; re-record: python -m swarm.golden record
+# the golden run's scenario as resolved; re-record: python -m swarm.rig.golden record
 name: golden-sixdof-3
 model: sixdof
 duration: 30.0
