@@ -12,7 +12,8 @@ One single-threaded selector loop; nothing blocks it: when a port's OS buffer is
 not yet through the modelled serial line or held back by CTS) is not read until the radio
 has taken half of them, so its writes block as a real serial port's would (not in lockstep).
 Link time is the wall clock until the sim feed (:mod:`wire.feed`) arrives, then the feed's sim
-time, in lockstep or extrapolated in realtime. Statistics are written as JSON
+time, in lockstep or extrapolated in realtime (:mod:`link.feedclock`); in lockstep each FEED's
+reads are those :mod:`link.lockstep` asks for. Statistics are written as JSON
 on exit and on SIGUSR1 (or :meth:`Emulator.request_stats`).
 """
 
@@ -34,19 +35,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from link.config import HOST_BACKLOG_BYTES_MAX, LinkConfig
+from link.feedclock import FeedClock, FeedStep, Frame, Mode
 from link.firmware import address64
+from link.lockstep import LockstepCounts
 from link.network import Network
 from link.stats import write_json
-from wire import bytecount
 from wire import feed as feedmod
 
 log = logging.getLogger(__name__)
 
 PORT_BUFFER_BYTES = 4096  # what the emulator holds for a port whose OS buffer is full
 READ_CHUNK = 65536
-IDLE_WAKE_S = 0.5
 LATE_S = 0.010  # realtime: an event run more than this after it was due counts as late
-_WALL, _REALTIME, _LOCKSTEP = "wall", "realtime", "lockstep"
 PTY, TCP = 0, 1  # endpoint kinds (also the parser stream index in the Network)
 
 
@@ -86,12 +86,13 @@ class Emulator:
         FEED asks (an OBC that answered the sim's first frame before this process saw that
         FEED would otherwise have its bytes stamped with the wall clock)."""
         self.config = config
-        self._await_lockstep = lockstep
         self.n = n
         self.directory = Path(directory)
         self.stats_path = Path(stats_path) if stats_path else self.directory / "link-stats.json"
         self.tick_s = tick_s
         self._t0 = time.monotonic()
+        self._clock = FeedClock(self._t0, expect_lockstep=lockstep)
+        self._counts = LockstepCounts(n)
         self.network = Network(config, n, 0.0)
         self.radios: list[RadioInfo] = []
         self._sel = selectors.DefaultSelector()
@@ -108,23 +109,6 @@ class Emulator:
         self._wake_w.setblocking(False)
         self._stop = threading.Event()
         self._stats_requested = threading.Event()
-        self._written = [0] * n  # cumulative bytes accepted for each radio's port (uint32 wraps)
-        self._read = [0] * n
-        self._last_target: list[int | None] = [None] * n  # last RADIO_TX count fed per radio
-        # Radios whose counts no longer match ours (their OBC restarted, or we joined a run
-        # already flying): their ports are drained at each FEED instead of read to a count.
-        self._draining: set[int] = set()
-        # clock
-        self._mode = _WALL
-        self._offset = 0.0  # link time = sim time + offset, once a feed arrived
-        self._feed_link_t = 0.0
-        self._feed_wall = 0.0
-        self._rate = 1.0
-        self._frame_s = 0.0  # realtime: link time between the last two feeds (the frame)
-        self._last_feed_sim_s: float | None = None  # lockstep: the previous feed's sim time
-        self._feed_sim_us = 0  # realtime: the last feed's sim time
-        self._cap_s: float | None = None
-        self._have_feed = False
         self._started = False
         self._closed = False
 
@@ -216,14 +200,7 @@ class Emulator:
 
     # -- clock -----------------------------------------------------------------------------------
     def link_now(self) -> float:
-        if self._mode == _WALL:
-            return time.monotonic() - self._t0
-        if self._mode == _LOCKSTEP:
-            return self._feed_link_t
-        dt = (time.monotonic() - self._feed_wall) * self._rate
-        if self._cap_s is not None and dt > self._cap_s:
-            dt = self._cap_s
-        return self._feed_link_t + dt
+        return self._clock.now_s(time.monotonic())
 
     # -- loop ------------------------------------------------------------------------------------
     def run(self) -> None:
@@ -259,19 +236,9 @@ class Emulator:
 
         return restore
 
-    def _timeout(self) -> float | None:
-        if self._mode == _LOCKSTEP:
-            return None
-        nt = self.network.next_time()
-        if nt is None:
-            return IDLE_WAKE_S
-        dt = (nt - self.link_now()) / self._rate
-        if dt <= 0:
-            return 0.0
-        return min(max(dt, self.tick_s), IDLE_WAKE_S)
-
     def _iterate(self) -> None:
-        events = self._sel.select(self._timeout())
+        events = self._sel.select(self._clock.timeout_s(self.network.next_time(),
+                                                        time.monotonic(), self.tick_s))
         for key, mask in events:
             data = key.data
             if data is None:
@@ -286,17 +253,11 @@ class Emulator:
                 if mask & selectors.EVENT_WRITE:
                     self._flush(ep)
                 if mask & selectors.EVENT_READ and ep.fd >= 0:
-                    if self._mode == _REALTIME and self._frame_s > 0:
-                        # dated by the frame it was written in, not by when this process got
-                        # to read it: reads that come together (it woke late) stay apart
-                        self._read_endpoint(ep, self._feed_link_t, frame=(
-                            self._feed_link_t, self._frame_s, self._feed_sim_us))
-                    else:
-                        self._read_endpoint(ep, self.link_now())
+                    self._read_endpoint(ep, *self._clock.read_stamp(time.monotonic()))
         if self._stats_requested.is_set():
             self._stats_requested.clear()
             self.write_stats()
-        if self._mode != _LOCKSTEP:
+        if self._clock.mode != Mode.LOCKSTEP:
             now = self.link_now()
             nt = self.network.next_time()
             if nt is not None and nt <= now:
@@ -312,14 +273,16 @@ class Emulator:
             self._resume_reading()
 
     # -- ports -----------------------------------------------------------------------------------
-    def _read_endpoint(self, ep: _Endpoint, t_link: float, limit: int = READ_CHUNK,
-                       frame: tuple[float, float, int] | None = None) -> int:
+    def _read_endpoint(self, ep: _Endpoint, t_link: float, frame: Frame | None = None,
+                       limit: int | None = None) -> int:
+        """Read what the port has, up to `limit` bytes (None: no limit but the chunk's)."""
+        size = READ_CHUNK if limit is None else min(limit, READ_CHUNK)
         try:
             if ep.kind == PTY:
-                data = os.read(ep.fd, min(limit, READ_CHUNK))
+                data = os.read(ep.fd, size)
             else:
                 assert ep.sock is not None
-                data = ep.sock.recv(min(limit, READ_CHUNK))
+                data = ep.sock.recv(size)
         except (BlockingIOError, InterruptedError):
             return 0
         except OSError as exc:
@@ -334,9 +297,9 @@ class Emulator:
                 self._drop_tcp(ep)
             return 0
         i = ep.node
-        self._read[i] = bytecount.add(self._read[i], len(data))
+        self._counts.on_read(i, len(data))
         self.network.host_write(i, t_link, data, ep.kind, frame)
-        if (self._mode != _LOCKSTEP and not ep.paused
+        if (self._clock.mode != Mode.LOCKSTEP and not ep.paused
                 and self.network.host_backlog_bytes(i) > HOST_BACKLOG_BYTES_MAX):
             # what a serial driver does for a writer whose line is slower than its writes (or
             # held by CTS): the host's next write blocks, once the port's OS buffer is full
@@ -351,7 +314,7 @@ class Emulator:
         lockstep, where each FEED's count is read whole)."""
         keep: list[_Endpoint] = []
         for ep in self._paused:
-            if ep.fd >= 0 and self._mode != _LOCKSTEP and (
+            if ep.fd >= 0 and self._clock.mode != Mode.LOCKSTEP and (
                     self.network.host_backlog_bytes(ep.node) > HOST_BACKLOG_BYTES_MAX // 2):
                 keep.append(ep)
                 continue
@@ -431,7 +394,7 @@ class Emulator:
                     ep.pending += rest
                     self._want_write(ep, True)
                     data = data[: k + len(rest)]
-            self._written[i] = bytecount.add(self._written[i], len(data))
+            self._counts.on_written(i, len(data))
             self.network.stats[i].bytes_written += len(data)
 
     def _want_write(self, ep: _Endpoint, on: bool) -> None:
@@ -450,7 +413,7 @@ class Emulator:
         """
         key = ep.sock if ep.sock is not None else ep.fd
         events = 0
-        if self._mode != _LOCKSTEP and not self._await_lockstep and not ep.paused:
+        if self._clock.reads_between_feeds and not ep.paused:
             events |= selectors.EVENT_READ
         if ep.writing:
             events |= selectors.EVENT_WRITE
@@ -497,172 +460,76 @@ class Emulator:
     def _on_feed(self, feed: feedmod.Feed, addr: tuple[str, int]) -> None:
         ns = self.network.netstats
         ns.feeds += 1
-        wall = time.monotonic()
-        t_sim = feed.time_s
-        if not self._have_feed:
+        if not self._clock.have_feed:
             self._accept_waiting()
-            self._offset = self.link_now() - t_sim
-            self._feed_link_t = self.link_now()
-            self._feed_wall = wall
-        t_link = t_sim + self._offset
-        backwards = self._have_feed and t_link < self._feed_link_t
-        if backwards:
+        step = self._clock.on_feed(feed, time.monotonic(), self.network.now)
+        if step.backwards:
             ns.feed_time_backwards += 1
-            t_link = self._feed_link_t
         positions: dict[int, tuple[float, float, float]] = {}
         for s in feed.nodes:
             if 1 <= s.node <= self.n:
                 positions[s.node] = (s.east_m, s.north_m, s.up_m)
             else:
                 ns.feed_unknown_nodes += 1
-        if self._await_lockstep and not feed.lockstep:  # a realtime feed after all
-            self._await_lockstep = False
-            for ep in list(self._by_fd.values()):
-                self._apply_interest(ep)
-        if feed.lockstep:
-            self._lockstep_step(feed, t_link, positions)
-            self._feed_sock.sendto(self._ack(feed), addr)  # type: ignore[union-attr]
-        else:
-            self._feed_sim_us = feed.time_usec
-            if self._have_feed and self._mode == _REALTIME and not backwards:
-                d_sim = t_link - self._feed_link_t
-                d_wall = wall - self._feed_wall
-                if d_sim > 0:
-                    self._frame_s = d_sim
-                if d_sim > 0 and d_wall > 1e-4:
-                    self._rate = min(max(d_sim / d_wall, 0.01), 1000.0)
-                    self._cap_s = 2.0 * d_sim
-            # keep link time continuous: never behind what the network already ran
-            now_link = max(self.network.now, t_link)
-            self._mode = _REALTIME
-            self._feed_link_t = now_link
-            self._feed_wall = wall
-            if self._cap_s is None:
-                self._cap_s = 1.0
-            self._write_outputs(self.network.advance(now_link))
-            self.network.set_positions(positions)
-            try:
-                self._feed_sock.sendto(self._ack(feed), addr)  # type: ignore[union-attr]
-            except OSError:
-                # The sim is gone or not listening: the next feed is acknowledged again (the
-                # acks carry totals), and the statistics count what was not sent.
-                self.network.netstats.feed_ack_errors += 1
-        self._have_feed = True
-
-    def _lockstep_step(self, feed: feedmod.Feed, t_link: float,
-                       positions: dict[int, tuple[float, float, float]]) -> None:
-        ns = self.network.netstats
-        ns.lockstep_steps += 1
-        t_prev = self.network.now if self._mode == _LOCKSTEP else self.link_now()
-        if self._mode != _LOCKSTEP:
-            self._mode = _LOCKSTEP
+        if step.interest_changed:
             for ep in list(self._by_fd.values()):
                 if ep.fd >= 0:
                     self._apply_interest(ep)
-        self._feed_link_t = t_prev
-        if ns.lockstep_steps == 1 and feed.seq > 0:
-            self._draining.update(range(self.n))  # restarted mid-run: no count is ours
-        t_new = max(t_link, t_prev)
-        # What the OBCs wrote during the frame that began at t_prev, whose length is the sim
-        # time between the two feeds (not link time: the first step's t_prev is the wall
-        # clock's); before the second feed there is no frame to spread them over.
-        last, self._last_feed_sim_s = self._last_feed_sim_s, feed.time_s
-        frame = ((t_prev, feed.time_s - last, int(round(last * 1e6)))
-                 if last is not None and feed.time_s > last else None)
-        self._sync_reads(self._lockstep_targets(feed), t_prev, frame)
-        self._write_outputs(self.network.advance(t_new))
+        if feed.lockstep:
+            ns.lockstep_steps += 1
+            self._sync_reads(feed, step)
+        self._write_outputs(self.network.advance(step.advance_to_s))
         self.network.set_positions(positions)
-        self._feed_link_t = t_new
-        self._feed_wall = time.monotonic()
-
-    def _lockstep_targets(self, feed: feedmod.Feed) -> dict[int, int]:
-        """The byte count each radio's OBC has written by this FEED, for the radios read exactly.
-
-        An OBC counts from when it opened its port, so a count that goes backwards means a new
-        OBC (or a reopened port) behind it: from then on that port is drained instead. A radio
-        whose OBC has not reported a count yet (the first frame) is held at what was read:
-        what it wrote in answer to the first frame is read at the next FEED, which counts it,
-        however fast that answer came.
-        """
-        targets: dict[int, int] = {}
-        for s in feed.nodes:
-            if not 1 <= s.node <= self.n:
-                continue
-            i = s.node - 1
-            if s.tx_bytes == feedmod.TX_BYTES_UNKNOWN:
-                if self._last_target[i] is None and i not in self._draining:
-                    targets[i] = self._read[i]
-                continue
-            last = self._last_target[i]
-            if last is not None and not bytecount.reached(s.tx_bytes, last):
-                self._draining.add(i)
-            self._last_target[i] = s.tx_bytes
-            if i not in self._draining:
-                targets[i] = s.tx_bytes
-        return targets
-
-    def _sync_reads(self, targets: dict[int, int], t_prev: float,
-                    frame: tuple[float, float, int] | None = None) -> None:
-        """Read until every node in `targets` has delivered its byte count (or time runs out).
-
-        A node with a target is read up to it and no further: what an OBC writes after the
-        frame it reported belongs to the next FEED, and reading it now would stamp it one frame
-        early (a race with that OBC, so runs would differ). Other ports (the ground station's)
-        are drained.
-        """
-        deadline = time.monotonic() + self.config.sync_timeout_s
-        remaining = {i: bytecount.remaining(self._read[i], target)
-                     for i, target in targets.items()
-                     if not bytecount.reached(self._read[i], target)}
-        poller = self._poller
-        muted: list[int] = []  # ports whose frame is complete: not polled until we are done
+        assert self._feed_sock is not None
         try:
-            first = True
+            self._feed_sock.sendto(feedmod.encode_ack(self._counts.ack(feed)), addr)
+        except OSError:
+            if feed.lockstep:  # the sim waits for this very ACK: nothing to go on with
+                raise
+            # The sim is gone or not listening: the next feed is acknowledged again (the
+            # acks carry totals), and the statistics count what was not sent.
+            ns.feed_ack_errors += 1
+
+    def _sync_reads(self, feed: feedmod.Feed, step: FeedStep) -> None:
+        """Read the ports as far as the lockstep FEED's counts ask (or until time runs out),
+        the bytes stamped with the link time and frame the step reads at.
+
+        A port whose frame is complete is not polled again until the step is over: what its
+        OBC writes next belongs to the next FEED.
+        """
+        reads = self._counts.begin_step(feed, time.monotonic(), self.config.sync_timeout_s)
+        poller = self._poller
+        muted: list[int] = []
+        try:
             while True:
-                if remaining:
-                    left = deadline - time.monotonic()
-                    if left <= 0:
-                        self.network.netstats.sync_timeouts += 1
-                        return
-                    ready = poller.poll(0 if first else left * 1000.0)
-                else:
-                    ready = poller.poll(0)  # drain whatever else is already there, then stop
-                first = False
-                progress = False
-                for fd, ev in ready:
+                wait_s = reads.wait_s(time.monotonic())
+                if wait_s is None:
+                    self.network.netstats.sync_timeouts += 1
+                    return
+                for fd, ev in poller.poll(wait_s * 1000.0):
                     ep = self._by_fd.get(fd)
                     if ep is None or ep.fd < 0 or not ev & select.POLLIN:
                         continue
-                    if ep.node in targets:
-                        want = remaining.get(ep.node, 0)
-                        got = self._read_endpoint(ep, t_prev, want, frame) if want > 0 else 0
-                        progress |= got > 0
-                        if want - got <= 0:
-                            remaining.pop(ep.node, None)
-                            poller.modify(fd, 0)  # reached: the rest is the next frame's
-                            muted.append(fd)
-                        else:
-                            remaining[ep.node] = want - got
-                    elif self._read_endpoint(ep, t_prev, frame=frame):
-                        progress = True
-                if not remaining and not progress:
+                    limit = reads.limit(ep.node)
+                    got = (self._read_endpoint(ep, step.read_at_s, step.frame, limit)
+                           if limit != 0 else 0)
+                    if reads.on_read(ep.node, got):
+                        poller.modify(fd, 0)
+                        muted.append(fd)
+                if reads.done():
                     return
         finally:
             for fd in muted:
                 with contextlib.suppress(OSError, ValueError):  # dropped meanwhile: not watched
                     poller.modify(fd, select.POLLIN)
 
-    def _ack(self, feed: feedmod.Feed) -> bytes:
-        return feedmod.encode_ack(feedmod.FeedAck(
-            feed.time_usec, feed.seq, tuple((i + 1, self._written[i]) for i in range(self.n))))
-
     # -- statistics and shutdown ----------------------------------------------------------------
     def stats_document(self) -> dict[str, object]:
         # link time runs on the wall clock until a feed arrives; report it as sim time after
-        self.network.netstats.sim_time_s = self.network.now - self._offset
+        self.network.netstats.sim_time_s = self.network.now - self._clock.offset_s
         extra = {
             "firmware": self.config.firmware, "api_mode": self.config.api_mode,
-            "nodes": self.n, "clock": self._mode,
+            "nodes": self.n, "clock": str(self._clock.mode),
             "wall_time_s": round(time.monotonic() - self._t0, 6),
         }
         return self.network.stats_document(extra)

@@ -230,10 +230,7 @@ def test_lockstep_feed_byte_handshake_and_delivery_times(tmp_path: Path) -> None
         # each delivery lands at the first step at or after its due time
         assert seen[1] == pytest.approx(1000 * -(-t_status * 1e3 // 1))
         assert seen[2] == pytest.approx(1000 * -(-t_rx * 1e3 // 1))
-        # a node that claims bytes it never wrote costs one sync timeout, then the run goes on
-        t0 = time.monotonic()
-        sim.step(20_000, {1: r1.bytes_written + 5})
-        assert 0.25 < time.monotonic() - t0 < 3.0
+        # (a node claiming bytes it never wrote costs one sync timeout: tests/test_link_lockstep.py)
         # positions from the feed: radio 2 moves 5 km away and stops hearing radio 1
         sim.step(21_000, {1: fd.TX_BYTES_UNKNOWN, 2: r2.bytes_written}, {2: (5000.0, 0.0, 0.0)})
         sim.step(50_000, {1: r1.bytes_written})  # moves take effect within 20 ms of sim time
@@ -244,7 +241,7 @@ def test_lockstep_feed_byte_handshake_and_delivery_times(tmp_path: Path) -> None
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(5) == 0
     doc = json.loads(stats.read_text())
-    assert doc["network"]["sync_timeouts"] == 1 and doc["network"]["lockstep_steps"] == 33
+    assert doc["network"]["sync_timeouts"] == 0 and doc["network"]["lockstep_steps"] == 32
     assert doc["radios"]["1"]["lost"]["range"] == 1
     assert doc["clock"] == "lockstep"
 

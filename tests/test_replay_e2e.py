@@ -106,7 +106,7 @@ def test_two_lockstep_runs_of_one_scenario_are_the_same(twin_runs: tuple[Path, P
 
     What makes radio delivery reproducible: in lockstep each OBC reads exactly the RADIO_RX
     count of its frame from its radio, and the radio network reads each OBC's port only when
-    a FEED asks, up to that OBC's RADIO_TX count (link/emulator.py, `_sync_reads`), so a
+    a FEED asks, up to that OBC's RADIO_TX count (link/lockstep.py), so a
     transmission is stamped with the frame it was written in whatever the scheduling.
     """
     a, b = twin_runs

@@ -30,7 +30,8 @@ ACK node record (6 bytes), one per radio of the network::
     0  2  node      uint16
     2  4  rx_bytes  uint32, cumulative bytes the emulator has written to that radio's port
 
-Semantics (implemented by :mod:`link.emulator`):
+Semantics (decided by :mod:`link.lockstep` and :mod:`link.feedclock`, served by
+:mod:`link.emulator`):
 
 * Without a feed every node sits at its static position (the origin unless the ``link:``
   section says otherwise) and link time is the wall clock. Once a feed arrives, link time is the
