@@ -34,6 +34,7 @@ import tempfile
 import threading
 import time
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any
@@ -41,8 +42,8 @@ from typing import Any
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from swarm.errors import UsageError, UserError
-from swarm.launcher import Child, preexec_for
 from swarm.placement import Placement
+from swarm.spawner import Child, preexec_for
 
 # Wall time between two shipments of a worker's files: what a dead host can lose. Each
 # shipment is a message through the scheduler; at 0.2 s per process, 30 processes' shipments
@@ -416,7 +417,7 @@ def _obey(control: Any, proc: subprocess.Popen[bytes]) -> None:
 
 @dataclass
 class RemoteChild(Child):
-    """A :class:`~swarm.launcher.Child` whose process runs on a worker: its stdout arrives
+    """A :class:`~swarm.spawner.Child` whose process runs on a worker: its stdout arrives
     through the run's queue, signals leave through its own."""
 
     rig: RemoteRig | None = None
@@ -502,8 +503,9 @@ class RemoteChild(Child):
 
 
 class RemoteRig:
-    """A run's processes on the workers of a Dask cluster: placement, start, signals, and the
-    pump that writes what they ship into the run directory."""
+    """A run's processes on the workers of a Dask cluster (the launcher's
+    :class:`~swarm.spawner.Spawner` there): placement, start, signals, and the pump that
+    writes what they ship into the run directory."""
 
     def __init__(self, client: Any, placement: Placement, root: Path) -> None:
         from distributed import Queue
@@ -518,7 +520,6 @@ class RemoteRig:
         client.register_plugin(WorkerShipper(self.run_id))
         self._children: dict[tuple[str, int], RemoteChild] = {}
         self._incarnations: dict[str, int] = {}
-        self._carried: dict[str, list[tuple[str, bytes]]] = {}
         self._lock = threading.Lock()
         self._done_seen: dict[str, float] = {}  # by process: when its task was seen done
         self._leases: dict[str, Any] = {}  # by worker: its lease queue
@@ -528,6 +529,7 @@ class RemoteRig:
         self._thread.start()
 
     def worker_of(self, name: str) -> str:
+        """The worker process `name` runs on (every process of the rig has one)."""
         if name in ("sim", "link"):
             return self.placement.rig
         return self._obc_workers[int(name.split("-")[1])]
@@ -543,16 +545,15 @@ class RemoteRig:
         self._obc_workers[uav] = new
         return new
 
-    def carry(self, name: str, rel: Path, data: bytes) -> None:
-        """A file the next start of process `name` finds in its directory."""
-        self._carried.setdefault(name, []).append((rel.as_posix(), data))
-
-    def child(self, name: str, command: str, config: Path, extra: tuple[str, ...],
-              log: Path, *, batch: bool, group_nice: bool, short_slice: bool) -> RemoteChild:
+    def child(self, name: str, command: str, config: Path, extra: Sequence[str], log: Path, *,
+              batch: bool = False, group_nice: bool = False, short_slice: bool = False,
+              restore: Sequence[Path] = ()) -> RemoteChild:
         inc = self._incarnations.get(name, -1) + 1
         self._incarnations[name] = inc
         rel_config = f"config/{config.name}"
-        files = ((rel_config, config.read_bytes()), *self._carried.pop(name, []))
+        # the process's directory is on its worker: what it must find there goes with it
+        files = ((rel_config, config.read_bytes()),
+                 *((rel.as_posix(), (self.root / rel).read_bytes()) for rel in restore))
         stdin = name == "sim"  # where the launcher says an OBC moved
         args = (command, "--config", rel_config, *extra, *(["--control-stdin"] if stdin else []))
         spec = ProcessSpec(self.run_id, name, inc, args, files, f"logs/{log.name}", batch,
@@ -580,6 +581,13 @@ class RemoteRig:
     def signal(self, child: RemoteChild, sig: int) -> None:
         with contextlib.suppress(Exception):  # a lost scheduler: the lease stops it
             child.control.put(int(sig))
+
+    def tell_sim(self, line: str) -> None:
+        """Through the sim's control queue onto the stdin its spec gave it (:meth:`child`)."""
+        with self._lock:
+            sim = self._children.get(("sim", self._incarnations.get("sim", 0)))
+        if sim is not None:
+            sim.send_line(line)
 
     def _pump(self) -> None:
         next_beat = 0.0

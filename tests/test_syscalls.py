@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from swarm import launcher
+from swarm import spawner
 from swarm.syscalls import sched_setattr_number
 
 # Linux: arch/x86/entry/syscalls/syscall_64.tbl (x86-64) and include/uapi/asm-generic/unistd.h
@@ -29,7 +29,7 @@ def test_an_architecture_without_a_known_number_is_skipped(machine: str) -> None
 
 
 def test_the_launcher_uses_this_machines_number() -> None:
-    assert sched_setattr_number(platform.machine()) == launcher._SYS_SCHED_SETATTR
+    assert sched_setattr_number(platform.machine()) == spawner._SYS_SCHED_SETATTR
 
 
 # In a child (it changes its own policy): sched_setattr by number sets SCHED_BATCH, which

@@ -75,7 +75,12 @@ def run(args: argparse.Namespace) -> int:
                                port_offset=args.port_offset, tlog=args.tlog,
                                scheduler=args.scheduler, hil_via=args.hil_via,
                                radio_via=args.radio_via)
-    summary = launcher.run(scn, out, opts)
+    if args.scheduler is None:
+        summary = launcher.run(scn, out, opts)
+    else:  # distributed is imported only for a run that needs it
+        from swarm import cluster
+
+        summary = cluster.run(scn, out, opts)
     print(comparison_table(summary))
     sim = summary.get("sim", {})
     restarts = summary["supervision"]["restarts"]

@@ -26,7 +26,7 @@ import yaml
 from obc import provenance
 from swarm.closest import trajectory_closest
 from swarm.freeports import free_udp_block
-from swarm.launcher import die_with_parent
+from swarm.spawner import die_with_parent
 from swarm.sweep.metrics import end_centre, fallback_share_of, metrics
 from swarm.sweep.spec import MISSING, RunSpec, SweepSpec, get_path
 
