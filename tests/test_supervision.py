@@ -6,6 +6,7 @@ test_run_multihost.py::test_a_killed_worker_s_obcs_restart_on_the_other.
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import signal
@@ -22,7 +23,7 @@ from obc import formation
 from swarm.launcher import Supervisor
 from swarm.runlayout import RunLayout
 from swarm.scenario import Supervision, load
-from swarm.spawner import Child
+from swarm.spawner import Child, LocalSpawner, Spawner
 from swarm.supervision import Exit, Record, Restart, Retire, Stop, SupervisionCore
 from swarm.wiring import RunOptions
 
@@ -406,3 +407,21 @@ def test_the_supervisor_kills_what_the_core_retires_and_spawns_through_its_spawn
     assert spawner.spawned == [("obc-2", ("--restart", "2"),
                                 (layout.params(2).relative_to(tmp_path),))]
     assert sup._where(hung) == {"worker": "tcp://10.0.0.2:8788"}
+
+
+def _methods(cls: type) -> dict[str, inspect.Signature]:
+    return {n: inspect.signature(v) for n, v in vars(cls).items()
+            if inspect.isfunction(v) and not n.startswith("_")}
+
+
+def test_both_spawners_are_the_protocol() -> None:
+    """The supervisor has one code path for both: every method the protocol names, taking
+    the same parameters (distributed is imported only here and in a cluster run)."""
+    from swarm.remote import RemoteRig
+
+    wanted = _methods(Spawner)
+    assert set(wanted) == {"child", "worker_of", "relocate", "tell_sim", "close"}
+    for impl in (LocalSpawner, RemoteRig, FakeSpawner):
+        have = _methods(impl)
+        for name, sig in wanted.items():
+            assert list(have[name].parameters) == list(sig.parameters), (impl, name)
