@@ -165,7 +165,7 @@ def test_an_obc_that_could_not_write_stops_the_run_instead_of_restarting() -> No
     stop = c.stop_if_failed()
     assert events(stop) == [("write-failed", None)]
     assert stop[0].doc["reason"] == c.write_failed
-    assert isinstance(stop[-1], Stop)
+    assert stop[-1] == Stop(c.write_failed)
 
 
 # -- a hung OBC ----------------------------------------------------------------------------------
@@ -263,7 +263,7 @@ def test_the_sims_death_ends_the_run() -> None:
     acts = c.on_sim_exit(-signal.SIGKILL)
     assert acts[0] == Record({"sim_t": 60.0, "event": "exited", "process": "sim",
                               "code": -signal.SIGKILL})
-    assert isinstance(acts[-1], Stop) and len(acts) == 2
+    assert acts[-1] == Stop("the flight-dynamics process ended") and len(acts) == 2
 
 
 def test_the_sims_normal_end_is_no_event() -> None:
