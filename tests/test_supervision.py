@@ -83,6 +83,14 @@ def test_a_dead_obc_is_restarted_once_and_recorded() -> None:
     assert c.watched("obc-2")
 
 
+def test_an_obc_whose_worker_was_lost_is_restarted_as_exited() -> None:
+    """A worker that left the cluster ends its processes with no status (swarm.remote)."""
+    c = core()
+    acts = c.on_obcs(0.0, {"obc-1": Exit(None)})
+    assert acts[0].doc["code"] is None
+    assert restarts(acts) == [Restart("obc-1", "exited", 1)]
+
+
 def test_only_the_obcs_that_exited_are_touched_in_uav_order() -> None:
     c = core()
     acts = c.on_obcs(0.0, {"obc-3": Exit(1), "obc-1": Exit(0)})
