@@ -26,7 +26,7 @@ import yaml
 from obc import provenance
 from swarm.flight.metrics import end_centre, fallback_share_of, metrics
 from swarm.rig.freeports import free_udp_block
-from swarm.rig.launcher import die_with_parent
+from swarm.rig.spawner import die_with_parent
 from swarm.runs.closest import trajectory_closest
 from swarm.sweep.spec import MISSING, RunSpec, SweepSpec, get_path
 
