@@ -2,7 +2,7 @@
 """Set up the project's virtual environment and run its main job or its tests.
 
     python3 dev.py run      # install, then run the default scenario
-    python3 dev.py test     # install (Chromium too, where it can), then ruff + all tests
+    python3 dev.py test     # install (Chromium too, where it can), then ruff, mypy, all tests
     python3 dev.py bench    # install (with the benchmark extra), then `swarm bench`
 
 Only python3 (with venv) is needed; everything else is installed into .venv. `test` also
@@ -98,6 +98,11 @@ def main(argv: list[str]) -> int:
         if lint.returncode != 0:
             print("dev.py: ruff found problems (above); tests not run", file=sys.stderr)
             return lint.returncode
+        # the packages and settings are pyproject.toml's [tool.mypy]
+        types = subprocess.run([str(BIN / "mypy")], cwd=ROOT, env=env)
+        if types.returncode != 0:
+            print("dev.py: mypy found problems (above); tests not run", file=sys.stderr)
+            return types.returncode
         cmd = [str(BIN / "python"), "-m", "pytest", *rest]
     elif job == "bench":
         ensure_venv("bench")

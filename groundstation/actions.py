@@ -166,9 +166,9 @@ def formation_action(state: SwarmState, separations_deg: Sequence[float],
     return Action("formation", list(ops), describe, preface)
 
 
-def gain_requests(state: SwarmState, pending: set[tuple[int, str]]) -> list[ParamOp]:
+def gain_requests(state: SwarmState, pending: set[tuple[int, str]]) -> list[GetParam]:
     """GetParam for PUR_RHO / PUR_K of UAVs whose values are not known (and not asked)."""
-    ops: list[ParamOp] = []
+    ops: list[GetParam] = []
     for u in state.sorted():
         for name in ("PUR_RHO", "PUR_K"):
             if name not in u.params and (u.sysid, name) not in pending:

@@ -22,13 +22,17 @@ import shlex
 import shutil
 import sys
 from collections import deque
-from typing import IO, Any
+from collections.abc import Iterator
+from typing import IO, TYPE_CHECKING, Any
 
 from groundstation import actions
 from groundstation.actions import Action
 from groundstation.paramclient import ParamOp
 from groundstation.station import GroundStation
 from groundstation.view import screen
+
+if TYPE_CHECKING:
+    from groundstation.links import UdpLink
 from obc.formation import FormationError
 
 MESSAGES_KEPT = 12
@@ -128,7 +132,7 @@ class TerminalApp:
                 del self._gain_ops[key]  # ask again later
         pending = set(self._gain_ops)
         for op in actions.gain_requests(self.station.state, pending):
-            self._gain_ops[(op.sysid, op.name)] = self.station.params.add(op)  # type: ignore[attr-defined]
+            self._gain_ops[(op.sysid, op.name)] = self.station.params.add(op)
 
     def _collect_status(self) -> None:
         for u in self.station.state.sorted():
@@ -153,7 +157,7 @@ class TerminalApp:
                       messages=list(self.messages), title=self.title,
                       prompt=self._typed if self._tty else None, height=height)
 
-    def _udp_rate(self, udp: Any, now: float) -> float | None:
+    def _udp_rate(self, udp: UdpLink, now: float) -> float | None:
         if self._udp_mark is None:
             self._udp_mark = (now, udp.bytes_in)
             return None
@@ -192,12 +196,12 @@ class TerminalApp:
             return
         # Raw reads and our own line buffer: a buffered readline would keep lines that
         # select() then never reports.
-        data = os.read(self.inp.fileno(), 4096)
-        if not data:
+        raw = os.read(self.inp.fileno(), 4096)
+        if not raw:
             self._input_open = False
             self._quit = True
             return
-        self._pending_input += data.decode(errors="replace")
+        self._pending_input += raw.decode(errors="replace")
         while "\n" in self._pending_input:
             line, self._pending_input = self._pending_input.split("\n", 1)
             self.command(line)
@@ -235,7 +239,7 @@ def _isatty(f: Any) -> bool:
 
 
 @contextlib.contextmanager
-def _cbreak(inp: Any):  # type: ignore[no-untyped-def]
+def _cbreak(inp: IO[str] | None) -> Iterator[None]:
     """Keys one by one without echo, restored on the way out."""
     if inp is None:
         yield

@@ -30,7 +30,8 @@ PARAM_TYPE = mavlink.MAV_PARAM_TYPE_REAL32
 
 
 def as_float32(value: float) -> float:
-    return struct.unpack("<f", struct.pack("<f", value))[0]
+    wire: float = struct.unpack("<f", struct.pack("<f", value))[0]
+    return wire
 
 
 def same_value(echo: float, wanted: float) -> bool:

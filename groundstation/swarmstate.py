@@ -133,6 +133,13 @@ class UavState:
         return mode_name(self.mode)
 
     @property
+    def en_m(self) -> tuple[float, float] | None:
+        """(east_m, north_m), or None before the first position (both are set together)."""
+        if self.east_m is None or self.north_m is None:
+            return None
+        return self.east_m, self.north_m
+
+    @property
     def rho(self) -> float | None:
         return self.params.get("PUR_RHO")
 
@@ -308,18 +315,23 @@ class SwarmState:
         """The angle, seen from the target, from this UAV to its neighbour (the paper's f_i)."""
         t = self.geometry.target_en_m
         nbr = self.neighbour(uav.sysid)
-        if t is None or nbr is None or None in (uav.east_m, nbr.east_m):
+        if t is None or nbr is None:
             return None
-        a = math.atan2(uav.north_m - t[1], uav.east_m - t[0])  # type: ignore[operator]
-        b = math.atan2(nbr.north_m - t[1], nbr.east_m - t[0])  # type: ignore[operator]
+        own, other = uav.en_m, nbr.en_m
+        if own is None or other is None:
+            return None
+        a = math.atan2(own[1] - t[1], own[0] - t[0])
+        b = math.atan2(other[1] - t[1], other[0] - t[0])
         return math.degrees((b - a) % (2 * math.pi))
 
     def neighbour_distance_m(self, uav: UavState) -> float | None:
         nbr = self.neighbour(uav.sysid)
-        if nbr is None or None in (uav.east_m, nbr.east_m):
+        if nbr is None:
             return None
-        return math.hypot(nbr.east_m - uav.east_m,  # type: ignore[operator]
-                          nbr.north_m - uav.north_m)  # type: ignore[operator]
+        own, other = uav.en_m, nbr.en_m
+        if own is None or other is None:
+            return None
+        return math.hypot(other[0] - own[0], other[1] - own[1])
 
     def complete(self) -> list[UavState] | None:
         """UAVs 1..n, every one with a position, or None while one is missing."""
@@ -327,17 +339,31 @@ class SwarmState:
         if n < 2:
             return None
         ring = [self.uavs.get(i) for i in range(1, n + 1)]
-        if any(u is None or u.east_m is None for u in ring):
+        placed = [u for u in ring if u is not None and u.east_m is not None]
+        return placed if len(placed) == n else None
+
+    def positions(self) -> tuple[list[float], list[float]] | None:
+        """East and north (m) of UAVs 1..n, or None while :meth:`complete` is None."""
+        ring = self.complete()
+        if ring is None:
             return None
-        return ring  # type: ignore[return-value]
+        east: list[float] = []
+        north: list[float] = []
+        for u in ring:
+            en = u.en_m
+            if en is None:  # not after complete(): east and north are set together
+                return None
+            east.append(en[0])
+            north.append(en[1])
+        return east, north
 
     def measured(self) -> formation.Measured | None:
         """The formation as it is now (separations, radii, winding number)."""
-        ring = self.complete()
+        positions = self.positions()
         t = self.geometry.target_en_m
-        if ring is None or t is None:
+        if positions is None or t is None:
             return None
-        return formation.measure([u.east_m for u in ring], [u.north_m for u in ring], t)
+        return formation.measure(positions[0], positions[1], t)
 
     def speed_mps(self) -> float | None:
         """The cruise speed: the scenario's, else the mean measured ground speed."""
@@ -349,13 +375,19 @@ class SwarmState:
     def gains(self) -> tuple[list[float], float] | None:
         """(rho of UAVs 1..n, the common k), or None when unknown or the k differ."""
         n = self.size
-        ring = [self.uavs.get(i) for i in range(1, n + 1)]
-        if n < 2 or any(u is None or u.rho is None or u.k is None for u in ring):
+        if n < 2:
             return None
-        ks = {round(u.k, 6) for u in ring}  # type: ignore[union-attr, arg-type]
+        rho: list[float] = []
+        k: list[float] = []
+        for u in (self.uavs.get(i) for i in range(1, n + 1)):
+            if u is None or u.rho is None or u.k is None:
+                return None
+            rho.append(u.rho)
+            k.append(u.k)
+        ks = {round(x, 6) for x in k}
         if len(ks) != 1:
             return None
-        return [u.rho for u in ring], ring[0].k  # type: ignore[union-attr, misc]
+        return rho, k[0]
 
     def predicted(self, d: int | None = None) -> formation.Equilibrium | None:
         """The paper's equilibrium for the gains in force (winding number: measured)."""

@@ -65,14 +65,14 @@ def picture(state: SwarmState, radius_m: float | None, rows: int = PICTURE_ROWS)
     half = rows // 2
     cols = 4 * half + 1
     target = state.geometry.target_en_m
-    placed = [u for u in state.sorted() if u.east_m is not None]
+    placed = [(u.sysid, en) for u in state.sorted() if (en := u.en_m) is not None]
     if target is None:
         if not placed:
             return ["(no positions yet)"]
-        target = (float(np.mean([u.east_m for u in placed])),
-                  float(np.mean([u.north_m for u in placed])))
-    extent = max([radius_m or 0.0] + [math.hypot(u.east_m - target[0], u.north_m - target[1])
-                                      for u in placed])  # type: ignore[operator]
+        target = (float(np.mean([en[0] for _, en in placed])),
+                  float(np.mean([en[1] for _, en in placed])))
+    extent = max([radius_m or 0.0] + [math.hypot(en[0] - target[0], en[1] - target[1])
+                                      for _, en in placed])
     extent = max(extent * 1.15, 1.0)
     per_row = extent / half
     grid = [[" "] * cols for _ in range(rows)]
@@ -88,8 +88,8 @@ def picture(state: SwarmState, radius_m: float | None, rows: int = PICTURE_ROWS)
             a = 2 * math.pi * k / (8 * cols)
             put(target[0] + radius_m * math.cos(a), target[1] + radius_m * math.sin(a), ".")
     put(target[0], target[1], "X")
-    for u in placed:
-        put(u.east_m, u.north_m, UAV_MARKS[(u.sysid - 1) % len(UAV_MARKS)])  # type: ignore[arg-type]
+    for sysid, en in placed:
+        put(en[0], en[1], UAV_MARKS[(sysid - 1) % len(UAV_MARKS)])
     scale = f"north up; one row = {per_row:.1f} m"
     if radius_m:
         scale += f"; dots: predicted circle R = {radius_m:.1f} m"

@@ -50,6 +50,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from link.stats import RadioStats
 
@@ -178,8 +179,9 @@ class _Row:
     __slots__ = ("rssi", "reach", "reach_mask", "cca", "member", "members", "members_any_pan",
                  "targets", "targets_any_pan")
 
-    def __init__(self, rssi: np.ndarray, reach: np.ndarray, cca: np.ndarray,
-                 member: np.ndarray, same_ch: np.ndarray) -> None:
+    def __init__(self, rssi: NDArray[np.float64], reach: NDArray[np.bool_],
+                 cca: NDArray[np.bool_], member: NDArray[np.bool_],
+                 same_ch: NDArray[np.bool_]) -> None:
         self.rssi: list[float] = rssi.tolist()
         self.reach: list[bool] = reach.tolist()
         self.reach_mask = reach  # the same as an array: a broadcast's collisions in one go
@@ -263,7 +265,7 @@ class Channel:
         self._rows: list[_Row | None] = [None] * n
 
     # -- configuration -------------------------------------------------------------------------
-    def set_positions(self, positions_m: np.ndarray) -> None:
+    def set_positions(self, positions_m: NDArray[np.float64]) -> None:
         """Move the radios.
 
         Parameters

@@ -165,9 +165,9 @@ class Network:
         bt = self._byte_time[i]
         start = self._in_free[i] if self._in_free[i] > t else t
         self._in_free[i] = start + len(data) * bt
-        for frame in found:
-            done = start + max(frame.end - pos0, 0) * bt
-            self.sched.at(done, self._on_host_frame, (i, frame.data))
+        for parsed in found:
+            done = start + max(parsed.end - pos0, 0) * bt
+            self.sched.at(done, self._on_host_frame, (i, parsed.data))
 
     def host_backlog_bytes(self, i: int) -> int:
         """Bytes radio i's host wrote that the radio has not taken in yet: still on the serial
@@ -307,7 +307,7 @@ class Network:
 
     # -- channel callbacks ---------------------------------------------------------------------
     def _on_receive(self, rf: RfRequest, receivers: list[int], levels: list[float]) -> None:
-        req: TxRequest = rf.handle  # type: ignore[assignment]
+        req: TxRequest = rf.handle  # type: ignore[assignment]  # the handle _submit gave it
         origin = rf.src if rf.origin is None else rf.origin.src
         src = self.fw[origin]
         payload = req.payload
@@ -373,7 +373,7 @@ class Network:
         i = rf.src
         st = self.stats[i]
         fw = self.fw[i]
-        req: TxRequest = rf.handle  # type: ignore[assignment]
+        req: TxRequest = rf.handle  # type: ignore[assignment]  # the handle _submit gave it
         discovery = DM_DISCOVERY_NONE
         if outcome == OK:
             status = ST802_SUCCESS if self.is_802 else DM_SUCCESS

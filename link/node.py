@@ -319,7 +319,8 @@ class MavlinkOverXBee:
             return False
         crc = self._dialect.x25crc(bytes(buf[j + 1:j + total - 2]))
         crc.accumulate(bytes([cls.crc_extra]))
-        return crc.crc == buf[j + total - 2] | buf[j + total - 1] << 8
+        value: int = crc.crc  # pymavlink is untyped
+        return value == buf[j + total - 2] | buf[j + total - 1] << 8
 
     def _extract(self, buf: bytearray) -> list[Any]:
         msgs: list[Any] = []

@@ -21,7 +21,7 @@ MAX_US = 20_000  # an answer dearer than 20 ms lands in the last bin (counted, v
 class CostHistogram:
     """Counts of whole-microsecond costs; mean from the exact sum, p99 from the bins."""
 
-    bins: array
+    bins: array[int]  # typecode "I"
     count: int = 0
     total_us: float = 0.0
 

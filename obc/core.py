@@ -132,6 +132,8 @@ class ObcCore:
         self._law_state = self.law.initial_state(self._law_ctx)
         self._law_error: str | None = None
         self.params = new_table(config.model, config.param_defaults, param_values, config.law)
+        # what the law reads: the Mapping its methods take, the table's values as they stand
+        self._law_params = self.params.live()
         self._home = geo.GeoOrigin(config.home_lat_deg, config.home_lon_deg, config.home_alt_m)
         sysid = config.sysid
         self._sim_codec = hil.new_mavlink(sysid, hil.OBC_COMPID)
@@ -149,7 +151,7 @@ class ObcCore:
         # Only the broadcasts the law reads steer this UAV (the paper's law: UAV i + 1's): the
         # others' are checked, not decoded; of heartbeats only a ground station's matter (where
         # it listens on the radio), and UAVs are systems 1..MAX_UAVS.
-        self._listening = self.law.listens_to(self._law_ctx, self.params)
+        self._listening = self.law.listens_to(self._law_ctx, self._law_params)
         self.radio = MavlinkOverXBee(
             XBeeStream(config.radio_firmware, config.radio_api_mode), ignore=self._ignored)
         self._param_service = ParamService(self.params, sysid, hil.OBC_COMPID)
@@ -294,7 +296,7 @@ class ObcCore:
     def _run_law(self, nav: NavState, t: float) -> None:
         inputs = self._law_inputs(nav, t)
         try:
-            command, state = self.law.update(inputs, self.params, self._law_state)
+            command, state = self.law.update(inputs, self._law_params, self._law_state)
             if command.mode not in modes.CUSTOM_MODE:
                 raise ValueError(f"mode {command.mode!r} is not one of "
                                  f"{', '.join(modes.CUSTOM_MODE)}")
@@ -311,7 +313,7 @@ class ObcCore:
             self._law_state = state
             self._law_error = None
             self.command = command
-        self._listening = self.law.listens_to(self._law_ctx, self.params)
+        self._listening = self.law.listens_to(self._law_ctx, self._law_params)
         if self.command.mode != self.mode:
             self._event("mode", mode=self.command.mode, previous=self.mode)
             self.mode = self.command.mode
@@ -363,7 +365,7 @@ class ObcCore:
         yaw = paper_to_compass(nav.course_rad)
         yaw = yaw - 2 * math.pi if yaw > math.pi else yaw
         heading = int(round(math.degrees(paper_to_compass(nav.course_rad)))) % 360
-        named = self.law.idle_telemetry(self.params) if self.command is None \
+        named = self.law.idle_telemetry(self._law_params) if self.command is None \
             else self.command.telemetry
         stamp_ms = int(self.time_us // 1000) & 0xFFFFFFFF
         return [
@@ -392,7 +394,7 @@ class ObcCore:
         # Everything this UAV says on the radio goes out together, in its own slot of the
         # broadcast period, so that the UAVs' transmissions do not overlap on air.
         self._radio_heartbeat_owed |= hb_due
-        bcast_hz = self.law.broadcast_rate_hz(self.params) or self.params["RAD_BCAST_HZ"]
+        bcast_hz = self.law.broadcast_rate_hz(self._law_params) or self.params["RAD_BCAST_HZ"]
         if self._bcast_due.due(self.time_us, bcast_hz):
             radio_msgs: list[mavlink.MAVLink_message] = []
             if self._radio_heartbeat_owed:

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 TWO_PI = 2.0 * math.pi
 _SUM_TOL_RAD = 1e-3  # 0.057 deg: admits separations rounded to 0.01 deg, as in Table I
@@ -315,7 +316,7 @@ def design(
     if phi <= 0:
         raise FormationError(f"phi_eq = {phi:.4g} rad <= 0: no circle for rho_eq {rho_eq_value}")
     if k is None:
-        k = speed_mps / (radius_m * phi)  # type: ignore[operator]
+        k = speed_mps / (radius_m * phi)  # type: ignore[operator]  # no k: a radius (`given`)
     if radius_m is None:
         radius_m = speed_mps / (k * phi)
     return Design(rho, float(k), d, rho_eq_value, float(radius_m), speed_mps)
@@ -327,12 +328,12 @@ def design(
 class Measured:
     """A formation as it is: separations and radii from positions."""
 
-    separations_rad: np.ndarray  # (..., n) agent i -> i+1, counter-clockwise, [0, 2 pi)
-    radii_m: np.ndarray  # (..., n) distance of each agent to the target
-    d: np.ndarray | int  # winding number: sum of separations / 2 pi
+    separations_rad: NDArray[np.float64]  # (..., n) agent i -> i+1, counter-clockwise, [0, 2 pi)
+    radii_m: NDArray[np.float64]  # (..., n) distance of each agent to the target
+    d: NDArray[np.int_] | int  # winding number: sum of separations / 2 pi
 
 
-def measure(east_m: np.ndarray, north_m: np.ndarray, target_en: Sequence[float]) -> Measured:
+def measure(east_m: ArrayLike, north_m: ArrayLike, target_en: Sequence[float]) -> Measured:
     """Separations (seen from the target) and radii of a formation as it is.
 
     Parameters

@@ -374,10 +374,10 @@ class _V2Reader:
                 skipped_to, (length, first, count, flags) = resume
                 while not flags & NEW_SEGMENT:
                     skip_end = skipped_to + _BLOCK.size + length
-                    nxt = self._next_valid(skip_end)
-                    if nxt is None:
+                    valid = self._next_valid(skip_end)
+                    if valid is None:
                         break
-                    skipped_to, (length, first, count, flags) = nxt
+                    skipped_to, (length, first, count, flags) = valid
                 if not flags & NEW_SEGMENT:  # nothing decodable after the damage
                     self._gap(pos, len(data), first + count - expected, found)
                     break

@@ -42,7 +42,8 @@ def _param_id(raw: object) -> str:
 
 def _as_float32(value: float) -> float:
     # What a REAL32 carries on the wire, so the echo compares equal to what a client sent.
-    return struct.unpack("<f", struct.pack("<f", value))[0]
+    wire: float = struct.unpack("<f", struct.pack("<f", value))[0]
+    return wire
 
 
 class ParamService:

@@ -20,6 +20,13 @@ from obc.params import ParamTable
 Gain = str | float
 
 
+def _split(g: Gain | None) -> tuple[str, float]:
+    """(name, 0.0) of a gain that is a parameter name, ("", g) of a number (0.0 for None)."""
+    if isinstance(g, str):
+        return g, 0.0
+    return "", 0.0 if g is None else g
+
+
 class PID:
     def __init__(
         self,
@@ -38,7 +45,13 @@ class PID:
             if isinstance(g, str) and g not in table:
                 raise KeyError(f"PID gain {g!r} is not a parameter of the table")
         self._live = table.live()
-        self._kp, self._ki, self._kd, self._lo, self._hi = kp, ki, kd, lo, hi
+        # each gain as a name (read from the table at each step) and a number (used otherwise)
+        self._kp_name, self._kp = _split(kp)
+        self._ki_name, self._ki = _split(ki)
+        self._kd_name, self._kd = _split(kd)
+        self._lo_name, self._lo = _split(lo)
+        self._hi_name, self._hi = _split(hi)
+        self._limit_name, self._limit_value = _split(limit)
         self._limit = limit
         # which gains are names (read from the table at each step) and which are numbers
         self._named = tuple(isinstance(g, str) for g in (kp, ki, kd, lo, hi, limit))
@@ -68,14 +81,14 @@ class PID:
         e = ref - y
         live = self._live
         n_kp, n_ki, n_kd, n_lo, n_hi, n_limit = self._named
-        kp = live[self._kp] if n_kp else self._kp
-        ki = live[self._ki] if n_ki else self._ki
-        kd = live[self._kd] if n_kd else self._kd
+        kp = live[self._kp_name] if n_kp else self._kp
+        ki = live[self._ki_name] if n_ki else self._ki
+        kd = live[self._kd_name] if n_kd else self._kd
         if self._limit is None:
-            lo = live[self._lo] if n_lo else self._lo
-            hi = live[self._hi] if n_hi else self._hi
+            lo = live[self._lo_name] if n_lo else self._lo
+            hi = live[self._hi_name] if n_hi else self._hi
         else:
-            hi = live[self._limit] if n_limit else self._limit
+            hi = live[self._limit_name] if n_limit else self._limit_value
             lo = -hi
         candidate = self.integrator + 0.5 * dt * (e + self._e_prev) if dt > 0.0 else self.integrator
         self._e_prev = e

@@ -87,7 +87,7 @@ class ObcProcess:
         self._poller: select.epoll | None = None
         self._radio_retry_at = 0.0
         if ends.radio:
-            self._open_radio()
+            self._open_radio(ends.radio)
         self._stop = False
         self.write_failed: str | None = None  # the first file that could not be written
         self.stats = {"sim_datagrams": 0, "gcs_datagrams": 0, "radio_bytes_in": 0,
@@ -196,18 +196,17 @@ class ObcProcess:
                             "gcs_send_errors", peer[0], peer[1], exc)
 
     # -- the radio port ----------------------------------------------------------------------------
-    def _open_radio(self) -> None:
+    def _open_radio(self, url: str) -> None:
         """Open (or reopen) the radio; counters restart, as the port they count is new.
 
         pyserial opens and configures the port (raw mode for a tty, a TCP connection for
         socket://); reads and writes then go straight to its descriptor without blocking: one
         system call each, and a dead peer never stalls the control loop.
         """
-        self.radio = serial.serial_for_url(self.ends.radio, baudrate=self.ends.radio_baud,
-                                           timeout=0)
+        self.radio = serial.serial_for_url(url, baudrate=self.ends.radio_baud, timeout=0)
         self.radio_fd = self.radio.fileno()
         os.set_blocking(self.radio_fd, False)
-        if self.ends.radio.startswith("socket://"):
+        if url.startswith("socket://"):
             # A radio over TCP (the radio network on another host): each write goes out at
             # once, as the serial bytes would, instead of waiting for the previous one's ACK.
             with socket.socket(fileno=os.dup(self.radio_fd)) as sock:
@@ -218,12 +217,12 @@ class ObcProcess:
         self._radio_rx_base = None
         self._radio_exact = True
         if self._poller is not None:
-            self._watch_radio()
+            self._watch_radio(self._poller)
 
-    def _watch_radio(self) -> None:
+    def _watch_radio(self, poller: select.epoll) -> None:
         # Lockstep reads the radio in _sync_radio; the poll then only watches for a hang-up
         # (epoll always reports EPOLLHUP / EPOLLERR, even with no events asked for).
-        self._poller.register(self.radio_fd, 0 if self.config.lockstep else select.EPOLLIN)
+        poller.register(self.radio_fd, 0 if self.config.lockstep else select.EPOLLIN)
 
     def _radio_lost(self, why: str) -> None:
         """The radio went away (the radio network stopped): close it, retry the path later."""
@@ -234,6 +233,7 @@ class ObcProcess:
         if self._poller is not None:
             with contextlib.suppress(OSError, ValueError):
                 self._poller.unregister(self.radio_fd)
+        assert self.radio is not None  # called only while the radio is open
         with contextlib.suppress(OSError, serial.SerialException):
             self.radio.close()
         self.radio = None
@@ -245,7 +245,7 @@ class ObcProcess:
                 time.monotonic() < self._radio_retry_at:
             return
         try:
-            self._open_radio()
+            self._open_radio(self.ends.radio)
             log.info("radio reopened: %s", self.ends.radio)
         except (OSError, serial.SerialException):
             self._radio_retry_at = time.monotonic() + RADIO_RETRY_S
@@ -353,7 +353,7 @@ class ObcProcess:
         poller.register(hil_fd, select.EPOLLIN)
         poller.register(gcs_fd, select.EPOLLIN)
         if self.radio_fd >= 0:
-            self._watch_radio()
+            self._watch_radio(poller)
         next_flush = time.monotonic() + JOURNAL_FLUSH_S
         try:
             while not self._stop:

@@ -23,10 +23,11 @@ import math
 from typing import TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 TWO_PI = 2.0 * math.pi
 
-A = TypeVar("A", float, np.ndarray)
+A = TypeVar("A", float, NDArray[np.float64])
 
 
 def wrap_2pi(angle_rad: A) -> A:
@@ -43,8 +44,8 @@ def wrap_2pi(angle_rad: A) -> A:
     """
     if type(angle_rad) is float:  # the OBC's per-frame case; the same result as np.mod
         w = angle_rad % TWO_PI
-        return 0.0 if w >= TWO_PI else w  # type: ignore[return-value]
-    wrapped = np.mod(angle_rad, TWO_PI)
+        return 0.0 if w >= TWO_PI else w
+    wrapped: A = np.mod(angle_rad, TWO_PI)  # np.float64 (a float) of a float
     if isinstance(wrapped, np.ndarray):
         return np.where(wrapped >= TWO_PI, 0.0, wrapped)
     return 0.0 if wrapped >= TWO_PI else float(wrapped)
@@ -109,7 +110,8 @@ def line_of_sight(from_e_m: A, from_n_m: A, to_e_m: A, to_n_m: A) -> A:
     -------
     The line of sight, rad in (-pi, pi].
     """
-    return np.arctan2(np.subtract(to_n_m, from_n_m), np.subtract(to_e_m, from_e_m))
+    los: A = np.arctan2(np.subtract(to_n_m, from_n_m), np.subtract(to_e_m, from_e_m))
+    return los
 
 
 def bearing(line_of_sight_rad: A, heading_rad: A) -> A:
@@ -126,7 +128,8 @@ def bearing(line_of_sight_rad: A, heading_rad: A) -> A:
     -------
     The bearing, rad in [0, 2*pi): 0 ahead, pi/2 on the left.
     """
-    return wrap_2pi(np.subtract(line_of_sight_rad, heading_rad))
+    relative: A = np.subtract(line_of_sight_rad, heading_rad)
+    return wrap_2pi(relative)
 
 
 def virtual_leader_bearing(phi_target_rad: A, phi_neighbour_rad: A, rho: A) -> A:
@@ -145,7 +148,9 @@ def virtual_leader_bearing(phi_target_rad: A, phi_neighbour_rad: A, rho: A) -> A
     -------
     phi_i, rad in [0, 2*pi).
     """
-    return np.multiply(np.subtract(1.0, rho), phi_target_rad) + np.multiply(rho, phi_neighbour_rad)
+    phi: A = (np.multiply(np.subtract(1.0, rho), phi_target_rad)
+              + np.multiply(rho, phi_neighbour_rad))
+    return phi
 
 
 def turn_rate(phi_rad: A, k: A, omega_max_radps: float | None = None) -> A:
@@ -164,7 +169,7 @@ def turn_rate(phi_rad: A, k: A, omega_max_radps: float | None = None) -> A:
     -------
     Turn rate, rad/s, counter-clockwise positive.
     """
-    omega = np.multiply(k, phi_rad)
+    omega: A = np.multiply(k, phi_rad)
     if omega_max_radps is not None:
         omega = np.minimum(omega, omega_max_radps)
     return omega if isinstance(omega, np.ndarray) else float(omega)
@@ -187,9 +192,9 @@ def k_max(omega_max_radps: float) -> float:
 
 def effective_rho(
     rho: A,
-    sees_target: bool | np.ndarray,
+    sees_target: bool | NDArray[np.bool_],
     range_m: A | None = None,
-    near_m: float | None = None,
+    near_m: float | NDArray[np.float64] | None = None,
 ) -> A:
     """The limited-information rules of Sec. III.
 
@@ -213,11 +218,13 @@ def effective_rho(
     -------
     The gain to use, in (0, 1].
     """
-    scheduled = rho
+    scheduled: A | NDArray[np.float64] = rho
     if near_m is not None and range_m is not None:
         scheduled = np.multiply(rho, np.minimum(1.0, np.divide(near_m, np.maximum(range_m, 1e-9))))
     result = np.where(sees_target, scheduled, 1.0)
-    return result if isinstance(result, np.ndarray) and result.ndim else float(result)
+    # floats in give a 0-d result, returned as a float; mypy cannot follow ndim
+    out = result if isinstance(result, np.ndarray) and result.ndim else float(result)
+    return out  # type: ignore[return-value]  # of A's type: see above
 
 
 def pursuit_turn_rate(

@@ -197,7 +197,7 @@ def _number(src: str, where: str, value: Any) -> float:
     return float(value)
 
 
-def _group(src: str, data: dict, group: str, names: tuple[str, ...]) -> dict[str, Any]:
+def _group(src: str, data: dict[str, object], group: str, names: tuple[str, ...]) -> dict[str, Any]:
     section = data.get(group)
     if not isinstance(section, dict):
         raise AirframeError(f"{src}: {group}: missing or not a mapping")

@@ -39,7 +39,8 @@ def jsbsim_us_per_step(aircraft: str = "c172x", steps: int = 20000) -> float:
     """Microseconds per JSBSim step at dt 2 ms, `aircraft` trimmed in level flight at 3000 ft."""
     import jsbsim  # the benchmark extra; not needed to fly
 
-    jsbsim.FGJSBBase().debug_lvl = 0  # no banner on stdout
+    # no banner on stdout
+    jsbsim.FGJSBBase().debug_lvl = 0  # type: ignore[no-untyped-call]  # jsbsim's stub: untyped
     fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
     if not fdm.load_model(aircraft):
         raise ValueError(f"JSBSim has no aircraft {aircraft!r}")

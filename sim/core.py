@@ -65,6 +65,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sim import hilmsgs
 from sim.config import SimConfig
@@ -338,7 +339,7 @@ class SimCore:
             -truth.down_m, self.tx_bytes, self.cfg.lockstep)))
 
     def _frame_parts(self, t_us: int, frame: int, truth: Truth,
-                     obs: np.ndarray) -> list[list[bytes]]:
+                     obs: NDArray[np.float64]) -> list[list[bytes]]:
         """Each OBC's MAVLink packets of frame `frame` (sim time `t_us`), RADIO_RX aside."""
         cfg = self.cfg
         state = self.fleet.state
@@ -370,11 +371,11 @@ class SimCore:
         latest RADIO_RX count; with `log`, into the tlogs at once."""
         out = self._out
         for i, parts in enumerate(frames):
-            if self.cfg.lockstep and self.rx_bytes[i] is not None and self.rx_bytes[i] != \
-                    self.rx_sent[i]:
+            rx = self.rx_bytes[i]
+            if self.cfg.lockstep and rx is not None and rx != self.rx_sent[i]:
                 parts.insert(0, fastmav.pack_named_int(self.codec, t_us // 1000,
-                                                       hil.RADIO_RX_NAME, self.rx_bytes[i]))
-                self.rx_sent[i] = self.rx_bytes[i]
+                                                       hil.RADIO_RX_NAME, rx))
+                self.rx_sent[i] = rx
             out.append((i, b"".join(parts)))
         if log:
             self._log_frame(frames, t_us)

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sim import atmosphere
 from sim.config import SimConfig
@@ -23,8 +24,8 @@ from sim.kinematic_fleet import KinematicFleet
 class Fleet(Protocol):
     """Every airframe of a run, vectorised over the UAVs (index 0..n-1)."""
 
-    state: np.ndarray  # (n, sd.NSTATE): pn pe pd (m), u v w (m/s), e0..e3, p q r (rad/s)
-    params: np.ndarray  # (n, sd.NPARAM): what the sensor models read (air density, ...)
+    state: NDArray[np.float64]  # (n, sd.NSTATE): pn pe pd (m), u v w (m/s), e0..e3, p q r (rad/s)
+    params: NDArray[np.float64]  # (n, sd.NPARAM): what the sensor models read (air density, ...)
 
     @property
     def n(self) -> int:
@@ -41,7 +42,7 @@ class Fleet(Protocol):
         """Integrate `nsteps` steps of `dt_s` seconds, the commands held."""
         ...
 
-    def observe(self) -> np.ndarray:
+    def observe(self) -> NDArray[np.float64]:
         """(n, sd.NOBS): specific force (m/s^2), air data, NED velocity (m/s) now."""
         ...
 

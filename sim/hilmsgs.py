@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sim.sensors import BaroSample, GpsSample, ImuSample, hil_gps_fields
 from sim.truth import Truth
@@ -12,8 +13,8 @@ from wire import fastmav, hil
 from wire.hil import mavlink
 
 
-def hil_sensor(codec: Any, time_us: int, imu: ImuSample, mag_gauss: np.ndarray,
-               baro: BaroSample, diff_pressure_hpa: np.ndarray) -> list[bytes]:
+def hil_sensor(codec: Any, time_us: int, imu: ImuSample, mag_gauss: NDArray[np.float64],
+               baro: BaroSample, diff_pressure_hpa: NDArray[np.float64]) -> list[bytes]:
     """One packed HIL_SENSOR per UAV."""
     acc = imu.accel_mps2.tolist()
     gyr = imu.gyro_rps.tolist()
@@ -45,7 +46,7 @@ def landing_target(time_us: int, bearing_cw_rad: float, depression_rad: float,
 
 
 def target_bearings(truth: Truth, target_en_m: tuple[float, float] | list[float]
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """(bearing from the nose, clockwise, in [-pi, pi); depression; horizontal range)."""
     dn = target_en_m[1] - truth.north_m
     de = target_en_m[0] - truth.east_m

@@ -12,6 +12,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sim import sixdof as sd
 from sim import unicycle
@@ -21,9 +22,9 @@ GRAVITY_MPS2 = sd.GRAVITY
 
 
 class KinematicFleet:
-    def __init__(self, east_m: np.ndarray, north_m: np.ndarray, heading_compass_rad: np.ndarray,
-                 speed_mps: np.ndarray, altitude_m: np.ndarray,
-                 air_density_kgm3: np.ndarray) -> None:
+    def __init__(self, east_m: NDArray[np.float64], north_m: NDArray[np.float64],
+                 heading_compass_rad: NDArray[np.float64], speed_mps: NDArray[np.float64],
+                 altitude_m: NDArray[np.float64], air_density_kgm3: NDArray[np.float64]) -> None:
         """`altitude_m` (above home) and `air_density_kgm3`: one per UAV, or one for all."""
         n = len(east_m)
         # The kernel's state is the paper's: heading counter-clockwise from east.
@@ -59,7 +60,7 @@ class KinematicFleet:
         """Load the compiled kernel now (a few hundred ms), not in the first frame."""
         unicycle.advance(self.uni.copy(), self.speed_mps, self.omega_radps, 0.0, 1)
 
-    def observe(self) -> np.ndarray:
+    def observe(self) -> NDArray[np.float64]:
         o = self._obs
         v, w, h = self.speed_mps, self.omega_radps, self.uni[:, 2]
         o[:, sd.OBS_FX] = 0.0

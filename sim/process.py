@@ -154,6 +154,7 @@ class SimProcess:
         obc_addr = self.obc_addr
         for dest, data in sends:
             if dest == LINK:
+                assert self.link_addr is not None  # the core sends to LINK only with a link
                 sock.sendto(data, self.link_addr)
             else:
                 # An OBC whose port is gone (crashed) is simply not answering.

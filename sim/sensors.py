@@ -25,6 +25,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sim import atmosphere
 from sim import sixdof as sd
@@ -41,33 +42,34 @@ from wire.geo import GeoOrigin, ned_to_geodetic
 
 @dataclass(frozen=True)
 class ImuSample:
-    accel_mps2: np.ndarray  # (N, 3)
-    gyro_rps: np.ndarray  # (N, 3)
+    accel_mps2: NDArray[np.float64]  # (N, 3)
+    gyro_rps: NDArray[np.float64]  # (N, 3)
 
 
 @dataclass(frozen=True)
 class BaroSample:
-    abs_pressure_hpa: np.ndarray  # (N,)
-    pressure_alt_m: np.ndarray  # (N,) ISA pressure altitude
-    temperature_degc: np.ndarray  # (N,)
+    abs_pressure_hpa: NDArray[np.float64]  # (N,)
+    pressure_alt_m: NDArray[np.float64]  # (N,) ISA pressure altitude
+    temperature_degc: NDArray[np.float64]  # (N,)
 
 
 @dataclass(frozen=True)
 class GpsSample:
     t_s: float  # time of validity (measurement)
-    lat_deg: np.ndarray  # (N,)
-    lon_deg: np.ndarray
-    alt_m: np.ndarray  # MSL
-    vn_mps: np.ndarray
-    ve_mps: np.ndarray
-    vd_mps: np.ndarray
-    ground_speed_mps: np.ndarray
-    course_rad: np.ndarray  # [0, 2 pi)
+    lat_deg: NDArray[np.float64]  # (N,)
+    lon_deg: NDArray[np.float64]
+    alt_m: NDArray[np.float64]  # MSL
+    vn_mps: NDArray[np.float64]
+    ve_mps: NDArray[np.float64]
+    vd_mps: NDArray[np.float64]
+    ground_speed_mps: NDArray[np.float64]
+    course_rad: NDArray[np.float64]  # [0, 2 pi)
     eph_m: float
     epv_m: float
 
 
-def _noise(rng: np.random.Generator, sigma: float, shape, ideal: bool):
+def _noise(rng: np.random.Generator, sigma: float, shape: int | tuple[int, ...],
+           ideal: bool) -> float | NDArray[np.float64]:
     if ideal or sigma == 0.0:
         return 0.0
     return sigma * rng.standard_normal(shape)
@@ -79,7 +81,8 @@ class Imu:
         self.accel_bias = np.zeros((n, 3)) + _noise(rng, cfg.accel_bias_mps2, (n, 3), ideal)
         self.gyro_bias = np.zeros((n, 3)) + _noise(rng, cfg.gyro_bias_rps, (n, 3), ideal)
 
-    def sample(self, state: np.ndarray, obs: np.ndarray, dt_s: float) -> ImuSample:
+    def sample(self, state: NDArray[np.float64], obs: NDArray[np.float64],
+               dt_s: float) -> ImuSample:
         """Accelerometer and gyro; `dt_s` (time since the last sample) drives the bias walk."""
         c, rng, ideal = self.cfg, self._rng, self._ideal
         n = state.shape[0]
@@ -106,7 +109,7 @@ class Magnetometer:
         # the compiled kernel loaded now, not in the first frame
         sd.ned_to_body(np.zeros((1, sd.NSTATE)), self.field_ned)
 
-    def sample(self, state: np.ndarray) -> np.ndarray:
+    def sample(self, state: NDArray[np.float64]) -> NDArray[np.float64]:
         """(N, 3) field in body axes, gauss."""
         body = sd.ned_to_body(state, self.field_ned)
         return body + _noise(self._rng, self.cfg.noise_gauss, body.shape, self._ideal)
@@ -121,7 +124,7 @@ class Barometer:
         self.home_alt_m = home_alt_m
         self.bias_hpa = np.zeros(n) + _noise(rng, cfg.bias_hpa, (n,), ideal)
 
-    def sample(self, state: np.ndarray) -> BaroSample:
+    def sample(self, state: NDArray[np.float64]) -> BaroSample:
         n = state.shape[0]
         alt = self.home_alt_m - state[:, sd.X_PD]
         p_hpa = atmosphere.pressure_pa(alt) / 100.0 + self.bias_hpa
@@ -135,7 +138,7 @@ class Pitot:
     def __init__(self, cfg: PitotConfig, n: int, rng: np.random.Generator, ideal: bool = False):
         self.cfg, self._rng, self._ideal = cfg, rng, ideal
 
-    def sample(self, obs: np.ndarray, params: np.ndarray) -> np.ndarray:
+    def sample(self, obs: NDArray[np.float64], params: NDArray[np.float64]) -> NDArray[np.float64]:
         """(N,) differential pressure 0.5 rho Va^2 in hPa, rho the dynamics' air density."""
         q = 0.5 * params[:, sd.P_RHO] * obs[:, sd.OBS_VA] ** 2 / 100.0
         return q + _noise(self._rng, self.cfg.noise_hpa, q.shape, self._ideal)
@@ -156,7 +159,7 @@ class Gps:
         self._t_last: float | None = None
         self._queue: deque[tuple[float, GpsSample]] = deque()
 
-    def measure(self, t_s: float, state: np.ndarray, obs: np.ndarray) -> None:
+    def measure(self, t_s: float, state: NDArray[np.float64], obs: NDArray[np.float64]) -> None:
         c, rng = self.cfg, self._rng
         n = state.shape[0]
         if not self._ideal and self._t_last is not None and t_s > self._t_last:
@@ -186,7 +189,7 @@ class Gps:
         return out
 
 
-def hil_gps_fields(fix: GpsSample) -> dict[str, np.ndarray]:
+def hil_gps_fields(fix: GpsSample) -> dict[str, NDArray[np.float64]]:
     """HIL_GPS integer encodings (per UAV arrays): lat/lon degE7, alt mm, velocities cm/s,
     course cdeg (0..35999), eph/epv the configured position sigmas x 100 (MAVLink calls the
     fields HDOP/VDOP x 100; PX4's simulator reads them as cm)."""

@@ -28,8 +28,15 @@ import math
 
 import numba
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from sim.airframe import Airframe, MotorProp
+
+FloatArray = NDArray[np.float64]  # the arrays above: float64, one row per UAV
+# the body-to-NED rotation matrix, row by row: r11 r12 r13 r21 r22 r23 r31 r32 r33
+Rotation = tuple[float, float, float, float, float, float, float, float, float]
+# body forces fx fy fz (N), moments ell m n (N m), then airspeed va (m/s), alpha, beta (rad)
+Loads = tuple[float, float, float, float, float, float, float, float, float]
 
 GRAVITY = 9.81  # m/s^2, the book's value (the reference trim and TF values depend on it)
 
@@ -96,7 +103,7 @@ def inertia_gammas(af: Airframe) -> tuple[float, ...]:
     )
 
 
-def pack_params(af: Airframe, rho_kgm3: float, n: int = 1) -> np.ndarray:
+def pack_params(af: Airframe, rho_kgm3: float, n: int = 1) -> FloatArray:
     """The parameter rows of `n` UAVs of one airframe.
 
     Parameters
@@ -147,7 +154,7 @@ def pack_params(af: Airframe, rho_kgm3: float, n: int = 1) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _rotation(e0, e1, e2, e3):
+def _rotation(e0: float, e1: float, e2: float, e3: float) -> Rotation:
     """Body-to-NED rotation matrix elements of a unit quaternion (Beard eq. B.x)."""
     return (
         e1 * e1 + e0 * e0 - e2 * e2 - e3 * e3, 2.0 * (e1 * e2 - e3 * e0), 2.0 * (e1 * e3 + e2 * e0),
@@ -157,7 +164,7 @@ def _rotation(e0, e1, e2, e3):
 
 
 @numba.njit(cache=True)
-def _propulsion(va, dt, prm):
+def _propulsion(va: float, dt: float, prm: FloatArray) -> tuple[float, float]:
     """Thrust (N, along body x) and propeller torque (N m, positive = prop turning)."""
     rho = prm[P_RHO]
     if prm[P_MOTOR] > 0.5:
@@ -188,7 +195,8 @@ def _propulsion(va, dt, prm):
 
 
 @numba.njit(cache=True)
-def _loads(ur, vr, wr, p, q, r, ctl, prm):
+def _loads(ur: float, vr: float, wr: float, p: float, q: float, r: float, ctl: FloatArray,
+           prm: FloatArray) -> Loads:
     """Aerodynamic + propulsive forces and moments (body axes, no gravity) and air data."""
     va = math.sqrt(ur * ur + vr * vr + wr * wr)
     if va > 1e-6:
@@ -245,7 +253,7 @@ def _loads(ur, vr, wr, p, q, r, ctl, prm):
 
 
 @numba.njit(cache=True)
-def _air_relative(x, wind, rot):
+def _air_relative(x: FloatArray, wind: FloatArray, rot: Rotation) -> tuple[float, float, float]:
     """Body velocity relative to the air mass."""
     r11, r12, r13, r21, r22, r23, r31, r32, r33 = rot
     wn = wind[0]
@@ -258,7 +266,8 @@ def _air_relative(x, wind, rot):
 
 
 @numba.njit(cache=True)
-def _derivative(x, ctl, wind, prm, out):
+def _derivative(x: FloatArray, ctl: FloatArray, wind: FloatArray, prm: FloatArray,
+                out: FloatArray) -> None:
     e0 = x[X_E0]
     e1 = x[X_E1]
     e2 = x[X_E2]
@@ -291,7 +300,8 @@ def _derivative(x, ctl, wind, prm, out):
 
 
 @numba.njit(cache=True)
-def step(state, controls, wind, params, dt, nsteps):
+def step(state: FloatArray, controls: FloatArray, wind: FloatArray, params: FloatArray, dt: float,
+         nsteps: int) -> None:
     """Advance every UAV by `nsteps` RK4 steps of `dt` seconds, controls and wind held.
 
     Parameters
@@ -340,7 +350,8 @@ def step(state, controls, wind, params, dt, nsteps):
 
 
 @numba.njit(cache=True)
-def _observe(state, controls, wind, params, out):
+def _observe(state: FloatArray, controls: FloatArray, wind: FloatArray, params: FloatArray,
+             out: FloatArray) -> None:
     for i in range(state.shape[0]):
         x = state[i]
         rot = _rotation(x[X_E0], x[X_E1], x[X_E2], x[X_E3])
@@ -361,7 +372,8 @@ def _observe(state, controls, wind, params, out):
         out[i, OBS_VD] = r31 * x[X_U] + r32 * x[X_V] + r33 * x[X_W]
 
 
-def observe(state, controls, wind, params, out: np.ndarray | None = None) -> np.ndarray:
+def observe(state: FloatArray, controls: FloatArray, wind: FloatArray, params: FloatArray,
+            out: FloatArray | None = None) -> FloatArray:
     """(N, NOBS): specific force in body axes (what an accelerometer measures: aerodynamic and
     propulsive force over mass, no gravity; m/s^2), airspeed (m/s), alpha, beta (rad) and the
     NED ground velocity (m/s) of every UAV; columns ``OBS_*``.
@@ -384,7 +396,8 @@ def observe(state, controls, wind, params, out: np.ndarray | None = None) -> np.
 
 
 @numba.njit(cache=True)
-def _loads_with_gravity(x, ctl, wind, prm, out):
+def _loads_with_gravity(x: FloatArray, ctl: FloatArray, wind: FloatArray, prm: FloatArray,
+                        out: FloatArray) -> None:
     rot = _rotation(x[X_E0], x[X_E1], x[X_E2], x[X_E3])
     ur, vr, wr = _air_relative(x, wind, rot)
     fx, fy, fz, ell, m, n, _, _, _ = _loads(ur, vr, wr, x[X_P], x[X_Q], x[X_R], ctl, prm)
@@ -397,7 +410,7 @@ def _loads_with_gravity(x, ctl, wind, prm, out):
     out[5] = n
 
 
-def forces_moments(x, ctl, wind, prm) -> np.ndarray:
+def forces_moments(x: ArrayLike, ctl: ArrayLike, wind: ArrayLike, prm: ArrayLike) -> FloatArray:
     """Total body-axis force and moments of one UAV.
 
     Parameters
@@ -415,7 +428,7 @@ def forces_moments(x, ctl, wind, prm) -> np.ndarray:
     return out
 
 
-def derivative(x, ctl, wind, prm) -> np.ndarray:
+def derivative(x: ArrayLike, ctl: ArrayLike, wind: ArrayLike, prm: ArrayLike) -> FloatArray:
     """State derivative of one UAV: the function RK4 integrates.
 
     Parameters
@@ -433,7 +446,7 @@ def derivative(x, ctl, wind, prm) -> np.ndarray:
     return out
 
 
-def thrust_torque(va: float, delta_t: float, prm: np.ndarray) -> tuple[float, float]:
+def thrust_torque(va: float, delta_t: float, prm: FloatArray) -> tuple[float, float]:
     """Propeller thrust and torque.
 
     Parameters
@@ -455,7 +468,7 @@ def thrust_torque(va: float, delta_t: float, prm: np.ndarray) -> tuple[float, fl
 # -- conversions used around the kernel (numpy, per frame, not per step) ---------------------
 
 
-def quaternion_from_euler(phi, theta, psi) -> np.ndarray:
+def quaternion_from_euler(phi: ArrayLike, theta: ArrayLike, psi: ArrayLike) -> FloatArray:
     """Unit quaternions of 3-2-1 Euler angles.
 
     Parameters
@@ -481,7 +494,7 @@ def quaternion_from_euler(phi, theta, psi) -> np.ndarray:
     )
 
 
-def euler_from_quaternion(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def euler_from_quaternion(e: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """3-2-1 Euler angles of unit quaternions.
 
     Parameters
@@ -500,7 +513,7 @@ def euler_from_quaternion(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     return phi, theta, psi
 
 
-def rotation_matrices(e: np.ndarray) -> np.ndarray:
+def rotation_matrices(e: FloatArray) -> FloatArray:
     """Body-to-NED rotation matrices.
 
     Parameters
@@ -527,7 +540,7 @@ def rotation_matrices(e: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _ned_to_body(state, v_ned, out):
+def _ned_to_body(state: FloatArray, v_ned: FloatArray, out: FloatArray) -> FloatArray:
     for i in range(state.shape[0]):
         r = _rotation(state[i, X_E0], state[i, X_E1], state[i, X_E2], state[i, X_E3])
         out[i, 0] = r[0] * v_ned[0] + r[3] * v_ned[1] + r[6] * v_ned[2]
@@ -536,7 +549,7 @@ def _ned_to_body(state, v_ned, out):
     return out
 
 
-def ned_to_body(state: np.ndarray, v_ned: np.ndarray) -> np.ndarray:
+def ned_to_body(state: FloatArray, v_ned: FloatArray) -> FloatArray:
     """One NED vector in each UAV's body axes.
 
     Parameters
@@ -553,7 +566,7 @@ def ned_to_body(state: np.ndarray, v_ned: np.ndarray) -> np.ndarray:
     return _ned_to_body(state, np.asarray(v_ned, dtype=float), np.empty((state.shape[0], 3)))
 
 
-def deflection_limits(af: Airframe) -> np.ndarray:
+def deflection_limits(af: Airframe) -> FloatArray:
     """What :func:`deflect_rows` needs of an airframe.
 
     Parameters
@@ -571,7 +584,8 @@ def deflection_limits(af: Airframe) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def deflect_rows(normalised, rows, limits, out):
+def deflect_rows(normalised: FloatArray, rows: NDArray[np.bool_], limits: FloatArray,
+                 out: FloatArray) -> None:
     """Rows `rows` of `out` from the normalised commands; see :func:`deflections`.
 
     Parameters
@@ -602,7 +616,7 @@ def deflect_rows(normalised, rows, limits, out):
         out[i, U_DT] = min(max(normalised[i, 3], 0.0), 1.0)
 
 
-def deflections(af: Airframe, normalised: np.ndarray) -> np.ndarray:
+def deflections(af: Airframe, normalised: FloatArray) -> FloatArray:
     """(N, 4) kernel controls from normalised commands (N, 4) ``elevator aileron rudder
     throttle``: surfaces in -1..1 (1 = the airframe's maximum deflection, same sign as the
     deflection), throttle 0..1; out-of-range commands saturate. Elevons: each surface
@@ -629,12 +643,12 @@ def initial_state(
     n: int,
     airspeed_mps: float,
     alpha_rad: float = 0.0,
-    north_m=0.0,
-    east_m=0.0,
-    altitude_m=100.0,
-    psi_rad=0.0,
+    north_m: float | FloatArray = 0.0,
+    east_m: float | FloatArray = 0.0,
+    altitude_m: float | FloatArray = 100.0,
+    psi_rad: float | FloatArray = 0.0,
     theta_rad: float | None = None,
-) -> np.ndarray:
+) -> FloatArray:
     """Wings-level states flying at `airspeed_mps` (no wind).
 
     Parameters

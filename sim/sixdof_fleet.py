@@ -12,6 +12,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sim import sixdof as sd
 from sim.airframe import Airframe
@@ -21,9 +22,10 @@ from wire import hil
 
 
 class SixdofFleet:
-    def __init__(self, airframe: Airframe, east_m: np.ndarray, north_m: np.ndarray,
-                 heading_compass_rad: np.ndarray, airspeed_mps: float, altitude_m: np.ndarray,
-                 air_density_kgm3: np.ndarray, rng: np.random.Generator,
+    def __init__(self, airframe: Airframe, east_m: NDArray[np.float64],
+                 north_m: NDArray[np.float64], heading_compass_rad: NDArray[np.float64],
+                 airspeed_mps: float, altitude_m: NDArray[np.float64],
+                 air_density_kgm3: NDArray[np.float64], rng: np.random.Generator,
                  steady_wind_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  turbulence: str | None = None) -> None:
         """`altitude_m` (above home) and `air_density_kgm3`: one per UAV, or one for all;
@@ -84,7 +86,7 @@ class SixdofFleet:
         sd.deflect_rows(self._normalised, np.zeros(self.n, dtype=np.bool_), self._limits,
                         self.controls.copy())
 
-    def observe(self) -> np.ndarray:
+    def observe(self) -> NDArray[np.float64]:
         self._commit_controls()
         return sd.observe(self.state, self.controls, self.wind.array, self.params, out=self._obs)
 

@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from sim import sixdof as sd
@@ -55,8 +56,8 @@ class Trim:
     delta_a_rad: float
     delta_r_rad: float
     delta_t: float
-    state: np.ndarray  # (13,) at psi = 0, position (0, 0, 0)
-    controls: np.ndarray  # (4,) delta_e delta_a delta_r delta_t
+    state: NDArray[np.float64]  # (13,) at psi = 0, position (0, 0, 0)
+    controls: NDArray[np.float64]  # (4,) delta_e delta_a delta_r delta_t
     residual: float  # largest |equation residual| at the solution (m/s^2, rad/s^2, m/s)
 
     @property
@@ -66,7 +67,8 @@ class Trim:
         return self.airspeed_mps * math.cos(self.gamma_rad) / self.turn_radius_m
 
 
-def _state(va, alpha, beta, phi, theta, psi_dot) -> np.ndarray:
+def _state(va: float, alpha: float, beta: float, phi: float, theta: float,
+           psi_dot: float) -> NDArray[np.float64]:
     x = np.zeros(sd.NSTATE)
     x[sd.X_U] = va * math.cos(alpha) * math.cos(beta)
     x[sd.X_V] = va * math.sin(beta)
@@ -102,14 +104,15 @@ def trim(
     rudder = af.has_rudder
     glide = throttle is not None
 
-    def unpack(z):
+    def unpack(z: NDArray[np.float64]) -> tuple[float, ...]:
+        """alpha beta phi theta de da dr dt gamma psi_dot of the unknowns `z`."""
         alpha, side, phi, theta, de, da, last = z
         beta, dr = (0.0, side) if rudder else (side, 0.0)
-        gamma, dt = (last, float(throttle)) if glide else (gamma_rad, last)
+        gamma, dt = (last, float(throttle)) if throttle is not None else (gamma_rad, last)
         psi_dot = 0.0 if math.isinf(turn_radius_m) else va * math.cos(gamma) / turn_radius_m
         return alpha, beta, phi, theta, de, da, dr, dt, gamma, psi_dot
 
-    def residual(z):
+    def residual(z: NDArray[np.float64]) -> NDArray[np.float64]:
         alpha, beta, phi, theta, de, da, dr, dt, gamma, psi_dot = unpack(z)
         x = _state(va, alpha, beta, phi, theta, psi_dot)
         f = sd.derivative(x, np.array([de, da, dr, dt]), wind, prm)
@@ -149,7 +152,8 @@ def trim(
     )
 
 
-def thrust_derivatives(prm: np.ndarray, va: float, delta_t: float, h: float = 1e-5):
+def thrust_derivatives(prm: NDArray[np.float64], va: float, delta_t: float,
+                       h: float = 1e-5) -> tuple[float, float]:
     """(dT/dVa, dT/ddelta_t) of the propulsion model by central differences."""
     d_va = (sd.thrust_torque(va + h, delta_t, prm)[0] - sd.thrust_torque(va - h, delta_t, prm)[0])
     d_dt = (sd.thrust_torque(va, delta_t + h, prm)[0] - sd.thrust_torque(va, delta_t - h, prm)[0])

@@ -13,13 +13,14 @@ import math
 
 import numba
 import numpy as np
+from numpy.typing import NDArray
 
 EAST, NORTH, HEADING = 0, 1, 2
 
 
 @numba.njit(cache=True)
-def advance(state: np.ndarray, speed_mps: np.ndarray, omega_radps: np.ndarray, dt_s: float,
-            nsteps: int) -> None:
+def advance(state: NDArray[np.float64], speed_mps: NDArray[np.float64],
+            omega_radps: NDArray[np.float64], dt_s: float, nsteps: int) -> None:
     """Advance every row of `state` (n, 3) in place by `nsteps` RK4 steps of `dt_s`."""
     two_pi = 2.0 * math.pi
     for i in range(state.shape[0]):

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 _SQRT3 = float(np.sqrt(3.0))
 
@@ -58,7 +59,7 @@ class DrydenGusts:
         self._s = rng.standard_normal((2, 2, n))  # [v|w][state 1|2]
         self.gust = self._output()
 
-    def _output(self) -> np.ndarray:
+    def _output(self) -> NDArray[np.float64]:
         g = np.empty((self._su.shape[0], 3))
         g[:, 0] = self._sigma[0] * self._su
         # y = sigma (s1 + sqrt(3) s2) / 2 has variance sigma^2 for unit, uncorrelated s1, s2
@@ -66,7 +67,7 @@ class DrydenGusts:
         g[:, 2] = 0.5 * self._sigma[2] * (self._s[1, 0] + _SQRT3 * self._s[1, 1])
         return g
 
-    def step(self, dt_s: float, airspeed_mps) -> np.ndarray:
+    def step(self, dt_s: float, airspeed_mps: float | NDArray[np.float64]) -> NDArray[np.float64]:
         """Advance by `dt_s` at airspeed(s) `airspeed_mps`; returns the (n, 3) gusts (m/s)."""
         if dt_s <= 0.0:
             raise ValueError(f"gust step {dt_s} s must be > 0")
@@ -105,14 +106,15 @@ class DrydenGusts:
 class Wind:
     """The kernel's (n, 6) wind array: steady NED wind, then body gusts (zero without gusts)."""
 
-    def __init__(self, n: int, steady_ned_mps=(0.0, 0.0, 0.0), gusts: DrydenGusts | None = None):
+    def __init__(self, n: int, steady_ned_mps: ArrayLike = (0.0, 0.0, 0.0),
+                 gusts: DrydenGusts | None = None):
         self.array = np.zeros((n, 6))
         self.array[:, 0:3] = np.asarray(steady_ned_mps, dtype=float)
         self.gusts = gusts
         if gusts is not None:
             self.array[:, 3:6] = gusts.gust
 
-    def step(self, dt_s: float, airspeed_mps) -> np.ndarray:
+    def step(self, dt_s: float, airspeed_mps: float | NDArray[np.float64]) -> NDArray[np.float64]:
         if self.gusts is not None:
             self.array[:, 3:6] = self.gusts.step(dt_s, airspeed_mps)
         return self.array

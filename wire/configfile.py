@@ -23,11 +23,14 @@ import math
 import types
 import typing
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 FORMAT = "swarm-config/1"
 
-T = TypeVar("T")
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+T = TypeVar("T", bound="DataclassInstance")
 
 
 class ConfigFileError(ValueError):
@@ -112,7 +115,7 @@ def decode(cls: type[T], data: object, source: str, where: str = "") -> T:
     """
     if not isinstance(data, dict):
         raise bad_value(source, where, data, f"an object with the fields of {cls.__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ConfigFileError(source, _join(where, unknown[0]),
@@ -149,7 +152,7 @@ def _value(hint: Any, value: object, source: str, where: str) -> Any:
         if len(errors) == 1:
             raise errors[0]
         raise bad_value(source, where, value, " or ".join(_describe(a) for a in args))
-    if dataclasses.is_dataclass(hint):
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         own = getattr(hint, "from_dict", None)
         if own is not None:
             return own(value, source, where)
@@ -203,7 +206,7 @@ def _describe(hint: Any) -> str:
         return f"[{', '.join(_describe(a) for a in args)}]"
     if origin is dict:
         return f"an object of {_describe(args[1])}"
-    if dataclasses.is_dataclass(hint):
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         return f"an object with the fields of {hint.__name__}"
     return {bool: "true or false", int: "an integer", float: "a number", str: "a string"}.get(
         hint, str(hint))

@@ -11,7 +11,8 @@ identical to pymavlink's and any MAVLink tool reads them; a test checks that.
 from __future__ import annotations
 
 import struct
-from typing import Any, NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple, Protocol
 
 from wire import bytecount
 from wire.hil import MAVLINK2_MAGIC, mavlink
@@ -19,6 +20,7 @@ from wire.hil import MAVLINK2_MAGIC, mavlink
 _HEADER = struct.Struct("<BBBBBBBHB")
 _CRC = struct.Struct("<H")
 _x25crc = mavlink.x25crc
+_mcrf4xx: Callable[[bytes, int], int] | None
 try:  # pymavlink's own CRC backend, called once per packet instead of through its object
     from fastcrc.crc16 import mcrf4xx as _mcrf4xx
 except ImportError:  # pragma: no cover - pymavlink falls back to pure Python too
@@ -29,20 +31,38 @@ def _crc(data: bytes) -> int:
     """CRC-16/MCRF4XX (MAVLink's X.25) of `data`, crc_extra included by the caller."""
     if _mcrf4xx is not None:
         return _mcrf4xx(data, 0xFFFF)
-    return _x25crc(data).crc
+    crc: int = _x25crc(data).crc  # pymavlink is untyped
+    return crc
+
+
+class MessageClass(Protocol):
+    """What a codec reads of one of pymavlink's generated ``MAVLink_*_message`` classes."""
+
+    id: int
+    crc_extra: int
+    unpacker: struct.Struct
+    ordered_fieldnames: list[str]
+
+
+class Sender(Protocol):
+    """What a codec uses of a pymavlink ``MAVLink`` object: its addresses and sequence."""
+
+    seq: int
+    srcSystem: int
+    srcComponent: int
 
 
 class FastCodec:
     """Pack/unpack one unsigned MAVLink 2 message type."""
 
-    def __init__(self, msgclass: type) -> None:
+    def __init__(self, msgclass: MessageClass) -> None:
         self.msgclass = msgclass
         self.msgid: int = msgclass.id
         self.crc_extra = bytes([msgclass.crc_extra])
         self.payload = msgclass.unpacker
         self.names: list[str] = list(msgclass.ordered_fieldnames)
 
-    def pack(self, codec: Any, *wire_values: Any) -> bytes:
+    def pack(self, codec: Sender, *wire_values: Any) -> bytes:
         """A packet from `codec`'s system/component, values in wire order (arrays flattened).
 
         Advances ``codec.seq`` as pymavlink's ``send`` does."""
@@ -119,7 +139,7 @@ NAMED_VALUE_INT = FastCodec(mavlink.MAVLink_named_value_int_message)
 assert tuple(HIL_SENSOR.names) == HilSensor._fields
 
 
-def pack_actuators(codec: Any, time_usec: int, controls: list[float], mode: int,
+def pack_actuators(codec: Sender, time_usec: int, controls: list[float], mode: int,
                    flags: int) -> bytes:
     return HIL_ACTUATOR_CONTROLS.pack(codec, time_usec, flags, *controls, mode)
 
@@ -132,7 +152,7 @@ def unpack_actuators(packet: bytes | memoryview) -> tuple[int, int, tuple[float,
     return v[0], v[1], v[2:18]
 
 
-def pack_hil_sensor(codec: Any, *values: Any) -> bytes:
+def pack_hil_sensor(codec: Sender, *values: Any) -> bytes:
     return HIL_SENSOR.pack(codec, *values)
 
 
@@ -141,9 +161,9 @@ def unpack_hil_sensor(packet: bytes | memoryview) -> HilSensor | None:
     return None if v is None else HilSensor(*v)
 
 
-def pack(msg: Any, codec: Any) -> bytes:
+def pack(msg: Any, codec: Sender) -> bytes:
     """Any pymavlink message packed by `codec`, advancing its sequence number like ``send``."""
-    data = msg.pack(codec)
+    data: bytes = msg.pack(codec)
     codec.seq = (codec.seq + 1) & 0xFF
     return data
 

@@ -60,6 +60,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 MAGIC = b"SWLF"
 VERSION = 1
@@ -117,10 +118,11 @@ def encode_feed(feed: Feed) -> bytes:
                               [n.up_m for n in s], [n.tx_bytes for n in s], feed.lockstep)
 
 
-def encode_feed_arrays(time_usec: int, seq: int, node: Sequence[int] | np.ndarray,
-                       east_m: Sequence[float] | np.ndarray,
-                       north_m: Sequence[float] | np.ndarray, up_m: Sequence[float] | np.ndarray,
-                       tx_bytes: Sequence[int] | np.ndarray, lockstep: bool) -> bytes:
+def encode_feed_arrays(time_usec: int, seq: int, node: Sequence[int] | NDArray[np.integer],
+                       east_m: Sequence[float] | NDArray[np.float64],
+                       north_m: Sequence[float] | NDArray[np.float64],
+                       up_m: Sequence[float] | NDArray[np.float64],
+                       tx_bytes: Sequence[int] | NDArray[np.integer], lockstep: bool) -> bytes:
     """A FEED from one array per field (the sim's per-frame path: one numpy pass, no objects)."""
     count = len(node)
     if count > MAX_FEED_NODES:

@@ -15,6 +15,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, TypeVar
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+# a coordinate: one float, or an array of them (one per UAV)
+Coord = TypeVar("Coord", float, "NDArray[np.float64]")
 
 WGS84_A_M = 6378137.0  # semi-major axis
 WGS84_F = 1.0 / 298.257223563  # flattening
@@ -52,14 +60,16 @@ class GeoOrigin:
 DEFAULT_HOME = GeoOrigin(47.397742, 8.545594, 488.0)
 
 
-def ned_to_geodetic(origin: GeoOrigin, north_m, east_m, down_m):
+def ned_to_geodetic(origin: GeoOrigin, north_m: Coord, east_m: Coord,
+                    down_m: Coord) -> tuple[Coord, Coord, Coord]:
     """(lat_deg, lon_deg, alt_m MSL) of a local NED position."""
     lat = origin.lat_deg + (north_m / origin._m_per_rad_lat) * (180.0 / math.pi)
     lon = origin.lon_deg + (east_m / origin._m_per_rad_lon) * (180.0 / math.pi)
     return lat, lon, origin.alt_m - down_m
 
 
-def geodetic_to_ned(origin: GeoOrigin, lat_deg, lon_deg, alt_m):
+def geodetic_to_ned(origin: GeoOrigin, lat_deg: Coord, lon_deg: Coord,
+                    alt_m: Coord) -> tuple[Coord, Coord, Coord]:
     """(north_m, east_m, down_m) of a latitude/longitude/altitude (MSL): inverse of the above."""
     north = (lat_deg - origin.lat_deg) * (math.pi / 180.0) * origin._m_per_rad_lat
     east = (lon_deg - origin.lon_deg) * (math.pi / 180.0) * origin._m_per_rad_lon

@@ -22,7 +22,7 @@ import queue
 import threading
 from collections import deque
 from pathlib import Path
-from typing import Any
+from typing import Any, NotRequired, TypedDict
 
 from groundstation import actions, reshape
 from groundstation.paramclient import FetchParams, ParamOp, SetParam
@@ -58,6 +58,20 @@ def plan_doc(state: Any, p: reshape.Plan) -> dict[str, Any]:
             "predicted": snapshot.equilibrium_doc(p.predicted, p.design.k, places)}
 
 
+class WriteEntry(TypedDict):
+    """One parameter write as the page lists it (its JSON document)."""
+
+    id: int
+    uav: int
+    name: str
+    value: float
+    state: str  # pending, confirmed, refused or failed
+    reason: str | None
+    group: str  # "set" or "formation"
+    t: float  # s since the station started
+    echo: NotRequired[float | None]  # the value the UAV reported back, once confirmed
+
+
 class LiveFace:
     def __init__(self, station: GroundStation, *, title: str, signed: bool,
                  supervision_file: Path | None = None,
@@ -69,14 +83,14 @@ class LiveFace:
         self.push_period_s = push_period_s
         self.server: WebServer | None = None
         self.history = snapshot.History()
-        self.writes: deque[dict[str, Any]] = deque(maxlen=WRITES_KEPT)
+        self.writes: deque[WriteEntry] = deque(maxlen=WRITES_KEPT)
         self.events: deque[dict[str, Any]] = deque(maxlen=EVENTS_KEPT)
         self.pushes = 0
         self._inbox: queue.SimpleQueue[tuple[int, protocol.Request]] = queue.SimpleQueue()
         self._t0 = station.now()
         self._next_push = self._t0
         self._write_ids = itertools.count(1)
-        self._pending: list[tuple[dict[str, Any], SetParam]] = []
+        self._pending: list[tuple[WriteEntry, SetParam]] = []
         self._gain_ops: dict[tuple[int, str], ParamOp] = {}
         self._fetch_ops: dict[int, ParamOp] = {}
         self._modes: dict[int, int | None] = {}
@@ -149,7 +163,8 @@ class LiveFace:
             if not uavs:
                 return {"type": "error", "error": "no UAV heard yet"}
             action = actions.set_action(uavs, req.name, req.value)
-            ids = [self._start_write(op, "set") for op in action.ops]  # type: ignore[arg-type]
+            ids = [self._start_write(op, "set")  # type: ignore[arg-type]  # set_action: SetParams
+                   for op in action.ops]
             return {"type": "sent", "writes": ids}
         if isinstance(req, protocol.FormationRequest):
             try:
@@ -172,9 +187,9 @@ class LiveFace:
         return {"type": "error", "error": "frames are for recordings; this swarm is live"}
 
     def _start_write(self, op: SetParam, group: str) -> int:
-        entry = {"id": next(self._write_ids), "uav": op.sysid, "name": op.name,
-                 "value": op.value, "state": "pending", "reason": None, "group": group,
-                 "t": round(self.time_s(self.station.now()), 2)}
+        entry: WriteEntry = {"id": next(self._write_ids), "uav": op.sysid, "name": op.name,
+                             "value": op.value, "state": "pending", "reason": None,
+                             "group": group, "t": round(self.time_s(self.station.now()), 2)}
         self.station.params.add(op)
         self.writes.append(entry)
         self._pending.append((entry, op))
@@ -204,7 +219,7 @@ class LiveFace:
             if op.done and not op.ok:
                 del self._gain_ops[key]
         for op in actions.gain_requests(st.state, set(self._gain_ops)):
-            self._gain_ops[(op.sysid, op.name)] = st.params.add(op)  # type: ignore[attr-defined]
+            self._gain_ops[(op.sysid, op.name)] = st.params.add(op)
         for u in st.state.uavs:
             if u not in self._fetch_ops:  # once; the page's "read all" asks again
                 self._fetch_ops[u] = st.params.add(FetchParams(u))
@@ -230,12 +245,12 @@ class LiveFace:
             self._status_seen[u.sysid] = u.status_total
         if self.supervision_file is not None and now >= self._next_supervision:
             self._next_supervision = now + SUPERVISION_POLL_S
-            for ev in self._read_supervision():
+            for ev in self._read_supervision(self.supervision_file):
                 self._event(now, None, supervision_text(ev))
 
-    def _read_supervision(self) -> list[dict[str, Any]]:
+    def _read_supervision(self, path: Path) -> list[dict[str, Any]]:
         try:
-            doc = json.loads(self.supervision_file.read_text(encoding="utf-8"))  # type: ignore[union-attr]
+            doc = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError):
             return []
         if not isinstance(doc, list):

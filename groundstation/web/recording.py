@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from groundstation.swarmstate import Geometry, SwarmState, UavState
 from groundstation.web import protocol, snapshot
@@ -37,19 +38,20 @@ class ParamChange:
 class RecordedRun:
     title: str
     geometry: Geometry
-    time_s: np.ndarray  # (T,)
-    east_m: np.ndarray  # (T, n)
-    north_m: np.ndarray
-    alt_m: np.ndarray
-    course_deg: np.ndarray  # compass
-    speed_mps: np.ndarray
+    time_s: NDArray[np.float64]  # (T,)
+    east_m: NDArray[np.float64]  # (T, n)
+    north_m: NDArray[np.float64]
+    alt_m: NDArray[np.float64]
+    course_deg: NDArray[np.float64]  # compass
+    speed_mps: NDArray[np.float64]
     initial_params: list[dict[str, float]]  # per UAV (index 0 = UAV 1)
     param_changes: list[list[ParamChange]]  # per UAV, in time order
     # per UAV: (t, MAVLink custom_mode), in time order; init from each journal's first record
     modes: list[list[tuple[float, int]]]
     events: list[dict[str, Any]]  # {"t", "uav", "kind", "text"}, in time order
     radio_bin_s: float = 1.0
-    radio_bytes: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per bin, all OBCs
+    # per bin, all OBCs
+    radio_bytes: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n(self) -> int:

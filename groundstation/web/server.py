@@ -26,7 +26,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, TypedDict
 from urllib.parse import urlsplit
 
 from aiohttp import WSMsgType, web
@@ -43,6 +43,13 @@ CSP = ("default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' 
 REPLIES_KEPT = 32  # per page: older replies are dropped if a page does not read them
 WS_HEARTBEAT_S = 10.0  # a page that stops answering pings is closed
 SEND_TIMEOUT_S = 10.0
+
+
+class _Started(TypedDict, total=False):
+    """What the server's thread reports once it listens, or why it could not."""
+
+    address: tuple[str, int]
+    error: OSError
 
 
 class Face(Protocol):
@@ -83,7 +90,7 @@ class WebServer:
     def start(self, host: str, port: int) -> tuple[str, int]:
         """Listen on (host, port) (port 0: any free one); OSError if it cannot."""
         loop = asyncio.new_event_loop()
-        started: dict[str, Any] = {}
+        started: _Started = {}
         ready = threading.Event()
 
         def main() -> None:
@@ -122,7 +129,7 @@ class WebServer:
         except OSError:
             await self._runner.cleanup()
             raise
-        sock = site._server.sockets[0]  # type: ignore[union-attr]
+        sock = site._server.sockets[0]  # type: ignore[union-attr]  # set once the site started
         addr = sock.getsockname()
         return str(addr[0]), int(addr[1])
 

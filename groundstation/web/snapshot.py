@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -96,11 +96,10 @@ def picture_doc(state: SwarmState) -> dict[str, Any]:
     p_doc = None
     gains = state.gains()
     if predicted is not None and gains is not None:
-        ring = state.complete()
+        positions = state.positions()
         places = None
-        if ring is not None and state.geometry.target_en_m is not None:
-            places = predicted_places(predicted, [u.east_m for u in ring],  # type: ignore[misc]
-                                      [u.north_m for u in ring],  # type: ignore[misc]
+        if positions is not None and state.geometry.target_en_m is not None:
+            places = predicted_places(predicted, positions[0], positions[1],
                                       state.geometry.target_en_m)
         p_doc = equilibrium_doc(predicted, gains[1], places)
     return {"measured": m_doc, "predicted": p_doc}
@@ -150,8 +149,8 @@ class History:
                           [s[2] for s in self.series], [s[3] for s in self.series], label)
 
 
-def series_doc(times: Sequence[float], radius: Sequence[dict[int, float | None]],
-               separation: Sequence[dict[int, float | None]], load: Sequence[float | None],
+def series_doc(times: Sequence[float], radius: Sequence[Mapping[int, float | None]],
+               separation: Sequence[Mapping[int, float | None]], load: Sequence[float | None],
                label: str) -> dict[str, Any]:
     ids = sorted({k for r in radius for k in r})
     return {"t": [_num(t, 2) for t in times],
@@ -161,7 +160,8 @@ def series_doc(times: Sequence[float], radius: Sequence[dict[int, float | None]]
 
 
 def snapshot(state: SwarmState, now_s: float, *, mode: str, tracks: dict[str, Any],
-             series: dict[str, Any], load: dict[str, Any] | None, writes: list[dict[str, Any]],
+             series: dict[str, Any], load: dict[str, Any] | None,
+             writes: Sequence[Mapping[str, object]],
              events: list[dict[str, Any]], signed: bool) -> dict[str, Any]:
     """The whole document pushed to every page."""
     target = state.geometry.target_en_m

@@ -23,13 +23,16 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from obc import pursuit
 from obc.laws.base import BatchInputs, LawBase, LawContext, LawInputs, LawOutput
 from obc.params import ParamSpec
 from wire.hil import TELEMETRY_PHI_NAME, TELEMETRY_RHO_USED_NAME
 from wire.modes import BLIND, HOLD, PURSUIT, TARGET_ONLY
+
+if TYPE_CHECKING:  # numpy is imported only by the batch path, when it runs
+    from numpy.typing import NDArray
 
 PHI_NAME = TELEMETRY_PHI_NAME.decode()
 RHO_USED_NAME = TELEMETRY_RHO_USED_NAME.decode()
@@ -118,7 +121,7 @@ class CyclicPursuit(LawBase):
                                                       north[..., nxt]), course)
         sees = np.isfinite(inputs.target_bearing_rad)
         near = params["PUR_NEAR_M"]
-        scheduled = near > 0
+        scheduled: NDArray[np.bool_] = near > 0
         rho = pursuit.effective_rho(params["PUR_RHO"], sees, inputs.target_range_m,
                                     None) if inputs.target_range_m is None else np.where(
             scheduled, pursuit.effective_rho(params["PUR_RHO"], sees, inputs.target_range_m,

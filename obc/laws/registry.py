@@ -65,7 +65,7 @@ def load(name: str) -> Law:
     if cls is None:
         raise LawError(f"control law {name!r}: {module_name} has no {attr}")
     try:
-        law = cls()
+        law: Law = cls()  # checked just below
     except Exception as exc:  # noqa: BLE001 - nor may its constructor
         raise LawError(f"control law {name!r}: {where}() raised {type(exc).__name__}: "
                        f"{exc}") from None
@@ -81,12 +81,13 @@ def check_declared(law: object, name: str) -> None:
     if missing:
         raise LawError(f"control law {name!r}: missing {', '.join(missing)} (subclass "
                        "obc.laws.base.LawBase)")
-    params = law.params  # type: ignore[attr-defined]
+    params = law.params  # type: ignore[attr-defined]  # hasattr checked above
     if not all(isinstance(p, ParamSpec) for p in params):
         raise LawError(f"control law {name!r}: params must be obc.params.ParamSpec")
     names = [p.name for p in params]
     if len(set(names)) != len(names):
         raise LawError(f"control law {name!r}: a parameter is declared twice in {names}")
-    if law.rate_param not in names:  # type: ignore[attr-defined]
+    rate_param = law.rate_param  # type: ignore[attr-defined]  # hasattr checked above
+    if rate_param not in names:
         raise LawError(f"control law {name!r}: rate_param "
-                       f"{law.rate_param!r} is not one of its parameters")  # type: ignore[attr-defined]
+                       f"{rate_param!r} is not one of its parameters")
