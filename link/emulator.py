@@ -31,6 +31,7 @@ import socket
 import threading
 import time
 import tty
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,6 +75,12 @@ class _Endpoint:
         self.pending = bytearray()
         self.writing = False
         self.paused = False  # not read: its host is too far ahead of its radio
+
+    def write(self, data: bytes | bytearray) -> int:
+        """Write what the OS takes now; the count of bytes it took."""
+        if self.sock is None:
+            return os.write(self.fd, data)
+        return self.sock.send(data)
 
 
 class Emulator:
@@ -213,7 +220,7 @@ class Emulator:
         finally:
             restore()
 
-    def _install_signals(self):  # type: ignore[no-untyped-def]
+    def _install_signals(self) -> Callable[[], None]:
         if threading.current_thread() is not threading.main_thread():
             return lambda: None
         old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGUSR1)}
@@ -378,7 +385,7 @@ class Emulator:
                 ep.pending += data
             else:
                 try:
-                    k = os.write(ep.fd, data) if ep.kind == PTY else ep.sock.send(data)  # type: ignore[union-attr]
+                    k = ep.write(data)
                 except (BlockingIOError, InterruptedError):
                     k = 0
                 except OSError:
@@ -430,7 +437,7 @@ class Emulator:
             self._want_write(ep, False)
             return
         try:
-            k = os.write(ep.fd, ep.pending) if ep.kind == PTY else ep.sock.send(ep.pending)  # type: ignore[union-attr]
+            k = ep.write(ep.pending)
         except (BlockingIOError, InterruptedError):
             return
         except OSError:
