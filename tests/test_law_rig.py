@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 from obc import journal
+from swarm.rig.freeports import free_udp_block
 from swarm.scenario import model as scenario
 from swarm.scenario.schema import ConfigError
 
@@ -21,6 +22,18 @@ TESTS = Path(__file__).resolve().parent
 DCF = ROOT / "scenarios" / "dcf-fig6-three.yaml"
 DCF_SIXDOF = ROOT / "scenarios" / "dcf-fig7-sixdof.yaml"
 FIG6 = ROOT / "scenarios" / "paper-fig6-three.yaml"
+
+
+def _with_free_ports(src: Path, dst: Path, **top: object) -> Path:
+    """`src` with ports of its own (other tests fly at the same time) and `top` keys replaced."""
+    scn = yaml.safe_load(src.read_text())
+    scn.update(top)
+    n = len(scn["agents"]["rho"])
+    base = free_udp_block(2 * n + 8)
+    scn["ports"] = {"sim": base, "link_feed": base + 1, "obc_hil_base": base + 2,
+                    "obc_gcs_base": base + 3 + n}
+    dst.write_text(yaml.safe_dump(scn))
+    return dst
 
 
 def _swarm(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
@@ -39,7 +52,8 @@ def test_dcf_flown_by_the_obcs_settles_into_its_predicted_formation(
     kinematic airframe turning at the course rate, and the 6-DOF Zagi flying it as a bank
     through its autopilot (settled after 163 s, R 65.31 m, within 0.54 deg, measured)."""
     out = tmp_path / "dcf"
-    proc = _swarm("run", str(scenario_file), "--lockstep", "--duration", duration, "--out",
+    path = _with_free_ports(scenario_file, tmp_path / scenario_file.name)
+    proc = _swarm("run", str(path), "--lockstep", "--duration", duration, "--out",
                   str(out), "--quiet")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     s = json.loads((out / "summary.json").read_text())
@@ -60,10 +74,8 @@ def test_dcf_flown_by_the_obcs_settles_into_its_predicted_formation(
 def test_a_law_that_raises_holds_its_last_command_and_is_recorded(tmp_path: Path) -> None:
     """A user's law raising mid-flight does not stop its OBC: the UAV holds (mode hold), the
     error is journaled once, lands in events.json, and replay reproduces it."""
-    scn = yaml.safe_load(FIG6.read_text())
-    scn["control"] = {"law": "raising_law:RaisingLaw"}
-    path = tmp_path / "raising.yaml"
-    path.write_text(yaml.safe_dump(scn))
+    path = _with_free_ports(FIG6, tmp_path / "raising.yaml",
+                            control={"law": "raising_law:RaisingLaw"})
     out = tmp_path / "run"
     proc = _swarm("run", str(path), "--lockstep", "--duration", "80", "--out", str(out),
                   "--quiet")

@@ -49,7 +49,7 @@ HOLD_N = 50  # the realtime target: held at N = 50 for 5 minutes
 HOLD_S = 300.0
 JSBSIM_AIRCRAFT = "c172x"
 FRAME_RATE_HZ = 50.0  # sim.imu_rate_hz default: the lockstep frame rate of the generated runs
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def lockstep_sim_s(n: int) -> float:

@@ -33,7 +33,7 @@ import yaml
 
 from swarm.bench.rig import read_machine_busy_s
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TABLE1 = ROOT / "scenarios" / "paper-table1-d3.yaml"
 SIXDOF3 = ROOT / "scenarios" / "paper-fig7-sixdof.yaml"
 GAIN_BOUNDARY = ROOT / "sweeps" / "fig6-gain-boundary.yaml"

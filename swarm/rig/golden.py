@@ -69,7 +69,7 @@ re-record them, deliberately, when the OBC's behaviour changes, and commit them.
 
 def default_dir() -> Path:
     """tests/golden/sixdof-3 of the source tree this package runs from."""
-    tests = Path(__file__).resolve().parents[1] / "tests"
+    tests = Path(__file__).resolve().parents[2] / "tests"
     if not tests.is_dir():
         raise FileNotFoundError(f"{tests} does not exist (not a source checkout): give --out")
     return tests / "golden" / GOLDEN_NAME

@@ -105,7 +105,7 @@ class Hosts:
 
 
 PORT = 8786  # the Dask scheduler's
-ROOT = Path(__file__).resolve().parents[1]  # the workers start here: the package imports
+ROOT = Path(__file__).resolve().parents[2]  # the workers start here: the package imports
 
 
 def worker_env() -> dict[str, str]:
