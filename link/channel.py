@@ -46,13 +46,15 @@ import heapq
 import random
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from link.config import LinkConfig
 from link.stats import RadioStats
+from wire.settings import declared
 
 RF_BITRATE_BPS = 250_000
 SYMBOL_S = 16e-6  # 2.4 GHz O-QPSK PHY: 62.5 ksymbol/s
@@ -214,21 +216,48 @@ CompleteFn = Callable[[RfRequest, int, int, bool], None]
 @dataclass(frozen=True)
 class ChannelParams:
     """What the medium model needs to know: the firmware's constants and the scenario's radio
-    settings (:mod:`link.config` documents each; :class:`~link.network.Network` fills them)."""
+    settings. A field named as one of :class:`~link.config.LinkConfig`'s is that setting (its
+    unit, range and meaning are declared there, once) and :meth:`of` copies it by name."""
 
     air_overhead_bytes: int  # PHY + MAC/NWK/APP headers + FCS around each payload on the air
-    range_m: float  # nobody hears a frame from farther away
-    sensitivity_dbm: float  # weakest received power a radio decodes
-    path_loss_exponent: float  # n of the log-distance path loss
-    reference_loss_db: float  # PL0, the path loss at reference_distance_m
-    reference_distance_m: float  # d0
-    loss_probability: float  # independent loss of each (frame, receiver), 0..1
-    mac_retries: int  # unicast retries after a missing MAC acknowledgement (RR / MR)
     queue_limit_bytes: int  # a radio's serial receive buffer: requests waiting for the air
+    range_m: float
+    sensitivity_dbm: float
+    path_loss_exponent: float
+    reference_loss_db: float
+    reference_distance_m: float
+    loss_probability: float
+    mac_retries: int  # unicast retries after a missing MAC acknowledgement (RR / MR)
     tx_power_dbm: float  # every radio's power at start (AT PL changes one with set_node)
     cca_threshold_dbm: float  # every radio's CCA threshold at start (AT CA)
     csma_min_be: int  # every radio's initial backoff exponent at start (AT RN)
     processing_s: float = 0.0  # the firmware's own work before each packet it sends
+
+    @classmethod
+    def of(cls, config: LinkConfig, *, air_overhead_bytes: int, queue_limit_bytes: int,
+           processing_s: float) -> ChannelParams:
+        """The medium's parameters: `config`'s settings by name, the firmware's constants.
+
+        Parameters
+        ----------
+        config
+            The radio network's settings; every field of the same name is taken from it.
+        air_overhead_bytes
+            Bytes around each payload on the air (PHY, MAC/NWK/APP headers, FCS).
+        queue_limit_bytes
+            A radio's serial receive buffer, bytes.
+        processing_s
+            The firmware's own work before each packet it sends, s.
+
+        Returns
+        -------
+        ChannelParams
+            The frozen parameter object a :class:`Channel` takes.
+        """
+        own = {f.name for f in fields(cls)}
+        shared = {d.name: getattr(config, d.name) for d in declared(LinkConfig) if d.name in own}
+        return cls(air_overhead_bytes=air_overhead_bytes, queue_limit_bytes=queue_limit_bytes,
+                   processing_s=processing_s, **shared)
 
 
 class Channel:

@@ -58,39 +58,12 @@ at its end; spikes start at random (Poisson, ``spike_rate_hz`` per radio).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 from link.firmware import FIRMWARES, MAX_NONSTANDARD_BAUD
-from wire import configfile
-
-# (lo, hi, unit) for every numeric field: the one place both LinkConfig and the scenario reader
-# take their ranges from. None = unbounded.
-LIMITS: dict[str, tuple[float | None, float | None, str]] = {
-    "api_mode": (1, 2, ""),
-    "baud": (1200, MAX_NONSTANDARD_BAUD, "baud"),
-    "range_m": (0.0, None, "m"),
-    "tx_power_dbm": (-40.0, 40.0, "dBm"),
-    "sensitivity_dbm": (-150.0, 0.0, "dBm"),
-    "path_loss_exponent": (1.0, 6.0, ""),
-    "reference_loss_db": (0.0, 120.0, "dB"),
-    "reference_distance_m": (0.01, 1000.0, "m"),
-    "loss_probability": (0.0, 1.0, ""),
-    "latency_s": (0.0, 60.0, "s"),
-    "jitter_s": (0.0, 60.0, "s"),
-    "spike_rate_hz": (0.0, 100.0, "Hz"),
-    "spike_duration_s": (0.0, 600.0, "s"),
-    "mac_retries": (0, 15, ""),
-    "cca_threshold_dbm": (-80.0, -36.0, "dBm"),
-    "csma_min_be": (0, 3, ""),
-    "serial_buffer_bytes": (128, 1 << 20, "bytes"),
-    "seed": (0, 2**63 - 1, ""),
-    "sync_timeout_s": (0.001, 600.0, "s"),
-    "host_jitter_s": (0.0, 1.0, "s"),
-    "clock_drift_ppm": (0.0, 1000.0, "ppm"),
-    "feed_port": (0, 65535, ""),
-    "tcp_base_port": (1, 65535, ""),
-}
+from wire import configfile, settings
+from wire.settings import setting
 
 # Bytes a host may be ahead of its radio (written but not yet through the serial line, or held
 # back by CTS) before the emulator stops reading its port: what an OS's serial driver buffers
@@ -103,55 +76,77 @@ Position = tuple[float, float, float]  # east, north, up in metres (local frame)
 
 @dataclass(frozen=True)
 class LinkConfig:
-    """Everything the emulator needs besides the number of radios. Units are in the names."""
+    """Everything the emulator needs besides the number of radios. Units are in the names; each
+    field's unit, range and meaning are its declaration (:mod:`wire.settings`), which the
+    scenario reader, the configuration file and the documents' table all read."""
 
-    firmware: str = "802.15.4"
-    api_mode: int = 1
-    baud: int = 115200
-    range_m: float = 1500.0
-    tx_power_dbm: float = 18.0
-    sensitivity_dbm: float = -100.0
-    path_loss_exponent: float = 2.45
-    reference_loss_db: float = 40.1
-    reference_distance_m: float = 1.0
-    loss_probability: float = 0.0
-    latency_s: float = 0.0
-    jitter_s: float = 0.0
-    spike_rate_hz: float = 0.0
-    spike_duration_s: float = 2.0
-    mac_retries: int = 3
-    cca_threshold_dbm: float = -44.0
-    csma_min_be: int = 0
-    serial_buffer_bytes: int | None = None  # None: the firmware's (Personality)
-    flow_control: bool = True
-    seed: int = 0
-    sync_timeout_s: float = 1.0
-    host_jitter_s: float | None = None  # None: half the frame period of the sim feed
-    clock_drift_ppm: float = 0.0
-    feed_host: str = "127.0.0.1"
-    feed_port: int | None = None  # UDP port of the sim->link feed; None = no feed
-    tcp_host: str = "127.0.0.1"
-    tcp_base_port: int | None = None  # radio n also listens on TCP tcp_base_port + n - 1
-    # static positions of nodes the feed does not move (e.g. the ground station); others start
-    # at the origin
-    positions_m: tuple[tuple[int, Position], ...] = ()
+    firmware: str = setting(
+        "802.15.4", "XBee-PRO 802.15.4 (TX 0x00/0x01, RX 0x80/0x81 with RSSI, status 0x89) or "
+        "DigiMesh (0x10 / 0x90 / 0x8B)", choices=FIRMWARES)
+    api_mode: int = setting(1, "API mode; 2 escapes 0x7E 0x7D 0x11 0x13", lo=1, hi=2)
+    baud: int = setting(115200, "serial rate of every radio's port (serial time is modelled)",
+                        unit="baud", lo=1200, hi=MAX_NONSTANDARD_BAUD)
+    range_m: float = setting(1500.0, "hard range limit", unit="m", lo=0.0, lo_open=True)
+    tx_power_dbm: float = setting(18.0, "every radio's transmit power (XBee-PRO S1 at PL=4)",
+                                  unit="dBm", lo=-40.0, hi=40.0)
+    sensitivity_dbm: float = setting(-100.0, "weakest received power a radio decodes",
+                                     unit="dBm", lo=-150.0, hi=0.0)
+    path_loss_exponent: float = setting(
+        2.45, "n of the log-distance path loss (the 118 dB budget ends at 1.5 km); RSSI is "
+        "reported", lo=1.0, hi=6.0)
+    reference_loss_db: float = setting(40.1, "path loss at `reference_distance_m`", unit="dB",
+                                       lo=0.0, hi=120.0)
+    reference_distance_m: float = setting(1.0, "d0 of the log-distance path loss", unit="m",
+                                          lo=0.01, hi=1000.0)
+    loss_probability: float = setting(0.0, "independent loss per frame and receiver", lo=0.0,
+                                      hi=1.0)
+    latency_s: float = setting(0.0, "extra per-frame latency", unit="s", lo=0.0, hi=60.0)
+    jitter_s: float = setting(0.0, "extra per-frame latency, uniform in [0, this]", unit="s",
+                              lo=0.0, hi=60.0)
+    spike_rate_hz: float = setting(0.0, "latency spikes: Poisson starts per radio", unit="Hz",
+                                   lo=0.0, hi=100.0)
+    spike_duration_s: float = setting(
+        2.0, "a latency spike's length: receptions are held until it ends", unit="s", lo=0.0,
+        hi=600.0)
+    mac_retries: int = setting(3, "unicast MAC retries (broadcasts are never acknowledged)",
+                               lo=0, hi=15)
+    cca_threshold_dbm: float = setting(-44.0, "clear-channel assessment threshold (CA)",
+                                       unit="dBm", lo=-80.0, hi=-36.0)
+    csma_min_be: int = setting(0, "CSMA-CA's initial back-off exponent (RN)", lo=0, hi=3)
+    serial_buffer_bytes: int | None = setting(
+        None, "the radio's serial buffers: 202 bytes on 802.15.4, 255 on DigiMesh", unit="bytes",
+        lo=128, hi=1 << 20, default_doc="the firmware's")
+    flow_control: bool = setting(
+        True, "the host honours CTS: a frame that does not fit in the serial receive buffer "
+        "waits; false: it is lost (docs/radio.md, \"A host that writes faster than the air\")")
+    seed: int = setting(0, "channel model seed", lo=0, hi=2**63 - 1)
+    sync_timeout_s: float = setting(
+        1.0, "lockstep: wall time the radio network waits for an OBC's reported bytes before it "
+        "counts a `sync_timeouts` and goes on", unit="s", lo=0.001, hi=600.0)
+    host_jitter_s: float | None = setting(
+        None, "the bytes a host writes during a frame reach its radio after a seeded random delay "
+        "within this window (in lockstep: at a random instant of the frame's first half, so a "
+        "burst stays in its own slot)", unit="s", lo=0.0, hi=1.0,
+        default_doc="half a sim frame")
+    clock_drift_ppm: float = setting(
+        0.0, "tolerance of the OBCs' clocks: each one's radio schedule runs off by a seeded draw "
+        "within +-this (0: on GPS time, as a slotted schedule must be)", unit="ppm", lo=0.0,
+        hi=1000.0)
+    feed_host: str = setting("127.0.0.1", "the address of the sim's feed (the rig sets it from "
+                             "`ports:`)")
+    feed_port: int | None = setting(
+        None, "UDP port of the sim's feed (the rig sets it from `ports:`, `swarm link` from "
+        "`--feed-port`)", lo=0, hi=65535, default_doc="no feed")
+    tcp_host: str = setting("127.0.0.1", "the address the radios' TCP ports bind")
+    tcp_base_port: int | None = setting(
+        None, "radio n also on TCP `tcp_base_port + n - 1`, for pyserial's `socket://` (`swarm "
+        "link --tcp-base`)", lo=1, hi=65535, default_doc="no TCP")
+    positions_m: tuple[tuple[int, Position], ...] = setting(
+        (), "`{node: [east_m, north_m, up_m]}` for radios the sim does not move (the ground "
+        "station's)", unit="m", key="positions", default_doc="origin")
 
     def __post_init__(self) -> None:
-        if self.firmware not in FIRMWARES:
-            raise ValueError(f"firmware {self.firmware!r} is not one of {', '.join(FIRMWARES)}")
-        for f in fields(self):
-            if f.name not in LIMITS:
-                continue
-            value = getattr(self, f.name)
-            if value is None and f.name in ("feed_port", "tcp_base_port", "host_jitter_s",
-                                            "serial_buffer_bytes"):
-                continue
-            lo, hi, unit = LIMITS[f.name]
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
-                    value) or (lo is not None and value < lo) or (hi is not None and value > hi):
-                raise ValueError(f"{f.name} = {value!r} outside [{lo}, {hi}] {unit}".rstrip())
-        if self.range_m <= 0:
-            raise ValueError(f"range_m = {self.range_m!r} must be positive")
+        settings.check(self)
         for node, pos in self.positions_m:
             if node < 1 or len(pos) != 3 or not all(math.isfinite(x) for x in pos):
                 raise ValueError(f"positions_m: bad entry {node!r}: {pos!r}")

@@ -98,18 +98,9 @@ class Network:
         ]
         self._by64 = {fw.address64: i for i, fw in enumerate(self.fw)}
         self._by16: dict[int, int] = {}
-        params = ChannelParams(
-            air_overhead_bytes=self.personality.air_overhead_bytes, range_m=config.range_m,
-            sensitivity_dbm=config.sensitivity_dbm,
-            path_loss_exponent=config.path_loss_exponent,
-            reference_loss_db=config.reference_loss_db,
-            reference_distance_m=config.reference_distance_m,
-            loss_probability=config.loss_probability, mac_retries=config.mac_retries,
-            queue_limit_bytes=self.serial_buffer_bytes,
-            tx_power_dbm=config.tx_power_dbm,
-            cca_threshold_dbm=config.cca_threshold_dbm, csma_min_be=config.csma_min_be,
-            processing_s=self.personality.processing_s,
-        )
+        params = ChannelParams.of(config, air_overhead_bytes=self.personality.air_overhead_bytes,
+                                  queue_limit_bytes=self.serial_buffer_bytes,
+                                  processing_s=self.personality.processing_s)
         self.channel = Channel(n, params, self.sched, random.Random(f"{config.seed}:channel"),
                                self.stats, self._on_receive, self._on_complete)
         self.channel.on_room = self._release_held

@@ -155,7 +155,7 @@ def test_bad_configuration_files_are_refused_naming_file_field_and_value(
     link["link"]["range_m"] = -5
     line = _one_line_refusal("link", "--config",
                              str(_bad(tmp_path / "l.json", json.dumps(link))))
-    assert "l.json: link: range_m = -5.0 outside" in line
+    assert "l.json: link.range_m: -5 is not allowed; expected a number in (0, inf] m" in line
     link = json.loads((out / "link.json").read_text())
     link["nodes"] = 0
     line = _one_line_refusal("link", "--config",

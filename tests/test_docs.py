@@ -28,6 +28,7 @@ from swarm.bench import report as bench_report
 from swarm.cli import _command_names
 from swarm.runs import rundir
 from swarm.scenario import model as scenario
+from wire.settings import Declared, declared
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -175,13 +176,6 @@ def test_every_parameter_is_in_the_parameter_table_with_its_range_and_unit() -> 
 # -- scenario files ------------------------------------------------------------------------
 
 SCENARIOS_MD = _text(DOCS / "scenarios.md")
-# keys the rig (and `swarm link`'s options) set; the page names them outside the table
-LINK_WIRING = {"feed_host", "feed_port", "tcp_host", "tcp_base_port"}
-# defaults the table says in words
-LINK_WORDS = {"host_jitter_s": ("half a sim frame", None), "positions": ("origin", {}),
-              "serial_buffer_bytes": ("the firmware's", None)}
-
-
 def _example() -> str:
     m = re.search(r"^```yaml\n(.*?)^```", SCENARIOS_MD, re.M | re.S)
     assert m
@@ -218,30 +212,58 @@ def test_the_scenario_example_shows_the_defaults() -> None:
             assert getattr(configs[model](), name) == value, f"sensors.{model}.{name}"
 
 
-def test_the_link_table_lists_every_key_with_its_default() -> None:
-    vocabulary = scenario.link_to_dict(LinkConfig())
+def _shown_default(decl: Declared) -> str:
+    """A declared default as the tables write it."""
+    value = decl.default
+    if decl.setting.default_doc:
+        return decl.setting.default_doc
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, str):
+        return f"`{value}`"
+    if isinstance(value, tuple):
+        return "[" + ", ".join(f"{x:g}" for x in value) + "]"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _shown_range(decl: Declared) -> str:
+    s = decl.setting
+    if s.choices is not None:
+        return ", ".join(f"`{c}`" for c in s.choices)
+    return "-" if s.lo is None and s.hi is None else s.interval()
+
+
+def _check_settings_table(rows: list[list[str]], cls: type, prefix: str = "") -> None:
+    """The rows (key, default, unit, range, meaning) are `cls`'s declarations, one each, in
+    the declarations' own words: a bound, unit or default changed in the code fails here."""
+    decls = declared(cls)
+    assert decls, cls  # something to compare
+    table = {re.fullmatch(r"`(.+)`", cells[0]).group(1): cells for cells in rows}
+    assert len(table) == len(rows), "a key listed twice"
+    assert set(table) == {prefix + d.key for d in decls}, cls.__name__
+    for d in decls:
+        cells = table[prefix + d.key]
+        want = [f"`{prefix}{d.key}`", _shown_default(d), d.setting.unit or "-",
+                _shown_range(d), d.setting.doc]
+        assert cells == want, d.name
+
+
+def test_the_link_table_is_the_declarations() -> None:
     rows = _rows(_section(SCENARIOS_MD, "The `link:` section (the radio network)"))
-    documented: dict[str, str] = {}
-    for cells in rows:
-        keys = re.findall(r"`(\w+)`", cells[0])
-        defaults = cells[1].split(", ")
-        assert len(defaults) in (1, len(keys)), cells
-        for i, key in enumerate(keys):
-            documented[key] = defaults[i if len(defaults) > 1 else 0]
-    assert set(documented) | LINK_WIRING == set(vocabulary)
-    assert not set(documented) & LINK_WIRING
-    for key in LINK_WIRING:
-        assert f"`{key}`" in SCENARIOS_MD, key
-    for key, shown in documented.items():
-        value = vocabulary[key]
-        if key in LINK_WORDS:
-            assert (shown, value) == LINK_WORDS[key], key
-        elif isinstance(value, bool):
-            assert shown == str(value).lower(), key
-        elif isinstance(value, str):
-            assert shown == f"`{value}`", key
-        else:
-            assert float(shown) == value, key
+    _check_settings_table(rows, LinkConfig)
+    vocabulary = scenario.link_to_dict(LinkConfig())  # and the section writes every key back
+    assert set(vocabulary) == {d.key for d in declared(LinkConfig)}
+
+
+def test_a_settings_table_that_differs_from_its_declaration_fails() -> None:
+    rows = _rows(_section(SCENARIOS_MD, "The `link:` section (the radio network)"))
+    for column, wrong in ((1, "1400"), (2, "km"), (3, "[0, 2]"), (4, "a range")):
+        changed = [list(r) for r in rows]
+        changed[3][column] = wrong
+        with pytest.raises(AssertionError):
+            _check_settings_table(changed, LinkConfig)
+    with pytest.raises(AssertionError):
+        _check_settings_table(rows[1:], LinkConfig)  # a declared key missing from the table
 
 
 def test_the_shipped_scenarios_and_sweeps_are_all_documented() -> None:

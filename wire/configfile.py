@@ -6,13 +6,15 @@ with :func:`read` and nothing else. A file is ``{"format": FORMAT, "process": KI
 the fields of one frozen dataclass: numbers, strings, booleans, null, lists for lists and
 tuples, objects for nested dataclasses and ``dict[str, float]`` tables.
 
-Decoding is checked field by field against the dataclass's type hints: an unknown or missing
-field, or a value of the wrong type, raises :class:`ConfigFileError` naming the file, the
-dotted field and the value. Integers are accepted where a float is expected (JSON writes
-``1.0`` as ``1.0``, but a hand-edited file may say ``1``) and become floats.
+Decoding is checked field by field against the dataclass's type hints and, for a field declared
+with :func:`wire.settings.setting`, against its declared range or choices: an unknown or missing
+field, or a value of the wrong type or out of range, raises :class:`ConfigFileError` naming the
+file, the dotted field, the value and what is allowed. Integers are accepted where a float is
+expected (JSON writes ``1.0`` as ``1.0``, but a hand-edited file may say ``1``) and become
+floats.
 
-This module sits in ``link/`` because every layer reads these files, the OBC on a companion
-computer included; it imports only the standard library.
+This module sits in ``wire/`` because every layer reads these files, the OBC on a companion
+computer included; it imports only the standard library (and :mod:`wire.settings`).
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ import types
 import typing
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
+
+from wire import settings
 
 FORMAT = "swarm-config/1"
 
@@ -121,6 +125,7 @@ def decode(cls: type[T], data: object, source: str, where: str = "") -> T:
         raise ConfigFileError(source, _join(where, unknown[0]),
                               f"unknown field; expected one of {', '.join(fields)}")
     hints = typing.get_type_hints(cls)
+    declared = {d.name: d for d in settings.declared(cls)}
     values: dict[str, Any] = {}
     for name, f in fields.items():
         if name not in data:
@@ -128,6 +133,9 @@ def decode(cls: type[T], data: object, source: str, where: str = "") -> T:
                 raise ConfigFileError(source, _join(where, name), "missing")
             continue
         values[name] = _value(hints[name], data[name], source, _join(where, name))
+        decl = declared.get(name)
+        if decl is not None and decl.refuses(values[name]):
+            raise bad_value(source, _join(where, name), data[name], decl.allowed())
     try:
         return cls(**values)
     except (ValueError, TypeError) as exc:  # the dataclass's own checks

@@ -1,7 +1,8 @@
 """Read a scenario's ``link:`` section (or a ``swarm link --config`` file) into a LinkConfig.
 
-Every key, its default and unit is in :mod:`link.config`; the ranges come from
-``link.config.LIMITS``, so the reader and the dataclass cannot disagree. Errors are
+Every key, its default, unit, range and meaning is declared once, on the field of
+:class:`link.config.LinkConfig` (:mod:`wire.settings`); this reader iterates the declarations,
+so the reader and the dataclass cannot disagree. Errors are
 :class:`~swarm.scenario.schema.ConfigError` naming file, field path, bad value and what is allowed.
 
 ``positions`` maps node numbers to ``[east_m, north_m, up_m]`` for radios the sim feed does not
@@ -19,20 +20,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from link.config import LIMITS, LinkConfig
-from link.firmware import FIRMWARES
+from link.config import LinkConfig
 from swarm.scenario.schema import ConfigError, Section, load_yaml
-
-_INTS = ("api_mode", "baud", "mac_retries", "csma_min_be", "serial_buffer_bytes", "seed")
-_FLOATS = ("range_m", "tx_power_dbm", "sensitivity_dbm", "path_loss_exponent",
-           "reference_loss_db", "reference_distance_m", "loss_probability", "latency_s",
-           "jitter_s", "spike_rate_hz", "spike_duration_s", "cca_threshold_dbm", "sync_timeout_s",
-           "clock_drift_ppm")
-_PORTS = ("feed_port", "tcp_base_port")
-
-
-def _lim(name: str) -> tuple[float | None, float | None, str]:
-    return LIMITS[name]
+from wire.settings import declared
 
 
 def parse_link_section(data: object, source: str, path: str = "link", *,
@@ -42,29 +32,15 @@ def parse_link_section(data: object, source: str, path: str = "link", *,
     With `nodes`, static positions must name radios 1..nodes.
     """
     sec = Section({} if data is None else data, source, path)
-    defaults = LinkConfig()
     values: dict[str, object] = {}
-    values["firmware"] = sec.take_str("firmware", defaults.firmware, choices=FIRMWARES)
-    for name in _INTS:
-        lo, hi, _ = _lim(name)
-        values[name] = sec.take_int(name, getattr(defaults, name), lo=int(lo or 0),
-                                    hi=None if hi is None else int(hi))
-    for name in _FLOATS:
-        lo, hi, unit = _lim(name)
-        values[name] = sec.take_float(name, getattr(defaults, name), lo=lo, hi=hi, unit=unit,
-                                      lo_open=name == "range_m")
-    lo, hi, unit = _lim("host_jitter_s")
-    values["host_jitter_s"] = sec.take_float("host_jitter_s", None, lo=lo, hi=hi, unit=unit)
-    for name in _PORTS:
-        lo, hi, _ = _lim(name)
-        values[name] = sec.take_int(name, None, lo=int(lo or 0), hi=int(hi or 65535))
-    values["flow_control"] = sec.take_bool("flow_control", defaults.flow_control)
-    values["feed_host"] = sec.take_str("feed_host", defaults.feed_host)
-    values["tcp_host"] = sec.take_str("tcp_host", defaults.tcp_host)
+    for decl in declared(LinkConfig):
+        if decl.name == "positions_m":  # the one compound value: node numbers to positions
+            values[decl.name] = _positions(sec, decl.key, nodes)
+        else:
+            values[decl.name] = sec.take_declared(decl)
     if values["spike_rate_hz"] and not values["spike_duration_s"]:
         raise sec.error("spike_duration_s", values["spike_duration_s"],
                         "a positive duration in s when spike_rate_hz > 0")
-    values["positions_m"] = _positions(sec, nodes)
     sec.finish()
     try:
         return LinkConfig(**values)  # type: ignore[arg-type]
@@ -72,12 +48,12 @@ def parse_link_section(data: object, source: str, path: str = "link", *,
         raise ConfigError(source, path, data, str(exc)) from None
 
 
-def _positions(sec: Section, nodes: int | None) -> tuple[tuple[int, tuple[float, float, float]],
-                                                         ...]:
-    raw = sec.take_raw("positions", {})
+def _positions(sec: Section, key: str, nodes: int | None
+               ) -> tuple[tuple[int, tuple[float, float, float]], ...]:
+    raw = sec.take_raw(key, {})
     if raw is None:
         return ()
-    where = sec.where("positions")
+    where = sec.where(key)
     if not isinstance(raw, dict):
         raise ConfigError(sec.source, where, raw,
                           "a mapping of node number to [east_m, north_m, up_m]")

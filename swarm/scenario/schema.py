@@ -9,12 +9,16 @@ silently.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import typing
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import yaml
+
+from wire.settings import Declared, interval
 
 T = TypeVar("T")
 
@@ -77,14 +81,6 @@ def load_yaml(text: str, source: str) -> object:
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "(file)"
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError(source, where, problem, "valid YAML") from None
-
-
-def _interval(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
-    left = "(" if lo_open else "["
-    right = ")" if hi_open else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    return f"{left}{lo_s}, {hi_s}{right}"
 
 
 def _is_number(value: object) -> bool:
@@ -151,11 +147,12 @@ class Section:
         *,
         lo: int | None = None,
         hi: int | None = None,
+        unit: str = "",
     ) -> Any:
         value = self._take(key, default)
         if value is None and default is None:
             return None
-        allowed = f"an integer in {_interval(lo, hi, False, False)}"
+        allowed = f"an integer in {interval(lo, hi)}" + (f" {unit}" if unit else "")
         if not isinstance(value, int) or isinstance(value, bool):
             raise self.error(key, value, allowed)
         if (lo is not None and value < lo) or (hi is not None and value > hi):
@@ -208,6 +205,30 @@ class Section:
             lo_open=lo_open, hi_open=hi_open, unit=unit,
         )
 
+    def take_declared(self, decl: Declared) -> Any:
+        """The value of a declared setting (:mod:`wire.settings`) at its key: its type, bounds,
+        unit and default are the declaration's, so no reader restates them."""
+        s, kind = decl.setting, decl.kind
+        default = MISSING if decl.default is dataclasses.MISSING else decl.default
+        if kind is bool:
+            return self.take_bool(decl.key, default)
+        if kind is str:
+            return self.take_str(decl.key, default, choices=s.choices)
+        if kind is int:
+            return self.take_int(decl.key, default, lo=_whole(s.lo), hi=_whole(s.hi),
+                                 unit=s.unit)
+        if kind is float:
+            return self.take_float(decl.key, default, lo=s.lo, hi=s.hi, lo_open=s.lo_open,
+                                   hi_open=s.hi_open, unit=s.unit)
+        args = typing.get_args(kind)
+        if typing.get_origin(kind) is tuple and args and all(a is float for a in args):
+            listed = MISSING if default is MISSING else list(cast(tuple[float, ...], default))
+            value = self.take_float_list(
+                decl.key, listed, length=len(args), lo=s.lo, hi=s.hi, lo_open=s.lo_open,
+                hi_open=s.hi_open, unit=s.unit)
+            return tuple(value)
+        raise TypeError(f"{decl.name}: a {kind} setting has its own reader")
+
     def take_section(self, key: str, *, required: bool = False) -> Section:
         """The sub-mapping at `key` (an empty one when absent and not required)."""
         value = self._take(key, _MISSING if required else {})
@@ -229,6 +250,10 @@ class Section:
                               "no such field here (unknown key)")
 
 
+def _whole(x: float | None) -> int | None:
+    return None if x is None else int(x)
+
+
 def check_float(
     value: object,
     source: str,
@@ -241,7 +266,7 @@ def check_float(
     unit: str = "",
 ) -> float:
     unit_s = f" {unit}" if unit else ""
-    allowed = f"a number in {_interval(lo, hi, lo_open, hi_open)}{unit_s}"
+    allowed = f"a number in {interval(lo, hi, lo_open, hi_open)}{unit_s}"
     if not _is_number(value) or not math.isfinite(float(value)):  # type: ignore[arg-type]
         raise ConfigError(source, where, value, allowed)
     x = float(value)  # type: ignore[arg-type]

@@ -1,0 +1,182 @@
+"""One declaration per setting: a configuration dataclass field's unit, bounds and meaning.
+
+A setting used to be described three times (the dataclass field, the scenario reader's
+``take_*`` call with its bounds, a hand list of ranges beside the class), and the copies drifted.
+Here it is written once, as the field's metadata::
+
+    range_m: float = setting(1500.0, unit="m", lo=0.0, lo_open=True, doc="hard range limit")
+
+and everything else reads it: the dataclass's own check (:func:`check`), the scenario reader
+(``swarm.scenario.schema.Section.take_declared``), the process configuration files
+(:mod:`wire.configfile`) and the documentation tests. So a bound, a unit or a file key cannot
+differ between the places that use it.
+
+This module is in ``wire/``, the ground floor, because every layer declares settings; it imports
+only the standard library.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, TypeGuard, TypeVar
+
+T = TypeVar("T")
+
+METADATA_KEY = "setting"  # the key of a field's metadata that holds its Setting
+
+
+@dataclass(frozen=True)
+class Setting:
+    """What a setting means and which values it takes (None bounds: unbounded)."""
+
+    doc: str  # its meaning, one phrase (the documents' tables show it verbatim)
+    unit: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False  # lo itself is refused
+    hi_open: bool = False
+    choices: tuple[str, ...] | None = None  # a string setting takes one of these
+    key: str | None = None  # its key in a scenario file, when that is not the field's name
+    default_doc: str = ""  # the default in words, when it is not a plain value ("origin")
+
+    def interval(self) -> str:
+        """The allowed range as written in messages and tables: ``(0, 1]``, ``[0, inf]``."""
+        return interval(self.lo, self.hi, self.lo_open, self.hi_open)
+
+    def admits(self, x: float) -> bool:
+        """Whether the number `x` is within the bounds."""
+        if not math.isfinite(x):
+            return False
+        if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
+            return False
+        return self.hi is None or not (x > self.hi or (self.hi_open and x == self.hi))
+
+
+def interval(lo: float | None, hi: float | None, lo_open: bool = False,
+             hi_open: bool = False) -> str:
+    """A range as text; integers are written whole (a seed's 2**63 - 1 is not 9.22337e+18)."""
+    def show(x: float | None, none: str) -> str:
+        if x is None:
+            return none
+        return str(x) if isinstance(x, int) else f"{x:g}"
+
+    return (f"{'(' if lo_open else '['}{show(lo, '-inf')}, "
+            f"{show(hi, 'inf')}{')' if hi_open else ']'}")
+
+
+def about(doc: str, *, unit: str = "", lo: float | None = None, hi: float | None = None,
+          lo_open: bool = False, hi_open: bool = False, choices: tuple[str, ...] | None = None,
+          key: str | None = None, default_doc: str = "") -> Mapping[str, Setting]:
+    """The metadata of a declared field (for ``field(default_factory=..., metadata=...)``)."""
+    return {METADATA_KEY: Setting(doc, unit, lo, hi, lo_open, hi_open, choices, key,
+                                   default_doc)}
+
+
+def setting(default: T, doc: str, *, unit: str = "", lo: float | None = None,
+            hi: float | None = None, lo_open: bool = False, hi_open: bool = False,
+            choices: tuple[str, ...] | None = None, key: str | None = None,
+            default_doc: str = "") -> T:
+    """A dataclass field with `default` and its declaration (see :class:`Setting`)."""
+    meta = about(doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
+                 choices=choices, key=key, default_doc=default_doc)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Declared:
+    """One declared field of a class, resolved: what the readers iterate."""
+
+    name: str  # the dataclass field
+    key: str  # its key in a scenario file
+    hint: Any  # its resolved type hint
+    default: object  # dataclasses.MISSING when it has none
+    setting: Setting
+
+    @property
+    def optional(self) -> bool:
+        """Whether null is a value of the field (``float | None``)."""
+        return type(None) in typing.get_args(self.hint)
+
+    @property
+    def kind(self) -> Any:
+        """The field's type without ``| None``."""
+        if typing.get_origin(self.hint) in (typing.Union, types.UnionType):
+            others = [a for a in typing.get_args(self.hint) if a is not type(None)]
+            return others[0] if len(others) == 1 else self.hint
+        return self.hint
+
+    def allowed(self) -> str:
+        """What the field takes, in the words of the error messages."""
+        s = self.setting
+        kind = self.kind
+        if s.choices is not None:
+            text = "one of " + ", ".join(repr(c) for c in s.choices)
+        elif kind is bool:
+            text = "true or false"
+        elif kind is int:
+            text = f"an integer in {s.interval()}" + (f" {s.unit}" if s.unit else "")
+        elif kind is float:
+            text = f"a number in {s.interval()}" + (f" {s.unit}" if s.unit else "")
+        elif kind is str:
+            text = "a non-empty string"
+        else:
+            text = f"{kind}" + (f" in {s.interval()}" if s.lo is not None or s.hi is not None
+                                else "")
+        return text
+
+    def refuses(self, value: object) -> bool:
+        """Whether `value` (of the field's type) is outside what the declaration allows."""
+        if value is None:
+            return not self.optional
+        s, kind = self.setting, self.kind
+        if kind is bool:
+            return not isinstance(value, bool)
+        if kind is str:
+            return not isinstance(value, str) or (s.choices is not None
+                                                  and value not in s.choices)
+        if kind in (int, float):
+            return not _is_number(value) or not s.admits(float(value))
+        if isinstance(value, tuple) and (s.lo is not None or s.hi is not None):
+            return not all(_is_number(x) and s.admits(float(x)) for x in value)
+        return False
+
+
+def _is_number(value: object) -> TypeGuard[int | float]:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def declared(cls: type[Any]) -> tuple[Declared, ...]:
+    """The declared fields of dataclass `cls`, in field order."""
+    hints = typing.get_type_hints(cls)
+    out = []
+    for f in dataclasses.fields(cls):
+        s = f.metadata.get(METADATA_KEY)
+        if s is None:
+            continue
+        default: object = f.default
+        if default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        out.append(Declared(f.name, s.key or f.name, hints[f.name], default, s))
+    return tuple(out)
+
+
+def declaration(cls: type[Any], name: str) -> Declared:
+    """The declaration of field `name` of `cls` (KeyError if it has none)."""
+    for d in declared(cls):
+        if d.name == name:
+            return d
+    raise KeyError(f"{cls.__name__}.{name} is not a declared setting")
+
+
+def check(obj: Any) -> None:
+    """ValueError naming the first declared field of dataclass instance `obj` whose value its
+    declaration refuses: a configuration built in code is held to the same bounds as a file."""
+    for d in declared(type(obj)):
+        value = getattr(obj, d.name)
+        if d.refuses(value):
+            raise ValueError(f"{d.name}: {value!r} is not allowed; expected {d.allowed()}")
