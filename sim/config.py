@@ -13,8 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from sim.sensor_config import SensorConfig
+from sim.wind import DRYDEN_LEVELS
 from wire import configfile, hil
 from wire.geo import DEFAULT_HOME
+from wire.settings import setting
 
 KIND = "sim"  # the `process` of its configuration file
 
@@ -23,8 +25,11 @@ KIND = "sim"  # the `process` of its configuration file
 class WindSettings:
     """The scenario's `wind:` section: a steady air-mass velocity and a Dryden level."""
 
-    steady_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the air mass's velocity
-    turbulence: str | None = None  # a key of sim.wind.DRYDEN_LEVELS; None = no gusts
+    steady_ned_mps: tuple[float, float, float] = setting(
+        (0.0, 0.0, 0.0), "north, east, down: the air mass's velocity", unit="m/s", lo=-50.0,
+        hi=50.0, key="steady")
+    turbulence: str | None = setting(None, "Dryden gusts (null: none)",
+                                     choices=tuple(DRYDEN_LEVELS), default_doc="null")
 
 
 @dataclass(frozen=True)

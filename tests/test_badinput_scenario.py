@@ -58,7 +58,7 @@ BAD = [
     ("duration", float("inf"), "duration", "a number in (0, inf] s"),
     ("duration", float("nan"), "duration", "a number"),
     ("agents.speed", "15 m/s", "agents.speed", "a number in (0, 100] m/s"),
-    ("agents.rho", [0.2, None, 0.4], "agents.rho[1]", "a number in (0, 1]"),
+    ("agents.rho", [0.2, None, 0.4], "agents.rho[1]", "a number in [0.001, 1]"),
     ("sim.vision_ranging", "yes", "sim.vision_ranging", "true or false"),
     ("target", {"east": 0, "north": 0}, "target", "2 numbers"),
     # unknown airframe, other bad agent settings

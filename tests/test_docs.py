@@ -10,9 +10,11 @@ nothing here runs the rig.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib
 import json
 import re
+import typing
 from pathlib import Path
 
 import pytest
@@ -24,6 +26,7 @@ from obc.autopilot import AUTOPILOT_PARAMS
 from obc.laws import registry
 from obc.paramdefs import OBC_PARAMS
 from sim import sensor_config
+from sim.config import WindSettings
 from swarm.bench import report as bench_report
 from swarm.cli import _command_names
 from swarm.runs import rundir
@@ -217,13 +220,20 @@ def _shown_default(decl: Declared) -> str:
     value = decl.default
     if decl.setting.default_doc:
         return decl.setting.default_doc
+    if value is dataclasses.MISSING:
+        return "required"
     if isinstance(value, bool):
         return str(value).lower()
     if isinstance(value, str):
         return f"`{value}`"
     if isinstance(value, tuple):
-        return "[" + ", ".join(f"{x:g}" for x in value) + "]"
-    return f"{value:g}" if isinstance(value, float) else str(value)
+        return "[" + ", ".join(_number(x) for x in value) + "]"
+    return _number(value)  # type: ignore[arg-type]  # a number: the declarations' other kind
+
+
+def _number(x: float) -> str:
+    """Short where that is exact (1500, 0.002), in full where not (47.397742)."""
+    return f"{x:g}" if float(f"{x:g}") == x else repr(x)
 
 
 def _shown_range(decl: Declared) -> str:
@@ -231,6 +241,11 @@ def _shown_range(decl: Declared) -> str:
     if s.choices is not None:
         return ", ".join(f"`{c}`" for c in s.choices)
     return "-" if s.lo is None and s.hi is None else s.interval()
+
+
+def _shown_meaning(decl: Declared) -> str:
+    param = decl.setting.param
+    return decl.setting.doc + (f" (`{param}`)" if param else "")
 
 
 def _check_settings_table(rows: list[list[str]], cls: type, prefix: str = "") -> None:
@@ -244,7 +259,7 @@ def _check_settings_table(rows: list[list[str]], cls: type, prefix: str = "") ->
     for d in decls:
         cells = table[prefix + d.key]
         want = [f"`{prefix}{d.key}`", _shown_default(d), d.setting.unit or "-",
-                _shown_range(d), d.setting.doc]
+                _shown_range(d), _shown_meaning(d)]
         assert cells == want, d.name
 
 
@@ -253,6 +268,27 @@ def test_the_link_table_is_the_declarations() -> None:
     _check_settings_table(rows, LinkConfig)
     vocabulary = scenario.link_to_dict(LinkConfig())  # and the section writes every key back
     assert set(vocabulary) == {d.key for d in declared(LinkConfig)}
+
+
+@pytest.mark.parametrize(("heading", "cls"), [
+    ("Top-level keys", scenario.Scenario), ("`agents:`", scenario.Agents),
+    ("`sim:`", scenario.SimSettings), ("`control:`", scenario.ControlSettings),
+    ("`wind:`", WindSettings), ("`supervision:`", scenario.Supervision),
+    ("`signing:`", scenario.Signing),
+])
+def test_the_scenario_key_tables_are_the_declarations(heading: str, cls: type) -> None:
+    _check_settings_table(_rows(_section(SCENARIOS_MD, heading)), cls)
+
+
+def test_every_declared_section_has_its_table() -> None:
+    """A section class that gains declarations gains a table: none is declared unseen."""
+    shown = {scenario.Scenario, scenario.Agents, scenario.SimSettings,
+             scenario.ControlSettings, WindSettings, scenario.Supervision, scenario.Signing,
+             LinkConfig}
+    sections = set(typing.get_type_hints(scenario.Scenario).values()) | {scenario.Scenario}
+    declared_sections = {c for c in sections
+                         if isinstance(c, type) and dataclasses.is_dataclass(c) and declared(c)}
+    assert declared_sections == shown
 
 
 def test_a_settings_table_that_differs_from_its_declaration_fails() -> None:

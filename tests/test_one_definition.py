@@ -32,6 +32,7 @@ from obc.core import ObcCore
 from obc.journal import Channel, JournalWriter, Kind
 from obc.laws.base import LawInputs, OwnState, TargetInfo
 from obc.laws.cyclic_pursuit import CyclicPursuit
+from obc.paramdefs import OBC_PARAMS
 from sim.config import SimConfig, WindSettings
 from swarm.commands import design as design_cmd
 from swarm.commands import gcs as gcs_cmd
@@ -40,6 +41,7 @@ from swarm.runs import recorded
 from swarm.scenario import model as scenario
 from swarm.scenario.altitude_section import DEFAULT_ALTITUDE_M
 from wire import geo, modes
+from wire.settings import declared
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("wire", "sim", "obc", "link", "swarm", "groundstation")
@@ -239,6 +241,56 @@ def test_the_scenario_reader_takes_its_defaults_from_the_dataclasses() -> None:
     assert minimal.signing == scenario.Signing() and minimal.wind == WindSettings()
     assert (minimal.agents.altitude_m, minimal.agents.airframe) == (
         (DEFAULT_ALTITUDE_M,) * 2, scenario.Agents.airframe)
+
+
+# keys read beside a declared field (the horizontal wind as a speed and a direction) are the
+# only ones whose bounds a reader writes itself
+_UNDECLARED_KEYS = {"_wind": {"speed", "from"}}
+
+
+def test_the_scenario_readers_write_no_bounds_of_their_own() -> None:
+    """A declared section's reader takes every bound from the declarations (wire.settings)."""
+    tree = ast.parse((ROOT / "swarm" / "scenario" / "model.py").read_text(encoding="utf-8"))
+    written: list[str] = []
+    calls = 0
+    for fn in tree.body:
+        if not isinstance(fn, ast.FunctionDef) or fn.name not in _DEFAULTED:
+            continue
+        for call in ast.walk(fn):
+            if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute)
+                    and call.func.attr.startswith("take_")):
+                continue
+            calls += 1
+            key = call.args[0] if call.args else None
+            if isinstance(key, ast.Constant) and key.value in _UNDECLARED_KEYS.get(fn.name, ()):
+                continue
+            bounds = [k.arg for k in call.keywords if k.arg in ("lo", "hi", "unit")]
+            if bounds:
+                written.append(f"{fn.name}: {ast.unparse(call)}")
+    assert calls > 10
+    assert written == []
+
+
+def test_a_key_that_becomes_an_obc_parameter_is_declared_by_the_parameter() -> None:
+    """One source for a gain's range: the OBC's ParamSpec, which the scenario key's
+    declaration is made from (so the scenario refuses what the OBC would)."""
+    specs = {s.name: s for s in (*CyclicPursuit.params, *OBC_PARAMS)}
+    minimal = scenario.from_mapping({"name": "m", "duration": 1.0, "agents": {
+        "speed": 15.0, "k": 0.1, "rho": [0.5, 0.5], "initial": [[0, 0, 0], [10, 0, 0]]}})
+    # every parameter of the paper's law, and the radio's broadcast rate, comes from a key
+    assert set(scenario.obc_param_sources(minimal, 2)) == {
+        *(s.name for s in CyclicPursuit.params), "RAD_BCAST_HZ"}
+    checked = 0
+    for cls in (scenario.Agents, scenario.ControlSettings):
+        for d in declared(cls):
+            if not d.setting.param:
+                continue
+            spec = specs[d.setting.param]
+            assert (d.setting.lo, d.setting.hi, d.setting.unit, d.setting.doc) == (
+                spec.lo, spec.hi, spec.unit, spec.doc), d.name
+            assert d.default in (dataclasses.MISSING, None, spec.default), d.name
+            checked += 1
+    assert checked == 8
 
 
 def test_command_defaults_are_the_library_defaults() -> None:

@@ -87,8 +87,8 @@ BAD = [
     ({"vary": {"agents.rhoo": [0.1, 0.2]}}, "agents.rhoo", "unknown key"),
     ({"vary": {"agents.k": []}}, "vary.agents.k", "a non-empty list"),
     ({"vary": {"agents.k": "fast"}}, "vary.agents.k", "a non-empty list of values"),
-    ({"vary": {"agents.k": [0.1, -0.2]}}, "agents.k", "a number in (0, inf]"),
-    ({"vary": {"agents.rho": {"uniform": [0.05, 1.5]}}}, "agents.rho[0]", "(0, 1]"),
+    ({"vary": {"agents.k": [0.1, -0.2]}}, "agents.k", "a number in [0.0001, 2]"),
+    ({"vary": {"agents.rho": {"uniform": [0.05, 1.5]}}}, "agents.rho[0]", "[0.001, 1]"),
     ({"vary": {"agents.rho": {"uniform": [0.5]}}}, "vary.agents.rho.uniform", "[lo, hi]"),
     ({"vary": {"agents.k": {"random": {"half_width": 3}}}}, "vary.agents.k",
      "only for agents.initial"),
@@ -127,7 +127,7 @@ def test_bad_sweep_file_exits_2_with_one_line(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert lines[0].startswith(f"swarm sweep: {path} (cell c00")
-    assert "agents.rho[0]: 1.5 is not allowed; expected a number in (0, 1]" in lines[0]
+    assert "agents.rho[0]: 1.5 is not allowed; expected a number in [0.001, 1]" in lines[0]
     assert not (tmp_path / "out").exists()  # nothing ran, nothing was written
 
 

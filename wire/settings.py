@@ -43,6 +43,11 @@ class Setting:
     choices: tuple[str, ...] | None = None  # a string setting takes one of these
     key: str | None = None  # its key in a scenario file, when that is not the field's name
     default_doc: str = ""  # the default in words, when it is not a plain value ("origin")
+    param: str = ""  # the OBC parameter the value becomes (its range and meaning are its own)
+
+    def note(self) -> str:
+        """What an error message adds after the range: where the range comes from."""
+        return f" (the OBC's {self.param}: {self.doc})" if self.param else ""
 
     def interval(self) -> str:
         """The allowed range as written in messages and tables: ``(0, 1]``, ``[0, inf]``."""
@@ -71,19 +76,21 @@ def interval(lo: float | None, hi: float | None, lo_open: bool = False,
 
 def about(doc: str, *, unit: str = "", lo: float | None = None, hi: float | None = None,
           lo_open: bool = False, hi_open: bool = False, choices: tuple[str, ...] | None = None,
-          key: str | None = None, default_doc: str = "") -> Mapping[str, Setting]:
-    """The metadata of a declared field (for ``field(default_factory=..., metadata=...)``)."""
+          key: str | None = None, default_doc: str = "", param: str = ""
+          ) -> Mapping[str, Setting]:
+    """The metadata of a declared field (for ``field(default_factory=..., metadata=...)``, or
+    ``field(metadata=...)`` for a field without a default)."""
     return {METADATA_KEY: Setting(doc, unit, lo, hi, lo_open, hi_open, choices, key,
-                                   default_doc)}
+                                   default_doc, param)}
 
 
 def setting(default: T, doc: str, *, unit: str = "", lo: float | None = None,
             hi: float | None = None, lo_open: bool = False, hi_open: bool = False,
             choices: tuple[str, ...] | None = None, key: str | None = None,
-            default_doc: str = "") -> T:
+            default_doc: str = "", param: str = "") -> T:
     """A dataclass field with `default` and its declaration (see :class:`Setting`)."""
     meta = about(doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
-                 choices=choices, key=key, default_doc=default_doc)
+                 choices=choices, key=key, default_doc=default_doc, param=param)
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -110,6 +117,12 @@ class Declared:
             return others[0] if len(others) == 1 else self.hint
         return self.hint
 
+    def bounds(self) -> dict[str, Any]:
+        """The bounds and unit as keyword arguments of the scenario reader's ``take_*``."""
+        s = self.setting
+        return {"lo": s.lo, "hi": s.hi, "lo_open": s.lo_open, "hi_open": s.hi_open,
+                "unit": s.unit}
+
     def allowed(self) -> str:
         """What the field takes, in the words of the error messages."""
         s = self.setting
@@ -127,7 +140,7 @@ class Declared:
         else:
             text = f"{kind}" + (f" in {s.interval()}" if s.lo is not None or s.hi is not None
                                 else "")
-        return text
+        return text + s.note()
 
     def refuses(self, value: object) -> bool:
         """Whether `value` (of the field's type) is outside what the declaration allows."""

@@ -15,13 +15,13 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from link.config import LinkConfig
 from obc.laws import registry
-from obc.paramdefs import param_specs
-from obc.params import ParamSpec
+from obc.paramdefs import OBC_PARAMS, param_specs
 from sim.config import WindSettings
 from sim.sensor_config import SensorConfig
 from swarm.scenario.altitude_section import DEFAULT_ALTITUDE_M, altitude_to_yaml, parse_altitude
@@ -31,6 +31,7 @@ from swarm.scenario.ports import PortError, Ports, layout
 from swarm.scenario.schema import ConfigError, Section, check_float_list, load_yaml
 from wire import address, hil
 from wire.geo import DEFAULT_HOME
+from wire.settings import about, declared, setting
 
 
 @dataclass(frozen=True)
@@ -41,17 +42,52 @@ class RandomStarts:
     half_width_m: float
 
 
+# The OBC parameters a scenario key becomes (obc_param_sources): the paper's law's and the
+# radio's, whose ranges and meanings are the scenario keys' too.
+_OBC_SPECS = {spec.name: spec for spec in (*registry.load(registry.DEFAULT).params, *OBC_PARAMS)}
+
+
+def _param(name: str, *, key: str | None = None, zero_is_null: bool = False) -> Any:
+    """The declaration of a scenario key that becomes the OBC's parameter `name`: unit, range,
+    meaning and default are the parameter's, so the scenario refuses what the OBC would.
+    `zero_is_null`: the parameter's 0 means "off", which the scenario writes as null."""
+    spec = _OBC_SPECS[name]
+    default = None if zero_is_null else spec.default
+    return setting(default, spec.doc, unit=spec.unit, lo=spec.lo, hi=spec.hi,
+                   lo_open=zero_is_null, key=key, param=name,
+                   default_doc="null (off)" if zero_is_null else "")
+
+
+def _required_param(name: str) -> Any:
+    """As :func:`_param`, for a key every scenario gives (no default)."""
+    spec = _OBC_SPECS[name]
+    return field(metadata=about(spec.doc, unit=spec.unit, lo=spec.lo, hi=spec.hi, param=name))
+
+
 @dataclass(frozen=True)
 class Agents:
-    speed_mps: float
-    k: float  # 1/s, controller gain of omega = k * phi
-    rho: tuple[float, ...]  # pursuit gains, one per agent
-    initial: tuple[tuple[float, float, float], ...] | RandomStarts  # (east_m, north_m, hdg_deg)
-    sees_target: tuple[bool, ...]
-    altitude_m: tuple[float, ...]  # m above home, one per agent (swarm.scenario.altitude_section)
-    omega_max_radps: float | None = None
-    range_schedule_near_m: float | None = None  # rho schedule by range (paper Sec. III)
-    airframe: str = "zagi"  # the 6-DOF airframe (sim/airframes/NAME.yaml)
+    """The scenario's ``agents:`` section. The meanings, units and ranges of its keys are
+    declared here (:mod:`wire.settings`); :func:`_agents` reads them by these declarations."""
+
+    speed_mps: float = field(metadata=about(
+        "cruise speed (the 6-DOF autopilot holds it as airspeed)", unit="m/s", lo=0.0,
+        hi=100.0, lo_open=True, key="speed"))
+    k: float = _required_param("PUR_K")  # <= omega_max / (2 pi) when omega_max is given
+    rho: tuple[float, ...] = _required_param("PUR_RHO")  # one per agent: its length is n
+    initial: tuple[tuple[float, float, float], ...] | RandomStarts = field(metadata=about(
+        "one [east_m, north_m, heading_deg] per agent, or {random: {seed: S, half_width: W}}: "
+        "uniform in a square around the target, uniform headings"))
+    sees_target: tuple[bool, ...] = field(metadata=about(
+        "`all`, or a list of the agent numbers (1-based) that see the target",
+        default_doc="`all`"))
+    altitude_m: tuple[float, ...] = field(metadata=about(  # swarm.scenario.altitude_section
+        "m above home: one for all, one per agent or layers {base: B, step: S} (agent i at "
+        "B + (i - 1) S)", unit="m", key="altitude", default_doc=f"{DEFAULT_ALTITUDE_M:g}"))
+    omega_max_radps: float | None = _param("PUR_OMEGA_MAX", key="omega_max", zero_is_null=True)
+    range_schedule_near_m: float | None = _param(  # rho_i * min(1, near / range), Sec. III
+        "PUR_NEAR_M", key="range_schedule.near", zero_is_null=True)
+    airframe: str = setting(  # choices: the files sim/airframes/NAME.yaml
+        "zagi", "sixdof: the 6-DOF airframe, zagi (15 m/s flying wing) or aerosonde (25 m/s)")
 
     @property
     def n(self) -> int:
@@ -60,52 +96,84 @@ class Agents:
 
 @dataclass(frozen=True)
 class SimSettings:
-    step_s: float = 0.002  # RK4 step of the flight dynamics
-    record_rate_hz: float = 5.0  # ground-truth samples written to truth.csv
-    vision_range_m: float | None = None  # the target sensor's range; None = unlimited
-    vision_ranging: bool = False  # the target sensor also measures range
-    imu_rate_hz: float = 50.0  # HIL_SENSOR frames (the lockstep frame rate)
-    gps_rate_hz: float = 5.0  # HIL_GPS
-    vision_rate_hz: float = 1.0  # LANDING_TARGET (the target bearing)
-    lockstep_timeout_s: float = 2.0  # wall time an OBC may take to answer a lockstep frame
-    home: tuple[float, float, float] = (DEFAULT_HOME.lat_deg, DEFAULT_HOME.lon_deg,
-                                        DEFAULT_HOME.alt_m)  # lat, lon deg, alt m MSL
+    """The ``sim:`` section. Every rate's period is also a whole number of ``step`` (and of
+    the IMU period, for the GPS, vision and record rates): :func:`_sim` checks that."""
+
+    step_s: float = setting(0.002, "RK4 step of the flight dynamics", unit="s", lo=1e-4,
+                            hi=0.1, key="step")
+    record_rate_hz: float = setting(5.0, "ground-truth samples in truth.csv", unit="Hz",
+                                    lo=0.0, hi=1000.0, lo_open=True)
+    vision_range_m: float | None = setting(None, "the target sensor's range", unit="m", lo=0.0,
+                                           lo_open=True, key="vision_range",
+                                           default_doc="null (unlimited)")
+    vision_ranging: bool = setting(False, "the target sensor also measures the range")
+    imu_rate_hz: float = setting(50.0, "HIL_SENSOR rate = the lockstep frame rate", unit="Hz",
+                                 lo=1.0, hi=1000.0)
+    gps_rate_hz: float = setting(5.0, "HIL_GPS rate", unit="Hz", lo=0.1, hi=1000.0)
+    vision_rate_hz: float = setting(
+        1.0, "LANDING_TARGET rate: the target bearing (the paper's 1 Hz sensor data)",
+        unit="Hz", lo=0.1, hi=1000.0)
+    lockstep_timeout_s: float = setting(
+        2.0, "wall time an OBC may take to answer a lockstep frame", unit="s", lo=0.01,
+        hi=60.0, key="lockstep_timeout")
+    home: tuple[float, float, float] = setting(
+        (DEFAULT_HOME.lat_deg, DEFAULT_HOME.lon_deg, DEFAULT_HOME.alt_m),
+        "lat, lon (deg), altitude MSL (m) of the local origin; lat in [-89, 89], lon in "
+        "[-180, 180]")
 
 
 @dataclass(frozen=True)
 class ControlSettings:
-    pursuit_rate_hz: float = 1.0  # the pursuit law's update rate (the paper's 1 Hz)
-    broadcast_rate_hz: float = 2.0  # each UAV's own-state broadcast on the radio
-    neighbour_timeout_s: float = 5.0  # a neighbour silent longer is not used
-    target_timeout_s: float = 2.5  # a target sighting older is "cannot see the target"
-    law: str = "cyclic-pursuit"  # obc.laws.registry: a built-in, an entry point, module:Class
+    """The ``control:`` section; the rates and time-outs are OBC parameters (see
+    :func:`obc_param_sources`), and their declarations are those parameters'."""
+
+    pursuit_rate_hz: float = _param("PUR_RATE_HZ")
+    broadcast_rate_hz: float = _param("RAD_BCAST_HZ")
+    neighbour_timeout_s: float = _param("PUR_NBR_TMO", key="neighbour_timeout")
+    target_timeout_s: float = _param("PUR_TGT_TMO", key="target_timeout")
+    law: str = setting(registry.DEFAULT, "the control law: a built-in (cyclic-pursuit, dcf), an "
+                       "installed entry point (group swarm_hils.laws) or package.module:Class")
     # OBC parameters set by the scenario (swarm.scenario.law_section): name -> one value per UAV
-    params: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    params: dict[str, tuple[float, ...]] = field(default_factory=dict, metadata=about(
+        "OBC parameters of the law, radio or autopilot (docs/parameters.md): NAME: value for "
+        "every UAV, or NAME: [one value per UAV]", default_doc="{}"))
 
 
 @dataclass(frozen=True)
 class Signing:
     """MAVLink 2 signing of ground-station traffic (parameter writes and commands)."""
 
-    key_file: str | None = None  # a file holding the secret (never copied into any log)
-    link_id: int = 1
+    key_file: str | None = setting(  # never copied into any log
+        None, "a file with 64 hex digits or a passphrase: MAVLink 2 signing",
+        default_doc="null (no signing)")
+    link_id: int = setting(1, "the signature's link id", lo=0, hi=255)
 
 
 @dataclass(frozen=True)
 class Supervision:
-    restart: bool = True  # restart an OBC that exits or hangs
-    max_restarts: int = 3  # per UAV
-    hang_timeout_s: float = 5.0  # wall time an absent OBC may stay silent before a restart
+    """The ``supervision:`` section: what the launcher does about an OBC that stops."""
+
+    restart: bool = setting(True, "restart an OBC (or the radio network) that exits or hangs")
+    max_restarts: int = setting(3, "restarts per UAV", lo=0, hi=100)
+    hang_timeout_s: float = setting(
+        5.0, "wall time an absent OBC may stay silent before a restart", unit="s", lo=0.5,
+        hi=600.0, key="hang_timeout")
 
 
 @dataclass(frozen=True)
 class Scenario:
-    name: str
-    model: str
-    duration_s: float
-    seed: int
-    target_en_m: tuple[float, float]
+    """A scenario file, read. Its top-level keys are declared here, each section's keys on the
+    section's class (:mod:`wire.settings`)."""
+
+    name: str = field(metadata=about("the scenario's name (run directories and reports show it)"))
+    duration_s: float = field(metadata=about("simulated time", unit="s", lo=0.0, lo_open=True,
+                                             key="duration"))
     agents: Agents
+    model: str = setting("unicycle", "the vehicle model: unicycle, or sixdof (6-DOF airframes "
+                         "flown by the PID autopilot)", choices=hil.MODELS)
+    seed: int = setting(0, "noise seed (sensors, turbulence)", lo=0)
+    target_en_m: tuple[float, float] = setting((0.0, 0.0), "the target, local east/north",
+                                               unit="m", key="target")
     sim: SimSettings = field(default_factory=SimSettings)
     control: ControlSettings = field(default_factory=ControlSettings)
     link: LinkConfig = field(default_factory=LinkConfig)
@@ -221,11 +289,10 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 
 def from_mapping(data: object, source: str = "<memory>") -> Scenario:
     top = Section(data, source)
-    name = top.take_str("name")
-    model = top.take_str("model", "unicycle", choices=hil.MODELS)
-    duration = top.take_float("duration", lo=0.0, lo_open=True, unit="s")
-    seed = top.take_int("seed", 0, lo=0)
-    target = top.take_float_list("target", [0.0, 0.0], length=2, unit="m")
+    top_level = {d.name: d for d in declared(Scenario)}
+    name, model, duration, seed, target = (
+        top.take_declared(top_level[key])
+        for key in ("name", "model", "duration_s", "seed", "target_en_m"))
     agents = _agents(top.take_section("agents", required=True))
     sim = _sim(top.take_section("sim"))
     control_sec = top.take_section("control")
@@ -244,72 +311,62 @@ def from_mapping(data: object, source: str = "<memory>") -> Scenario:
         specs, agents.n))
     control_sec.finish()
     top.finish()
-    scn = Scenario(name, model, duration, seed, (target[0], target[1]), agents, sim, control,
-                   link, ports, supervision, signing, sensors, wind, autopilot, placement,
-                   source)
-    _check_obc_ranges(scn, specs)
-    return scn
+    return Scenario(name, duration, agents, model, seed, target, sim, control, link, ports,
+                    supervision, signing, sensors, wind, autopilot, placement, source)
 
 
 def obc_param_sources(scn: Scenario, uav: int) -> dict[str, tuple[str, float]]:
     """The OBC parameters that scenario keys (not ``control.params``) set for UAV `uav`
-    (1-based): name -> (the key, its value). The paper's law reads agents and control; every
-    law gets the broadcast rate."""
-    a, c = scn.agents, scn.control
+    (1-based): name -> (the key, its value). Each such key declares its parameter
+    (``param`` of its :mod:`wire.settings` declaration, whose range is the parameter's); the
+    paper's law reads agents and control, every law the broadcast rate."""
+    paper_law = scn.control.law == registry.DEFAULT
+    every_law = {spec.name for spec in OBC_PARAMS}
     out: dict[str, tuple[str, float]] = {}
-    if c.law == registry.DEFAULT:
-        out = {
-            "PUR_RHO": (f"agents.rho[{uav - 1}]", a.rho[uav - 1]),
-            "PUR_K": ("agents.k", a.k),
-            "PUR_OMEGA_MAX": ("agents.omega_max", a.omega_max_radps or 0.0),
-            "PUR_RATE_HZ": ("control.pursuit_rate_hz", c.pursuit_rate_hz),
-            "PUR_NEAR_M": ("agents.range_schedule.near", a.range_schedule_near_m or 0.0),
-            "PUR_TGT_TMO": ("control.target_timeout", c.target_timeout_s),
-            "PUR_NBR_TMO": ("control.neighbour_timeout", c.neighbour_timeout_s),
-        }
-    out["RAD_BCAST_HZ"] = ("control.broadcast_rate_hz", c.broadcast_rate_hz)
+    for section, values in (("agents", scn.agents), ("control", scn.control)):
+        for decl in declared(type(values)):
+            name = decl.setting.param
+            if not name or not (paper_law or name in every_law):
+                continue
+            value = getattr(values, decl.name)
+            key = f"{section}.{decl.key}"
+            if isinstance(value, tuple):  # one per agent
+                key, value = f"{key}[{uav - 1}]", value[uav - 1]
+            out[name] = (key, 0.0 if value is None else value)  # null: the parameter's "off"
     return out
 
 
-def _check_obc_ranges(scn: Scenario, law_specs: list[ParamSpec]) -> None:
-    """A value the OBC's parameter table would refuse is refused here, by its scenario key,
-    rather than by an OBC that fails to start."""
-    specs = {spec.name: spec for spec in law_specs}
-    for uav in range(1, scn.n + 1):
-        for name, (key, value) in obc_param_sources(scn, uav).items():
-            spec = specs.get(name)
-            if spec is not None and not spec.lo <= value <= spec.hi:
-                unit = f" {spec.unit}" if spec.unit else ""
-                raise ConfigError(scn.source, key, value,
-                                  f"a value in [{spec.lo:g}, {spec.hi:g}]{unit} (the OBC's "
-                                  f"{name}: {spec.doc})")
-
-
 def _agents(sec: Section) -> Agents:
-    speed = sec.take_float("speed", lo=0.0, hi=100.0, lo_open=True, unit="m/s")
-    omega_max = sec.take_float("omega_max", None, lo=0.0, lo_open=True, unit="rad/s")
-    k_hi = None if omega_max is None else omega_max / (2.0 * math.pi)
-    if k_hi is not None and sec.has("k"):
+    decl = {d.name: d for d in declared(Agents)}
+    speed = sec.take_declared(decl["speed_mps"])
+    omega_max = sec.take_declared(decl["omega_max_radps"])
+    k_value = sec.take_declared(decl["k"])
+    if omega_max is not None and k_value > omega_max / (2.0 * math.pi):
         # The bound of the paper's Note 1 gets its own message: it is the one users hit.
-        k_value = sec.take_float("k", lo=0.0, lo_open=True, unit="1/s")
-        if k_value > k_hi:
-            raise sec.error("k", k_value,
-                            f"a gain in (0, {k_hi:.6g}] 1/s = (0, omega_max / (2 pi)] "
-                            f"with omega_max = {omega_max:g} rad/s")
-    else:
-        k_value = sec.take_float("k", lo=0.0, lo_open=True, unit="1/s")
-    rho = sec.take_float_list("rho", min_length=2, lo=0.0, hi=1.0, lo_open=True)
+        raise sec.error("k", k_value,
+                        f"a gain in (0, {omega_max / (2.0 * math.pi):.6g}] 1/s = "
+                        f"(0, omega_max / (2 pi)] with omega_max = {omega_max:g} rad/s")
+    rho_decl = decl["rho"]
+    try:
+        rho = sec.take_float_list(rho_decl.key, min_length=2, **rho_decl.bounds())
+    except ConfigError as exc:  # an element the OBC would refuse: say whose range it is
+        raise ConfigError(exc.source, exc.path, exc.value,
+                          exc.allowed + rho_decl.setting.note()) from None
     n = len(rho)
-    initial = sec.take_with("initial", _MISSING_INITIAL,
+    initial = sec.take_with(decl["initial"].key, _MISSING_INITIAL,
                             lambda v, where: _initial(v, where, n, sec.source))
-    sees = sec.take_with("sees_target", "all", lambda v, where: _sees(v, where, n, sec.source))
+    sees = sec.take_with(decl["sees_target"].key, "all",
+                         lambda v, where: _sees(v, where, n, sec.source))
     near = None
-    schedule_raw = sec.take_raw("range_schedule", None)
+    section, _, near_key = decl["range_schedule_near_m"].key.partition(".")
+    schedule_raw = sec.take_raw(section, None)
     if schedule_raw is not None:
-        schedule = Section(schedule_raw, sec.source, sec.where("range_schedule"))
-        near = schedule.take_float("near", lo=0.0, lo_open=True, unit="m")
+        schedule = Section(schedule_raw, sec.source, sec.where(section))
+        near_decl = dataclasses.replace(decl["range_schedule_near_m"], key=near_key,
+                                        default=dataclasses.MISSING)
+        near = schedule.take_declared(near_decl)
         schedule.finish()
-    altitude = sec.take_with("altitude", DEFAULT_ALTITUDE_M,
+    altitude = sec.take_with(decl["altitude_m"].key, DEFAULT_ALTITUDE_M,
                              lambda v, where: parse_altitude(v, sec.source, where, n))
     from sim.airframe import available_airframes
 
@@ -367,44 +424,27 @@ def _sees(value: object, where: str, n: int, source: str) -> tuple[bool, ...]:
 
 
 def _sim(sec: Section) -> SimSettings:
-    d = SimSettings()
-    step = sec.take_float("step", d.step_s, lo=1e-4, hi=0.1, unit="s")
-    imu = sec.take_float("imu_rate_hz", d.imu_rate_hz, lo=1.0, hi=1000.0, unit="Hz")
-    _check_divides(sec, "imu_rate_hz", imu, step, "sim.step")
-    frame = 1.0 / imu
-    record = sec.take_float("record_rate_hz", d.record_rate_hz, lo=0.0, hi=imu, lo_open=True,
-                            unit="Hz")
-    _check_divides(sec, "record_rate_hz", record, frame, "the IMU period 1/sim.imu_rate_hz")
-    gps = sec.take_float("gps_rate_hz", d.gps_rate_hz, lo=0.1, hi=imu, unit="Hz")
-    _check_divides(sec, "gps_rate_hz", gps, frame, "the IMU period 1/sim.imu_rate_hz")
-    vision = sec.take_float("vision_rate_hz", d.vision_rate_hz, lo=0.1, hi=imu, unit="Hz")
-    _check_divides(sec, "vision_rate_hz", vision, frame, "the IMU period 1/sim.imu_rate_hz")
-    vision_range = sec.take_float("vision_range", d.vision_range_m, lo=0.0, lo_open=True,
-                                  unit="m")
-    ranging = sec.take_bool("vision_ranging", d.vision_ranging)
-    timeout = sec.take_float("lockstep_timeout", d.lockstep_timeout_s, lo=0.01, hi=60.0,
-                             unit="s")
-    home = sec.take_float_list("home", list(d.home), length=3)
-    if not -89.0 <= home[0] <= 89.0:
-        raise sec.error("home", home, "[lat_deg in [-89, 89], lon_deg, alt_m]")
-    if not -180.0 <= home[1] <= 180.0:
-        raise sec.error("home", home, "[lat_deg, lon_deg in [-180, 180], alt_m]")
+    values = {d.name: sec.take_declared(d) for d in declared(SimSettings)}
     sec.finish()
-    return SimSettings(step, record, vision_range, ranging, imu, gps, vision, timeout,
-                       (home[0], home[1], home[2]))
+    step, imu = values["step_s"], values["imu_rate_hz"]
+    _check_divides(sec, "imu_rate_hz", imu, step, "sim.step")
+    for name in ("record_rate_hz", "gps_rate_hz", "vision_rate_hz"):
+        _check_divides(sec, name, values[name], 1.0 / imu, "the IMU period 1/sim.imu_rate_hz")
+    home = values["home"]
+    if not -89.0 <= home[0] <= 89.0:
+        raise sec.error("home", list(home), "[lat_deg in [-89, 89], lon_deg, alt_m]")
+    if not -180.0 <= home[1] <= 180.0:
+        raise sec.error("home", list(home), "[lat_deg, lon_deg in [-180, 180], alt_m]")
+    return SimSettings(**values)
 
 
 def _control(sec: Section, sim: SimSettings) -> ControlSettings:
-    d = ControlSettings()
-    rate = sec.take_float("pursuit_rate_hz", d.pursuit_rate_hz, lo=0.0, hi=sim.imu_rate_hz,
-                          lo_open=True, unit="Hz")
-    _check_divides(sec, "pursuit_rate_hz", rate, 1.0 / sim.imu_rate_hz,
+    values = {d.name: sec.take_declared(d) for d in declared(ControlSettings)
+              if d.name not in ("law", "params")}
+    _check_divides(sec, "pursuit_rate_hz", values["pursuit_rate_hz"], 1.0 / sim.imu_rate_hz,
                    "the IMU period 1/sim.imu_rate_hz")
-    bcast = sec.take_float("broadcast_rate_hz", d.broadcast_rate_hz, lo=0.1, hi=20.0, unit="Hz")
-    nbr = sec.take_float("neighbour_timeout", d.neighbour_timeout_s, lo=0.1, hi=60.0, unit="s")
-    tgt = sec.take_float("target_timeout", d.target_timeout_s, lo=0.1, hi=60.0, unit="s")
     law = parse_law(sec)
-    return ControlSettings(rate, bcast, nbr, tgt, law)  # params: once the agents are known
+    return ControlSettings(**values, law=law)  # params: once the agents are known
 
 
 def _port(sec: Section, key: str, default: int | None) -> int | None:
@@ -459,18 +499,13 @@ def _placement(sec: Section, n: int) -> dict[str, tuple[int, ...]]:
 
 
 def _supervision(sec: Section) -> Supervision:
-    d = Supervision()
-    restart = sec.take_bool("restart", d.restart)
-    max_restarts = sec.take_int("max_restarts", d.max_restarts, lo=0, hi=100)
-    hang = sec.take_float("hang_timeout", d.hang_timeout_s, lo=0.5, hi=600.0, unit="s")
+    values = {d.name: sec.take_declared(d) for d in declared(Supervision)}
     sec.finish()
-    return Supervision(restart, max_restarts, hang)
+    return Supervision(**values)
 
 
 def _signing(sec: Section, source: str) -> Signing:
-    d = Signing()
-    key_file = sec.take_str("key_file", d.key_file)
-    link_id = sec.take_int("link_id", d.link_id, lo=0, hi=255)
+    key_file, link_id = (sec.take_declared(d) for d in declared(Signing))
     sec.finish()
     if key_file is not None:
         path = Path(key_file)
@@ -544,14 +579,12 @@ def _autopilot(sec: Section) -> dict[str, float]:
 
 
 def _wind(sec: Section) -> WindSettings:
-    from sim.wind import DRYDEN_LEVELS
-
-    d = WindSettings()
-    steady = sec.take_float_list("steady", list(d.steady_ned_mps), length=3, lo=-50.0, hi=50.0,
-                                 unit="m/s (north, east, down)")
+    steady_decl, turbulence_decl = declared(WindSettings)
+    steady = list(sec.take_declared(steady_decl))
     # `speed` and `from` (the compass direction it blows from): the horizontal wind as two
     # numbers, so that a sweep can search the speed at which a formation breaks.
-    speed = sec.take_float("speed", None, lo=0.0, hi=50.0, unit="m/s")
+    speed = sec.take_float("speed", None, lo=0.0, hi=steady_decl.setting.hi,
+                           unit=steady_decl.setting.unit)
     from_deg = sec.take_float("from", 0.0 if speed is not None else None, lo=-360.0, hi=360.0,
                               unit="deg, compass: where the wind blows from")
     if from_deg is not None and speed is None:
@@ -563,7 +596,7 @@ def _wind(sec: Section) -> WindSettings:
         towards = math.radians(from_deg + 180.0)  # the air moves away from where it blows from
         steady = [round(speed * math.cos(towards), 12), round(speed * math.sin(towards), 12),
                   steady[2]]
-    turbulence = sec.take_str("turbulence", d.turbulence, choices=tuple(DRYDEN_LEVELS))
+    turbulence = sec.take_declared(turbulence_decl)
     sec.finish()
     return WindSettings((steady[0], steady[1], steady[2]), turbulence)
 
@@ -583,8 +616,11 @@ def link_to_dict(cfg: LinkConfig) -> dict[str, object]:
 
 
 def _check_divides(sec: Section, key: str, rate_hz: float, step_s: float, step_name: str) -> None:
-    """A rate's period must be a whole number of physics steps."""
+    """A rate's period must be a whole number of physics steps (so at most one per step)."""
     steps = 1.0 / (rate_hz * step_s)
-    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps) or round(steps) < 1:
+    if round(steps) < 1:
+        raise sec.error(key, rate_hz, f"a rate at most 1/{step_name} = {1.0 / step_s:g} Hz, "
+                        "whose period is a whole multiple of it")
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
         raise sec.error(key, rate_hz,
                         f"a rate whose period is a whole multiple of {step_name} = {step_s:g} s")

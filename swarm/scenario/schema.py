@@ -207,7 +207,17 @@ class Section:
 
     def take_declared(self, decl: Declared) -> Any:
         """The value of a declared setting (:mod:`wire.settings`) at its key: its type, bounds,
-        unit and default are the declaration's, so no reader restates them."""
+        unit and default are the declaration's, so no reader restates them. A value outside
+        the range of the OBC parameter it becomes says so."""
+        try:
+            return self._take_declared(decl)
+        except ConfigError as exc:
+            note = decl.setting.note()
+            if not note or exc.value is MISSING:
+                raise
+            raise ConfigError(exc.source, exc.path, exc.value, exc.allowed + note) from None
+
+    def _take_declared(self, decl: Declared) -> Any:
         s, kind = decl.setting, decl.kind
         default = MISSING if decl.default is dataclasses.MISSING else decl.default
         if kind is bool:
@@ -218,15 +228,12 @@ class Section:
             return self.take_int(decl.key, default, lo=_whole(s.lo), hi=_whole(s.hi),
                                  unit=s.unit)
         if kind is float:
-            return self.take_float(decl.key, default, lo=s.lo, hi=s.hi, lo_open=s.lo_open,
-                                   hi_open=s.hi_open, unit=s.unit)
+            return self.take_float(decl.key, default, **decl.bounds())
         args = typing.get_args(kind)
         if typing.get_origin(kind) is tuple and args and all(a is float for a in args):
             listed = MISSING if default is MISSING else list(cast(tuple[float, ...], default))
-            value = self.take_float_list(
-                decl.key, listed, length=len(args), lo=s.lo, hi=s.hi, lo_open=s.lo_open,
-                hi_open=s.hi_open, unit=s.unit)
-            return tuple(value)
+            return tuple(self.take_float_list(decl.key, listed, length=len(args),
+                                              **decl.bounds()))
         raise TypeError(f"{decl.name}: a {kind} setting has its own reader")
 
     def take_section(self, key: str, *, required: bool = False) -> Section:
