@@ -1,5 +1,7 @@
 """Settings of the sensor models (:mod:`sim.sensors`), apart so that reading a scenario does
 not load the physics kernels. Defaults are Beard & McLain ch. 7 values where the book gives one.
+Each field's unit, range and meaning is its declaration (:mod:`wire.settings`): the scenario's
+``sensors:`` reader and ``sim.json`` check them.
 """
 
 from __future__ import annotations
@@ -7,44 +9,62 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from wire.settings import setting
+
+
+def _sigma(default: float, doc: str, unit: str) -> float:
+    """A noise or bias level: a standard deviation, so never negative."""
+    return setting(default, doc, unit=unit, lo=0.0)
+
 
 @dataclass(frozen=True)
 class ImuConfig:
-    accel_noise_mps2: float = 0.0025 * 9.81  # Beard ch. 7
-    accel_bias_mps2: float = 0.0  # std of the turn-on bias, per axis
-    accel_bias_walk: float = 0.0  # m/s^2 / sqrt(s)
-    gyro_noise_rps: float = math.radians(0.13)  # Beard ch. 7
-    gyro_bias_rps: float = math.radians(0.5)
-    gyro_bias_walk: float = 0.0  # rad/s / sqrt(s)
+    accel_noise_mps2: float = _sigma(0.0025 * 9.81, "accelerometer white noise (Beard ch. 7)",
+                                     "m/s^2")
+    accel_bias_mps2: float = _sigma(0.0, "std of the accelerometers' turn-on bias, per axis",
+                                    "m/s^2")
+    accel_bias_walk: float = _sigma(0.0, "random walk of the accelerometer bias",
+                                    "m/s^2/sqrt(s)")
+    gyro_noise_rps: float = _sigma(math.radians(0.13), "gyro white noise (Beard ch. 7)",
+                                   "rad/s")
+    gyro_bias_rps: float = _sigma(math.radians(0.5), "std of the gyros' turn-on bias, per axis",
+                                  "rad/s")
+    gyro_bias_walk: float = _sigma(0.0, "random walk of the gyro bias", "rad/s/sqrt(s)")
 
 
 @dataclass(frozen=True)
 class MagConfig:
-    field_gauss: float = 0.5
-    declination_deg: float = 0.0  # east of true north
-    inclination_deg: float = 60.0  # positive: field points down (northern hemisphere)
-    noise_gauss: float = 0.002
+    field_gauss: float = _sigma(0.5, "strength of the earth's field", "G")
+    declination_deg: float = setting(0.0, "the field's declination, east of true north",
+                                     unit="deg")
+    inclination_deg: float = setting(
+        60.0, "the field's inclination, positive down (northern hemisphere)", unit="deg")
+    noise_gauss: float = _sigma(0.002, "magnetometer white noise", "G")
 
 
 @dataclass(frozen=True)
 class BaroConfig:
-    noise_hpa: float = 0.1  # Beard ch. 7: 0.01 kPa
-    bias_hpa: float = 0.0  # std of the turn-on bias
-    temperature_noise_degc: float = 0.0
+    noise_hpa: float = _sigma(0.1, "static pressure white noise (Beard ch. 7: 0.01 kPa)", "hPa")
+    bias_hpa: float = _sigma(0.0, "std of the turn-on bias", "hPa")
+    temperature_noise_degc: float = _sigma(0.0, "temperature white noise", "degC")
 
 
 @dataclass(frozen=True)
 class PitotConfig:
-    noise_hpa: float = 0.02  # Beard ch. 7: 0.002 kPa
+    noise_hpa: float = _sigma(0.02, "differential pressure white noise (Beard ch. 7: 0.002 kPa)",
+                              "hPa")
 
 
 @dataclass(frozen=True)
 class GpsConfig:
-    horizontal_sigma_m: float = 0.5  # stationary std of the Gauss-Markov position error
-    vertical_sigma_m: float = 1.0
-    error_time_constant_s: float = 1100.0  # Beard ch. 7 (k_GPS = 1/1100 s^-1)
-    velocity_noise_mps: float = 0.05
-    latency_s: float = 0.1
+    horizontal_sigma_m: float = _sigma(
+        0.5, "stationary std of the Gauss-Markov horizontal position error", "m")
+    vertical_sigma_m: float = _sigma(1.0, "stationary std of the vertical position error", "m")
+    error_time_constant_s: float = setting(  # the error's correlation time divides
+        1100.0, "time constant of the position error (Beard ch. 7: k_GPS = 1/1100 s^-1)",
+        unit="s", lo=0.0, lo_open=True)
+    velocity_noise_mps: float = _sigma(0.05, "velocity white noise", "m/s")
+    latency_s: float = _sigma(0.1, "delay of every fix", "s")
 
 
 @dataclass(frozen=True)
@@ -54,4 +74,4 @@ class SensorConfig:
     baro: BaroConfig = field(default_factory=BaroConfig)
     pitot: PitotConfig = field(default_factory=PitotConfig)
     gps: GpsConfig = field(default_factory=GpsConfig)
-    ideal: bool = False  # True: no noise, no bias, no GPS error (latency stays)
+    ideal: bool = setting(False, "no noise, no bias, no GPS error (latency stays)")

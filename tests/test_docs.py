@@ -272,8 +272,13 @@ def test_the_link_table_is_the_declarations() -> None:
 
 @pytest.mark.parametrize(("heading", "cls"), [
     ("Top-level keys", scenario.Scenario), ("`agents:`", scenario.Agents),
+    ("`agents.initial.random:`", scenario.RandomStarts),
     ("`sim:`", scenario.SimSettings), ("`control:`", scenario.ControlSettings),
     ("`wind:`", WindSettings), ("`supervision:`", scenario.Supervision),
+    ("`sensors:`", sensor_config.SensorConfig), ("`sensors.imu:`", sensor_config.ImuConfig),
+    ("`sensors.mag:`", sensor_config.MagConfig), ("`sensors.baro:`", sensor_config.BaroConfig),
+    ("`sensors.pitot:`", sensor_config.PitotConfig),
+    ("`sensors.gps:`", sensor_config.GpsConfig),
     ("`signing:`", scenario.Signing),
 ])
 def test_the_scenario_key_tables_are_the_declarations(heading: str, cls: type) -> None:
@@ -284,8 +289,13 @@ def test_every_declared_section_has_its_table() -> None:
     """A section class that gains declarations gains a table: none is declared unseen."""
     shown = {scenario.Scenario, scenario.Agents, scenario.SimSettings,
              scenario.ControlSettings, WindSettings, scenario.Supervision, scenario.Signing,
-             LinkConfig}
-    sections = set(typing.get_type_hints(scenario.Scenario).values()) | {scenario.Scenario}
+             LinkConfig, scenario.RandomStarts, sensor_config.SensorConfig,
+             sensor_config.ImuConfig, sensor_config.MagConfig, sensor_config.BaroConfig,
+             sensor_config.PitotConfig, sensor_config.GpsConfig}
+    sections = {*typing.get_type_hints(scenario.Scenario).values(), scenario.Scenario,
+                scenario.RandomStarts}
+    sections |= {hint for c in set(sections) if dataclasses.is_dataclass(c)
+                 for hint in typing.get_type_hints(c).values()}  # the sensor models
     declared_sections = {c for c in sections
                          if isinstance(c, type) and dataclasses.is_dataclass(c) and declared(c)}
     assert declared_sections == shown

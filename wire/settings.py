@@ -178,14 +178,6 @@ def declared(cls: type[Any]) -> tuple[Declared, ...]:
     return tuple(out)
 
 
-def declaration(cls: type[Any], name: str) -> Declared:
-    """The declaration of field `name` of `cls` (KeyError if it has none)."""
-    for d in declared(cls):
-        if d.name == name:
-            return d
-    raise KeyError(f"{cls.__name__}.{name} is not a declared setting")
-
-
 def check(obj: Any) -> None:
     """ValueError naming the first declared field of dataclass instance `obj` whose value its
     declaration refuses: a configuration built in code is held to the same bounds as a file."""

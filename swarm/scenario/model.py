@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,12 @@ from obc.laws import registry
 from obc.paramdefs import OBC_PARAMS, param_specs
 from sim.config import WindSettings
 from sim.sensor_config import SensorConfig
-from swarm.scenario.altitude_section import DEFAULT_ALTITUDE_M, altitude_to_yaml, parse_altitude
+from swarm.scenario.altitude_section import (
+    DEFAULT_ALTITUDE_M,
+    MAX_ALTITUDE_M,
+    altitude_to_yaml,
+    parse_altitude,
+)
 from swarm.scenario.law_section import parse_law, parse_params
 from swarm.scenario.link_section import parse_link_section
 from swarm.scenario.ports import PortError, Ports, layout
@@ -36,10 +42,12 @@ from wire.settings import about, declared, setting
 
 @dataclass(frozen=True)
 class RandomStarts:
-    """Uniform starts in a square centred on the target, uniform random headings."""
+    """Uniform starts in a square centred on the target, uniform random headings
+    (``agents.initial: {random: {seed: S, half_width: W}}``)."""
 
-    seed: int
-    half_width_m: float
+    seed: int = field(metadata=about("the starts' own seed", lo=0))
+    half_width_m: float = field(metadata=about("half the side of the square", unit="m", lo=0.0,
+                                               lo_open=True, key="half_width"))
 
 
 # The OBC parameters a scenario key becomes (obc_param_sources): the paper's law's and the
@@ -81,8 +89,9 @@ class Agents:
         "`all`, or a list of the agent numbers (1-based) that see the target",
         default_doc="`all`"))
     altitude_m: tuple[float, ...] = field(metadata=about(  # swarm.scenario.altitude_section
-        "m above home: one for all, one per agent or layers {base: B, step: S} (agent i at "
-        "B + (i - 1) S)", unit="m", key="altitude", default_doc=f"{DEFAULT_ALTITUDE_M:g}"))
+        "above home: one for all, one per agent or layers {base: B, step: S} (agent i at "
+        "B + (i - 1) S)", unit="m", lo=0.0, hi=MAX_ALTITUDE_M, key="altitude",
+        default_doc=f"{DEFAULT_ALTITUDE_M:g}"))
     omega_max_radps: float | None = _param("PUR_OMEGA_MAX", key="omega_max", zero_is_null=True)
     range_schedule_near_m: float | None = _param(  # rho_i * min(1, near / range), Sec. III
         "PUR_NEAR_M", key="range_schedule.near", zero_is_null=True)
@@ -389,10 +398,9 @@ def _initial(value: object, where: str, n: int, source: str
         sec = Section(value, source, where)
         rnd = sec.take_section("random", required=True)
         sec.finish()
-        seed = rnd.take_int("seed", lo=0)
-        half = rnd.take_float("half_width", lo=0.0, lo_open=True, unit="m")
+        values = {d.name: rnd.take_declared(d) for d in declared(RandomStarts)}
         rnd.finish()
-        return RandomStarts(seed, half)
+        return RandomStarts(**values)
     if not isinstance(value, list):
         raise ConfigError(source, where, value,
                           "a list of [east_m, north_m, heading_deg] per agent, or "
@@ -523,26 +531,17 @@ def _signing(sec: Section, source: str) -> Signing:
 
 
 def _sensors(sec: Section) -> SensorConfig:
-    """The `sensors:` section: `ideal` and, per model, any field of sim.sensor_config's."""
-    import dataclasses
-
-    from sim import sensor_config as models
-
-    ideal = sec.take_bool("ideal", False)
-    parts: dict[str, object] = {}
-    for name, cls in (("imu", models.ImuConfig), ("mag", models.MagConfig),
-                      ("baro", models.BaroConfig), ("pitot", models.PitotConfig),
-                      ("gps", models.GpsConfig)):
-        sub = sec.take_section(name)
-        values = {}
-        for f in dataclasses.fields(cls):
-            if sub.has(f.name):
-                lo = None if f.name in ("declination_deg", "inclination_deg") else 0.0
-                values[f.name] = sub.take_float(f.name, lo=lo)
-        sub.finish()
-        parts[name] = cls(**values)
+    """The `sensors:` section: `ideal` and, per sensor model, any of its declared fields."""
+    models = typing.get_type_hints(SensorConfig)
+    values: dict[str, object] = {d.name: sec.take_declared(d) for d in declared(SensorConfig)}
+    for part in dataclasses.fields(SensorConfig):
+        if part.name not in values:  # a sensor model, declared on its own class
+            sub = sec.take_section(part.name)
+            cls = models[part.name]
+            values[part.name] = cls(**{d.name: sub.take_declared(d) for d in declared(cls)})
+            sub.finish()
     sec.finish()
-    return SensorConfig(**parts, ideal=ideal)  # type: ignore[arg-type]
+    return SensorConfig(**values)  # type: ignore[arg-type]  # each value read by its type
 
 
 def _sensors_to_dict(cfg: SensorConfig) -> dict[str, object]:
