@@ -18,6 +18,7 @@ only the standard library.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -104,12 +105,12 @@ class Declared:
     default: object  # dataclasses.MISSING when it has none
     setting: Setting
 
-    @property
+    @functools.cached_property
     def optional(self) -> bool:
         """Whether null is a value of the field (``float | None``)."""
         return type(None) in typing.get_args(self.hint)
 
-    @property
+    @functools.cached_property
     def kind(self) -> Any:
         """The field's type without ``| None``."""
         if typing.get_origin(self.hint) in (typing.Union, types.UnionType):
@@ -137,9 +138,11 @@ class Declared:
             text = f"a number in {s.interval()}" + (f" {s.unit}" if s.unit else "")
         elif kind is str:
             text = "a non-empty string"
-        else:
-            text = f"{kind}" + (f" in {s.interval()}" if s.lo is not None or s.hi is not None
-                                else "")
+        elif typing.get_origin(kind) is tuple and set(typing.get_args(kind)) <= {float, ...}:
+            text = f"a list of numbers, each in {s.interval()}" + (f" {s.unit}" if s.unit
+                                                                   else "")
+        else:  # a compound value (positions): its reader says what it takes
+            text = f"a value of type {kind}"
         return text + s.note()
 
     def refuses(self, value: object) -> bool:
@@ -165,6 +168,11 @@ def _is_number(value: object) -> TypeGuard[int | float]:
 
 def declared(cls: type[Any]) -> tuple[Declared, ...]:
     """The declared fields of dataclass `cls`, in field order."""
+    return _declared(cls)  # type: ignore[arg-type]  # a class is hashable; type[Any] is not
+
+
+@functools.cache  # resolving the type hints is most of a scenario's load time otherwise
+def _declared(cls: type[Any]) -> tuple[Declared, ...]:
     hints = typing.get_type_hints(cls)
     out = []
     for f in dataclasses.fields(cls):

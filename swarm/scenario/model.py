@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -532,12 +531,12 @@ def _signing(sec: Section, source: str) -> Signing:
 
 def _sensors(sec: Section) -> SensorConfig:
     """The `sensors:` section: `ideal` and, per sensor model, any of its declared fields."""
-    models = typing.get_type_hints(SensorConfig)
+    defaults = SensorConfig()
     values: dict[str, object] = {d.name: sec.take_declared(d) for d in declared(SensorConfig)}
     for part in dataclasses.fields(SensorConfig):
         if part.name not in values:  # a sensor model, declared on its own class
             sub = sec.take_section(part.name)
-            cls = models[part.name]
+            cls = type(getattr(defaults, part.name))
             values[part.name] = cls(**{d.name: sub.take_declared(d) for d in declared(cls)})
             sub.finish()
     sec.finish()

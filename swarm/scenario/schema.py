@@ -272,16 +272,15 @@ def check_float(
     hi_open: bool = False,
     unit: str = "",
 ) -> float:
+    # the message is built only for a refused value: reading a scenario checks many numbers
+    x = float(value) if _is_number(value) else math.nan  # type: ignore[arg-type]
+    below = lo is not None and (x < lo or (lo_open and x == lo))
+    above = hi is not None and (x > hi or (hi_open and x == hi))
+    if math.isfinite(x) and not below and not above:
+        return x
     unit_s = f" {unit}" if unit else ""
-    allowed = f"a number in {interval(lo, hi, lo_open, hi_open)}{unit_s}"
-    if not _is_number(value) or not math.isfinite(float(value)):  # type: ignore[arg-type]
-        raise ConfigError(source, where, value, allowed)
-    x = float(value)  # type: ignore[arg-type]
-    if lo is not None and (x < lo or (lo_open and x == lo)):
-        raise ConfigError(source, where, value, allowed)
-    if hi is not None and (x > hi or (hi_open and x == hi)):
-        raise ConfigError(source, where, value, allowed)
-    return x
+    raise ConfigError(source, where, value,
+                      f"a number in {interval(lo, hi, lo_open, hi_open)}{unit_s}")
 
 
 def check_float_list(
