@@ -354,12 +354,7 @@ def _agents(sec: Section) -> Agents:
         raise sec.error("k", k_value,
                         f"a gain in (0, {omega_max / (2.0 * math.pi):.6g}] 1/s = "
                         f"(0, omega_max / (2 pi)] with omega_max = {omega_max:g} rad/s")
-    rho_decl = decl["rho"]
-    try:
-        rho = sec.take_float_list(rho_decl.key, min_length=2, **rho_decl.bounds())
-    except ConfigError as exc:  # an element the OBC would refuse: say whose range it is
-        raise ConfigError(exc.source, exc.path, exc.value,
-                          exc.allowed + rho_decl.setting.note()) from None
+    rho = sec.take_declared(decl["rho"], min_length=2)
     n = len(rho)
     initial = sec.take_with(decl["initial"].key, _MISSING_INITIAL,
                             lambda v, where: _initial(v, where, n, sec.source))
@@ -380,7 +375,7 @@ def _agents(sec: Section) -> Agents:
 
     airframe = sec.take_str("airframe", Agents.airframe, choices=tuple(available_airframes()))
     sec.finish()
-    return Agents(speed, k_value, tuple(rho), initial, sees, altitude, omega_max, near,
+    return Agents(speed, k_value, rho, initial, sees, altitude, omega_max, near,
                   airframe)
 
 

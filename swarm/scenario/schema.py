@@ -205,19 +205,20 @@ class Section:
             lo_open=lo_open, hi_open=hi_open, unit=unit,
         )
 
-    def take_declared(self, decl: Declared) -> Any:
+    def take_declared(self, decl: Declared, *, min_length: int = 0) -> Any:
         """The value of a declared setting (:mod:`wire.settings`) at its key: its type, bounds,
         unit and default are the declaration's, so no reader restates them. A value outside
-        the range of the OBC parameter it becomes says so."""
+        the range of the OBC parameter it becomes says so. `min_length`: of a list of any
+        length (``tuple[float, ...]``)."""
         try:
-            return self._take_declared(decl)
+            return self._take_declared(decl, min_length)
         except ConfigError as exc:
             note = decl.setting.note()
             if not note or exc.value is MISSING:
                 raise
             raise ConfigError(exc.source, exc.path, exc.value, exc.allowed + note) from None
 
-    def _take_declared(self, decl: Declared) -> Any:
+    def _take_declared(self, decl: Declared, min_length: int) -> Any:
         s, kind = decl.setting, decl.kind
         default = MISSING if decl.default is dataclasses.MISSING else decl.default
         if kind is bool:
@@ -230,10 +231,11 @@ class Section:
         if kind is float:
             return self.take_float(decl.key, default, **decl.bounds())
         args = typing.get_args(kind)
-        if typing.get_origin(kind) is tuple and args and all(a is float for a in args):
+        if typing.get_origin(kind) is tuple and args and set(args) <= {float, ...}:
             listed = MISSING if default is MISSING else list(cast(tuple[float, ...], default))
-            return tuple(self.take_float_list(decl.key, listed, length=len(args),
-                                              **decl.bounds()))
+            length = None if ... in args else len(args)
+            return tuple(self.take_float_list(decl.key, listed, length=length,
+                                              min_length=min_length, **decl.bounds()))
         raise TypeError(f"{decl.name}: a {kind} setting has its own reader")
 
     def take_section(self, key: str, *, required: bool = False) -> Section:
