@@ -274,7 +274,8 @@ def test_the_link_table_is_the_declarations() -> None:
     ("Top-level keys", scenario.Scenario), ("`agents:`", scenario.Agents),
     ("`agents.initial.random:`", scenario.RandomStarts),
     ("`sim:`", scenario.SimSettings), ("`control:`", scenario.ControlSettings),
-    ("`wind:`", WindSettings), ("`supervision:`", scenario.Supervision),
+    ("`wind:`", WindSettings), ("`ports:`", scenario.Ports),
+    ("`supervision:`", scenario.Supervision),
     ("`sensors:`", sensor_config.SensorConfig), ("`sensors.imu:`", sensor_config.ImuConfig),
     ("`sensors.mag:`", sensor_config.MagConfig), ("`sensors.baro:`", sensor_config.BaroConfig),
     ("`sensors.pitot:`", sensor_config.PitotConfig),
@@ -289,7 +290,7 @@ def test_every_declared_section_has_its_table() -> None:
     """A section class that gains declarations gains a table: none is declared unseen."""
     shown = {scenario.Scenario, scenario.Agents, scenario.SimSettings,
              scenario.ControlSettings, WindSettings, scenario.Supervision, scenario.Signing,
-             LinkConfig, scenario.RandomStarts, sensor_config.SensorConfig,
+             LinkConfig, scenario.Ports, scenario.RandomStarts, sensor_config.SensorConfig,
              sensor_config.ImuConfig, sensor_config.MagConfig, sensor_config.BaroConfig,
              sensor_config.PitotConfig, sensor_config.GpsConfig}
     sections = {*typing.get_type_hints(scenario.Scenario).values(), scenario.Scenario,

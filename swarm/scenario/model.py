@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,7 +37,7 @@ from swarm.scenario.ports import PortError, Ports, layout
 from swarm.scenario.schema import ConfigError, Section, check_float_list, load_yaml
 from wire import address, hil
 from wire.geo import DEFAULT_HOME
-from wire.settings import about, declared, setting
+from wire.settings import Setting, about, declared, setting
 
 
 @dataclass(frozen=True)
@@ -65,10 +66,11 @@ def _param(name: str, *, key: str | None = None, zero_is_null: bool = False) -> 
                    default_doc="null (off)" if zero_is_null else "")
 
 
-def _required_param(name: str) -> Any:
-    """As :func:`_param`, for a key every scenario gives (no default)."""
+def _required_param(name: str) -> Mapping[str, Setting]:
+    """As :func:`_param`, for a key every scenario gives: the metadata of a field without a
+    default (``field(metadata=...)``, so that type checkers see no default either)."""
     spec = _OBC_SPECS[name]
-    return field(metadata=about(spec.doc, unit=spec.unit, lo=spec.lo, hi=spec.hi, param=name))
+    return about(spec.doc, unit=spec.unit, lo=spec.lo, hi=spec.hi, param=name)
 
 
 @dataclass(frozen=True)
@@ -79,8 +81,8 @@ class Agents:
     speed_mps: float = field(metadata=about(
         "cruise speed (the 6-DOF autopilot holds it as airspeed)", unit="m/s", lo=0.0,
         hi=100.0, lo_open=True, key="speed"))
-    k: float = _required_param("PUR_K")  # <= omega_max / (2 pi) when omega_max is given
-    rho: tuple[float, ...] = _required_param("PUR_RHO")  # one per agent: its length is n
+    k: float = field(metadata=_required_param("PUR_K"))  # <= omega_max / (2 pi) if given
+    rho: tuple[float, ...] = field(metadata=_required_param("PUR_RHO"))  # one per agent: n
     initial: tuple[tuple[float, float, float], ...] | RandomStarts = field(metadata=about(
         "one [east_m, north_m, heading_deg] per agent, or {random: {seed: S, half_width: W}}: "
         "uniform in a square around the target, uniform headings"))
@@ -449,24 +451,24 @@ def _control(sec: Section, sim: SimSettings) -> ControlSettings:
     return ControlSettings(**values, law=law)  # params: once the agents are known
 
 
-def _port(sec: Section, key: str, default: int | None) -> int | None:
-    return sec.take_int(key, default, lo=1, hi=65535)
-
-
 def _ports(sec: Section, n: int) -> Ports:
-    host = sec.take_str("host", hil.DEFAULT_HOST)
-    sim = _port(sec, "sim", None)
-    hil_base = sec.take_int("obc_hil_base", None, lo=1, hi=65535 - n)
-    gcs_base = sec.take_int("obc_gcs_base", None, lo=1, hi=65535 - n)
-    feed = _port(sec, "link_feed", None)
-    gcs_out_raw = sec.take_raw("gcs_out", None)
-    gcs_out = None
-    if gcs_out_raw is not None:
-        gcs_out = _host_port(gcs_out_raw, sec.source, sec.where("gcs_out"))
+    """The ports given (a port not given is None: the layout places it, for `n` UAVs)."""
+    given: dict[str, object] = {}
+    for decl in declared(Ports):
+        if decl.name == "host":
+            given[decl.name] = sec.take_declared(decl)
+        elif decl.name == "gcs_out":
+            raw = sec.take_raw(decl.key, None)
+            given[decl.name] = None if raw is None else _host_port(raw, sec.source,
+                                                                   sec.where(decl.key))
+        else:  # a base's UAV ports base + 1..n must fit too
+            top = (decl.setting.hi - n if decl.name.endswith("_base") and decl.setting.hi
+                   else None)
+            given[decl.name] = sec.take_declared(decl, hi=top, default=None)
     sec.finish()
+    host = given.pop("host")
     try:
-        return layout(n, host, sim=sim, link_feed=feed, obc_hil_base=hil_base,
-                      obc_gcs_base=gcs_base, gcs_out=gcs_out)
+        return layout(n, host, **given)  # type: ignore[arg-type]  # each read by its type
     except PortError as exc:
         raise sec.error(exc.field, exc.value, exc.allowed) from None
 

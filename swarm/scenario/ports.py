@@ -20,6 +20,7 @@ import ipaddress
 from dataclasses import dataclass
 
 from wire import hil
+from wire.settings import setting
 
 FEED_OFFSET = hil.DEFAULT_LINK_FEED_PORT - hil.DEFAULT_SIM_PORT  # 30
 HIL_OFFSET = hil.DEFAULT_OBC_HIL_BASE - hil.DEFAULT_SIM_PORT  # 40
@@ -60,12 +61,21 @@ class PortBlock:
 
 @dataclass(frozen=True)
 class Ports:
-    host: str = hil.DEFAULT_HOST
-    sim: int = hil.DEFAULT_SIM_PORT
-    obc_hil_base: int = hil.DEFAULT_OBC_HIL_BASE
-    obc_gcs_base: int = hil.DEFAULT_OBC_GCS_BASE
-    link_feed: int = hil.DEFAULT_LINK_FEED_PORT
-    gcs_out: tuple[str, int] | None = None  # where OBCs also send telemetry (e.g. QGC 14550)
+    """The scenario's ``ports:`` section. The defaults are the layout of up to 19 UAVs; a port
+    the scenario does not give is placed by :func:`layout`, whatever the number of UAVs."""
+
+    host: str = setting(hil.DEFAULT_HOST, "the address every process binds (0.0.0.0: listen "
+                        "on the network)")
+    sim: int = setting(hil.DEFAULT_SIM_PORT, "the sim's UDP port", lo=1, hi=MAX_PORT)
+    obc_hil_base: int = setting(hil.DEFAULT_OBC_HIL_BASE, "UAV i listens for the sim on "
+                                "base + i (base <= 65535 - N)", lo=1, hi=MAX_PORT)
+    obc_gcs_base: int = setting(hil.DEFAULT_OBC_GCS_BASE, "UAV i serves ground stations on "
+                                "base + i, as PX4 SITL does (base <= 65535 - N)", lo=1, hi=MAX_PORT)
+    link_feed: int = setting(hil.DEFAULT_LINK_FEED_PORT, "the radio network's feed from the sim",
+                             lo=1, hi=MAX_PORT)
+    gcs_out: tuple[str, int] | None = setting(
+        None, "`HOST:PORT`: the OBCs also send telemetry there (QGC's 127.0.0.1:14550)",
+        default_doc="null")
 
     def blocks(self, n: int) -> list[PortBlock]:
         """The ports a run of `n` UAVs binds, one block per scenario field."""

@@ -205,11 +205,18 @@ class Section:
             lo_open=lo_open, hi_open=hi_open, unit=unit,
         )
 
-    def take_declared(self, decl: Declared, *, min_length: int = 0) -> Any:
+    def take_declared(self, decl: Declared, *, min_length: int = 0, hi: float | None = None,
+                      default: object = MISSING) -> Any:
         """The value of a declared setting (:mod:`wire.settings`) at its key: its type, bounds,
         unit and default are the declaration's, so no reader restates them. A value outside
         the range of the OBC parameter it becomes says so. `min_length`: of a list of any
-        length (``tuple[float, ...]``)."""
+        length (``tuple[float, ...]``); `hi`: a tighter upper bound that depends on the rest of
+        the file (a port base and the number of UAVs); `default`: instead of the declared one
+        (None: "not given", for a value placed later)."""
+        if hi is not None and (decl.setting.hi is None or hi < decl.setting.hi):
+            decl = dataclasses.replace(decl, setting=dataclasses.replace(decl.setting, hi=hi))
+        if default is not MISSING:
+            decl = dataclasses.replace(decl, default=default)
         try:
             return self._take_declared(decl, min_length)
         except ConfigError as exc:
