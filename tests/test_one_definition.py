@@ -15,6 +15,7 @@ import inspect
 import json
 import re
 import shutil
+import typing
 from pathlib import Path
 
 import pytest
@@ -326,3 +327,17 @@ def test_the_channel_takes_one_frozen_parameter_object() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         p.range_m = 1.0  # type: ignore[misc]
     assert json.dumps(dataclasses.asdict(p))  # plain numbers, nothing hidden
+
+
+def test_the_channel_takes_the_radio_settings_by_their_declarations() -> None:
+    """ChannelParams copies no setting by hand: what it shares with LinkConfig is the declared
+    field of the same name and type; the rest is the firmware's."""
+    own = typing.get_type_hints(radio_channel.ChannelParams)
+    link = {d.name: d.hint for d in declared(LinkConfig)}
+    shared = set(own) & set(link)
+    assert set(own) - shared == {"air_overhead_bytes", "queue_limit_bytes", "processing_s"}
+    assert all(own[name] == link[name] for name in shared) and len(shared) == 10
+    cfg = LinkConfig(range_m=700.0, loss_probability=0.25, cca_threshold_dbm=-50.0)
+    p = radio_channel.ChannelParams.of(cfg, air_overhead_bytes=1, queue_limit_bytes=2,
+                                       processing_s=0.0)
+    assert all(getattr(p, name) == getattr(cfg, name) for name in shared)
