@@ -1,10 +1,10 @@
 """One declaration per setting: a configuration dataclass field's unit, bounds and meaning.
 
-A setting used to be described three times (the dataclass field, the scenario reader's
-``take_*`` call with its bounds, a hand list of ranges beside the class), and the copies drifted.
-Here it is written once, as the field's metadata::
+Otherwise a setting is described in several places (the dataclass field, the scenario reader's
+``take_*`` call with its bounds, a list of ranges beside the class, the documents' tables) that
+drift apart. Here it is written once, as the field's metadata::
 
-    range_m: float = setting(1500.0, unit="m", lo=0.0, lo_open=True, doc="hard range limit")
+    range_m: float = setting(1500.0, "hard range limit", unit="m", lo=0.0, lo_open=True)
 
 and everything else reads it: the dataclass's own check (:func:`check`), the scenario reader
 (``swarm.scenario.schema.Section.take_declared``), the process configuration files
