@@ -16,7 +16,7 @@ from sim.sensor_config import SensorConfig
 from sim.wind import DRYDEN_LEVELS
 from wire import configfile, hil
 from wire.geo import DEFAULT_HOME
-from wire.settings import setting
+from wire.settings import about, setting
 
 KIND = "sim"  # the `process` of its configuration file
 
@@ -36,26 +36,35 @@ class WindSettings:
 class SimConfig:
     n: int
     model: str  # "unicycle" or "sixdof"
-    duration_s: float
+    duration_s: float = field(metadata=about("simulated time", unit="s", lo=0.0,
+                                             lo_open=True))
     initial: list[list[float]]  # per UAV: east_m, north_m, compass heading rad
     speed_mps: float
     altitude_m: tuple[float, ...]  # m above home, per UAV (a file's single number: every UAV)
     target_en_m: list[float]
     sees_target: list[bool]
-    step_s: float = 0.002
-    imu_rate_hz: float = 50.0
-    gps_rate_hz: float = 5.0
-    vision_rate_hz: float = 1.0
-    truth_rate_hz: float = 5.0
-    vision_range_m: float | None = None
-    vision_ranging: bool = False
+    # the scenario's sim: section declares these by reference (swarm.scenario.model.SimSettings)
+    step_s: float = setting(0.002, "RK4 step of the flight dynamics", unit="s", lo=1e-4, hi=0.1)
+    imu_rate_hz: float = setting(50.0, "HIL_SENSOR rate = the lockstep frame rate", unit="Hz",
+                                 lo=1.0, hi=1000.0)
+    gps_rate_hz: float = setting(5.0, "HIL_GPS rate", unit="Hz", lo=0.1, hi=1000.0)
+    vision_rate_hz: float = setting(
+        1.0, "LANDING_TARGET rate: the target bearing (the paper's 1 Hz sensor data)",
+        unit="Hz", lo=0.1, hi=1000.0)
+    truth_rate_hz: float = setting(5.0, "ground-truth samples in truth.csv", unit="Hz", lo=0.0,
+                                   hi=1000.0, lo_open=True)
+    vision_range_m: float | None = setting(None, "the target sensor's range", unit="m", lo=0.0,
+                                           lo_open=True, default_doc="null (unlimited)")
+    vision_ranging: bool = setting(False, "the target sensor also measures the range")
     home_lat_deg: float = DEFAULT_HOME.lat_deg
     home_lon_deg: float = DEFAULT_HOME.lon_deg
     home_alt_m: float = DEFAULT_HOME.alt_m
     seed: int = 0
     lockstep: bool = True
-    speed_factor: float = 1.0  # realtime pacing: sim seconds per wall second
-    lockstep_timeout_s: float = 2.0
+    speed_factor: float = setting(1.0, "realtime pacing: sim seconds per wall second", lo=0.0,
+                                  lo_open=True)
+    lockstep_timeout_s: float = setting(
+        2.0, "wall time an OBC may take to answer a lockstep frame", unit="s", lo=0.01, hi=60.0)
     first_frame_timeout_s: float = 20.0
     host: str = "127.0.0.1"
     sim_port: int = 14560
@@ -115,12 +124,7 @@ class SimConfig:
         if any(len(row) != 3 for row in cfg.initial):
             raise configfile.bad_value(source, f"{at}initial", cfg.initial,
                                        "[east_m, north_m, heading_rad] per UAV")
-        for name in ("duration_s", "step_s", "imu_rate_hz", "gps_rate_hz", "vision_rate_hz",
-                     "truth_rate_hz", "speed_factor", "lockstep_timeout_s"):
-            if getattr(cfg, name) <= 0:
-                raise configfile.bad_value(source, f"{at}{name}", getattr(cfg, name),
-                                           "a positive number")
-        return cfg
+        return cfg  # the rates, step and time-outs: their declared ranges, checked by decode
 
     @classmethod
     def load(cls, path: str | Path) -> SimConfig:

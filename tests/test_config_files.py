@@ -144,6 +144,10 @@ def test_bad_configuration_files_are_refused_naming_file_field_and_value(
     line = _one_line_refusal("sim", "--config", str(_bad(tmp_path / "s.json", json.dumps(sim))))
     assert "s.json: sensors.gps.latency_s: \"late\" is not allowed; expected a number" in line
     sim = json.loads((out / "sim.json").read_text())
+    sim["step_s"] = 0.5  # positive, but sim.step would refuse it: so does sim.json
+    line = _one_line_refusal("sim", "--config", str(_bad(tmp_path / "r.json", json.dumps(sim))))
+    assert "r.json: step_s: 0.5 is not allowed; expected a number in [0.0001, 0.1] s" in line
+    sim = json.loads((out / "sim.json").read_text())
     sim["initial"] = sim["initial"][:2]
     line = _one_line_refusal("sim", "--config", str(_bad(tmp_path / "t.json", json.dumps(sim))))
     assert "t.json: initial:" in line and "one entry per UAV (3)" in line

@@ -95,6 +95,18 @@ def setting(default: T, doc: str, *, unit: str = "", lo: float | None = None,
     return dataclasses.field(default=default, metadata=meta)
 
 
+def like(cls: type[Any], name: str, *, key: str | None = None) -> Any:
+    """A field declared as field `name` of dataclass `cls` is (same default, unit, range and
+    meaning), for a class that holds the same setting under its own name: the scenario's
+    ``sim.step`` and the sim process's ``step_s`` are one setting, declared once.
+    `key`: the new field's key in a file (None: its own name)."""
+    for f in dataclasses.fields(cls):
+        if f.name == name and METADATA_KEY in f.metadata:
+            meta = {METADATA_KEY: dataclasses.replace(f.metadata[METADATA_KEY], key=key)}
+            return dataclasses.field(default=f.default, metadata=meta)
+    raise KeyError(f"{cls.__name__}.{name} is not a declared setting")
+
+
 @dataclass(frozen=True)
 class Declared:
     """One declared field of a class, resolved: what the readers iterate."""

@@ -23,7 +23,7 @@ import numpy as np
 from link.config import LinkConfig
 from obc.laws import registry
 from obc.paramdefs import OBC_PARAMS, param_specs
-from sim.config import WindSettings
+from sim.config import SimConfig, WindSettings
 from sim.sensor_config import SensorConfig
 from swarm.scenario.altitude_section import (
     DEFAULT_ALTITUDE_M,
@@ -37,7 +37,7 @@ from swarm.scenario.ports import PortError, Ports, layout
 from swarm.scenario.schema import ConfigError, Section, check_float_list, load_yaml
 from wire import address, hil
 from wire.geo import DEFAULT_HOME
-from wire.settings import Setting, about, declared, setting
+from wire.settings import Setting, about, declared, like, setting
 
 
 @dataclass(frozen=True)
@@ -106,26 +106,19 @@ class Agents:
 
 @dataclass(frozen=True)
 class SimSettings:
-    """The ``sim:`` section. Every rate's period is also a whole number of ``step`` (and of
-    the IMU period, for the GPS, vision and record rates): :func:`_sim` checks that."""
+    """The ``sim:`` section: the sim process's settings (:class:`sim.config.SimConfig`, which
+    declares them; the wiring copies them there), and the home point. Every rate's period is
+    also a whole number of ``step`` (and of the IMU period, for the GPS, vision and record
+    rates): :func:`_sim` checks that."""
 
-    step_s: float = setting(0.002, "RK4 step of the flight dynamics", unit="s", lo=1e-4,
-                            hi=0.1, key="step")
-    record_rate_hz: float = setting(5.0, "ground-truth samples in truth.csv", unit="Hz",
-                                    lo=0.0, hi=1000.0, lo_open=True)
-    vision_range_m: float | None = setting(None, "the target sensor's range", unit="m", lo=0.0,
-                                           lo_open=True, key="vision_range",
-                                           default_doc="null (unlimited)")
-    vision_ranging: bool = setting(False, "the target sensor also measures the range")
-    imu_rate_hz: float = setting(50.0, "HIL_SENSOR rate = the lockstep frame rate", unit="Hz",
-                                 lo=1.0, hi=1000.0)
-    gps_rate_hz: float = setting(5.0, "HIL_GPS rate", unit="Hz", lo=0.1, hi=1000.0)
-    vision_rate_hz: float = setting(
-        1.0, "LANDING_TARGET rate: the target bearing (the paper's 1 Hz sensor data)",
-        unit="Hz", lo=0.1, hi=1000.0)
-    lockstep_timeout_s: float = setting(
-        2.0, "wall time an OBC may take to answer a lockstep frame", unit="s", lo=0.01,
-        hi=60.0, key="lockstep_timeout")
+    step_s: float = like(SimConfig, "step_s", key="step")
+    record_rate_hz: float = like(SimConfig, "truth_rate_hz")
+    vision_range_m: float | None = like(SimConfig, "vision_range_m", key="vision_range")
+    vision_ranging: bool = like(SimConfig, "vision_ranging")
+    imu_rate_hz: float = like(SimConfig, "imu_rate_hz")
+    gps_rate_hz: float = like(SimConfig, "gps_rate_hz")
+    vision_rate_hz: float = like(SimConfig, "vision_rate_hz")
+    lockstep_timeout_s: float = like(SimConfig, "lockstep_timeout_s", key="lockstep_timeout")
     home: tuple[float, float, float] = setting(
         (DEFAULT_HOME.lat_deg, DEFAULT_HOME.lon_deg, DEFAULT_HOME.alt_m),
         "lat, lon (deg), altitude MSL (m) of the local origin; lat in [-89, 89], lon in "
