@@ -3,7 +3,9 @@
 Scenario files (and the sections other tools read, such as a link configuration) are read
 through :class:`Section`: each ``take_*`` call removes one key, checks its type and range, and
 raises :class:`ConfigError` naming the file, the dotted field path, the bad value and what is
-allowed. :meth:`Section.finish` rejects whatever keys are left, so a typo never passes
+allowed. :meth:`Section.take_declared` reads a key as its dataclass field declares it
+(:mod:`wire.settings`: type, default, unit, range), which is how the sections whose keys are
+fields are read. :meth:`Section.finish` rejects whatever keys are left, so a typo never passes
 silently.
 """
 
@@ -282,7 +284,7 @@ def check_float(
     unit: str = "",
 ) -> float:
     # the message is built only for a refused value: reading a scenario checks many numbers
-    x = float(value) if _is_number(value) else math.nan  # type: ignore[arg-type]
+    x = float(value) if _is_number(value) else math.nan  # type: ignore[arg-type]  # a number
     below = lo is not None and (x < lo or (lo_open and x == lo))
     above = hi is not None and (x > hi or (hi_open and x == hi))
     if math.isfinite(x) and not below and not above:
