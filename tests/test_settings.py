@@ -1,0 +1,97 @@
+"""wire.settings: one declaration per setting, read by the dataclass, the readers and the files.
+
+The declarations of the real classes are compared with the documents in test_docs and with the
+OBC's parameters in test_one_definition; here, the declaration's own rules on a small class.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+
+import pytest
+
+from swarm.scenario.schema import ConfigError, Section
+from wire import configfile, settings
+from wire.settings import about, declared, like, setting
+
+
+@dataclass(frozen=True)
+class _Radio:
+    gain_db: float = setting(3.0, "antenna gain", unit="dB", lo=0.0, hi=10.0, hi_open=True)
+    channel: int = setting(11, "radio channel", lo=11, hi=26, key="ch")
+    mode: str = setting("fast", "how it sends", choices=("fast", "slow"))
+    offset_m: tuple[float, float] = setting((0.0, 0.0), "east, north", unit="m", lo=-5.0,
+                                            hi=5.0)
+    name: str = field(default="r", metadata=about("its name"))
+    note: str = "not a setting"  # no declaration: readers leave it alone
+
+    def __post_init__(self) -> None:
+        settings.check(self)
+
+
+@dataclass(frozen=True)
+class _Copy:
+    gain: float = like(_Radio, "gain_db", key="g")
+
+
+def test_the_declarations_are_the_declared_fields_in_order() -> None:
+    decls = declared(_Radio)
+    assert [d.name for d in decls] == ["gain_db", "channel", "mode", "offset_m", "name"]
+    assert [d.key for d in decls] == ["gain_db", "ch", "mode", "offset_m", "name"]
+    assert decls[0].default == 3.0 and decls[0].setting.interval() == "[0, 10)"
+    assert decls[1].allowed() == "an integer in [11, 26]"
+    assert decls[3].allowed() == "a list of numbers, each in [-5, 5] m"
+
+
+@pytest.mark.parametrize(("changes", "words"), [
+    ({"gain_db": 10.0}, "gain_db: 10.0 is not allowed; expected a number in [0, 10) dB"),
+    ({"gain_db": float("nan")}, "gain_db: nan"),
+    ({"channel": 27}, "channel: 27 is not allowed; expected an integer in [11, 26]"),
+    ({"mode": "slower"}, "mode: 'slower' is not allowed; expected one of 'fast', 'slow'"),
+    ({"offset_m": (0.0, 6.0)}, "offset_m: (0.0, 6.0) is not allowed"),
+    ({"gain_db": "loud"}, "gain_db: 'loud'"),
+])
+def test_a_dataclass_checks_its_fields_by_their_declarations(changes: dict[str, object],
+                                                             words: str) -> None:
+    with pytest.raises(ValueError, match="is not allowed") as info:
+        _Radio(**changes)  # type: ignore[arg-type]
+    assert words in str(info.value)
+
+
+def test_the_scenario_reader_takes_key_default_and_range_from_the_declaration() -> None:
+    sec = Section({"ch": 12, "offset_m": [1, -1]}, "r.yaml", "radio")
+    values = {d.name: sec.take_declared(d) for d in declared(_Radio)}
+    sec.finish()
+    assert _Radio(**values) == _Radio(channel=12, offset_m=(1.0, -1.0))
+    with pytest.raises(ConfigError) as info:
+        Section({"gain_db": 10}, "r.yaml", "radio").take_declared(declared(_Radio)[0])
+    assert str(info.value) == ("r.yaml: radio.gain_db: 10 is not allowed; expected a number in "
+                               "[0, 10) dB")
+
+
+def test_a_tighter_bound_and_another_default_apply_to_one_read() -> None:
+    channel = declared(_Radio)[1]
+    with pytest.raises(ConfigError, match=r"\[11, 20\]"):
+        Section({"ch": 21}, "r.yaml").take_declared(channel, hi=20)
+    assert Section({}, "r.yaml").take_declared(channel, default=None) is None
+    assert Section({"ch": 26}, "r.yaml").take_declared(channel, hi=40) == 26  # never looser
+
+
+def test_a_configuration_file_is_held_to_the_declared_ranges() -> None:
+    good = configfile.to_data(_Radio())
+    assert configfile.decode(_Radio, json.loads(json.dumps(good)), "r.json") == _Radio()
+    with pytest.raises(configfile.ConfigFileError) as info:
+        configfile.decode(_Radio, {**good, "offset_m": [0, 9]}, "r.json", "radio")
+    assert str(info.value) == ("r.json: radio.offset_m: [0, 9] is not allowed; expected a list "
+                               "of numbers, each in [-5, 5] m")
+
+
+def test_a_setting_held_by_two_classes_is_declared_once() -> None:
+    (copy,) = declared(_Copy)
+    original = declared(_Radio)[0]
+    assert copy.key == "g" and copy.default == original.default
+    assert dataclasses.replace(copy.setting, key=None) == original.setting
+    with pytest.raises(KeyError):
+        like(_Radio, "note")
