@@ -3,18 +3,24 @@
 Scenario files (and the sections other tools read, such as a link configuration) are read
 through :class:`Section`: each ``take_*`` call removes one key, checks its type and range, and
 raises :class:`ConfigError` naming the file, the dotted field path, the bad value and what is
-allowed. :meth:`Section.finish` rejects whatever keys are left, so a typo never passes
+allowed. :meth:`Section.take_declared` reads a key as its dataclass field declares it
+(:mod:`wire.settings`: type, default, unit, range), which is how the sections whose keys are
+fields are read. :meth:`Section.finish` rejects whatever keys are left, so a typo never passes
 silently.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import typing
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import yaml
+
+from wire.settings import Declared, interval
 
 T = TypeVar("T")
 
@@ -77,14 +83,6 @@ def load_yaml(text: str, source: str) -> object:
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "(file)"
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError(source, where, problem, "valid YAML") from None
-
-
-def _interval(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
-    left = "(" if lo_open else "["
-    right = ")" if hi_open else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    return f"{left}{lo_s}, {hi_s}{right}"
 
 
 def _is_number(value: object) -> bool:
@@ -151,11 +149,12 @@ class Section:
         *,
         lo: int | None = None,
         hi: int | None = None,
+        unit: str = "",
     ) -> Any:
         value = self._take(key, default)
         if value is None and default is None:
             return None
-        allowed = f"an integer in {_interval(lo, hi, False, False)}"
+        allowed = f"an integer in {interval(lo, hi)}" + (f" {unit}" if unit else "")
         if not isinstance(value, int) or isinstance(value, bool):
             raise self.error(key, value, allowed)
         if (lo is not None and value < lo) or (hi is not None and value > hi):
@@ -208,6 +207,46 @@ class Section:
             lo_open=lo_open, hi_open=hi_open, unit=unit,
         )
 
+    def take_declared(self, decl: Declared, *, min_length: int = 0, hi: float | None = None,
+                      default: object = MISSING) -> Any:
+        """The value of a declared setting (:mod:`wire.settings`) at its key: its type, bounds,
+        unit and default are the declaration's, so no reader restates them. A value outside
+        the range of the OBC parameter it becomes says so. `min_length`: of a list of any
+        length (``tuple[float, ...]``); `hi`: a tighter upper bound that depends on the rest of
+        the file (a port base and the number of UAVs); `default`: instead of the declared one
+        (None: "not given", for a value placed later)."""
+        if hi is not None and (decl.setting.hi is None or hi < decl.setting.hi):
+            decl = dataclasses.replace(decl, setting=dataclasses.replace(decl.setting, hi=hi))
+        if default is not MISSING:
+            decl = dataclasses.replace(decl, default=default)
+        try:
+            return self._take_declared(decl, min_length)
+        except ConfigError as exc:
+            note = decl.setting.note()
+            if not note or exc.value is MISSING:
+                raise
+            raise ConfigError(exc.source, exc.path, exc.value, exc.allowed + note) from None
+
+    def _take_declared(self, decl: Declared, min_length: int) -> Any:
+        s, kind = decl.setting, decl.kind
+        default = MISSING if decl.default is dataclasses.MISSING else decl.default
+        if kind is bool:
+            return self.take_bool(decl.key, default)
+        if kind is str:
+            return self.take_str(decl.key, default, choices=s.choices)
+        if kind is int:
+            return self.take_int(decl.key, default, lo=_whole(s.lo), hi=_whole(s.hi),
+                                 unit=s.unit)
+        if kind is float:
+            return self.take_float(decl.key, default, **decl.bounds())
+        args = typing.get_args(kind)
+        if typing.get_origin(kind) is tuple and args and set(args) <= {float, ...}:
+            listed = MISSING if default is MISSING else list(cast(tuple[float, ...], default))
+            length = None if ... in args else len(args)
+            return tuple(self.take_float_list(decl.key, listed, length=length,
+                                              min_length=min_length, **decl.bounds()))
+        raise TypeError(f"{decl.name}: a {kind} setting has its own reader")
+
     def take_section(self, key: str, *, required: bool = False) -> Section:
         """The sub-mapping at `key` (an empty one when absent and not required)."""
         value = self._take(key, _MISSING if required else {})
@@ -229,6 +268,10 @@ class Section:
                               "no such field here (unknown key)")
 
 
+def _whole(x: float | None) -> int | None:
+    return None if x is None else int(x)
+
+
 def check_float(
     value: object,
     source: str,
@@ -240,16 +283,15 @@ def check_float(
     hi_open: bool = False,
     unit: str = "",
 ) -> float:
+    # the message is built only for a refused value: reading a scenario checks many numbers
+    x = float(value) if _is_number(value) else math.nan  # type: ignore[arg-type]  # a number
+    below = lo is not None and (x < lo or (lo_open and x == lo))
+    above = hi is not None and (x > hi or (hi_open and x == hi))
+    if math.isfinite(x) and not below and not above:
+        return x
     unit_s = f" {unit}" if unit else ""
-    allowed = f"a number in {_interval(lo, hi, lo_open, hi_open)}{unit_s}"
-    if not _is_number(value) or not math.isfinite(float(value)):  # type: ignore[arg-type]
-        raise ConfigError(source, where, value, allowed)
-    x = float(value)  # type: ignore[arg-type]
-    if lo is not None and (x < lo or (lo_open and x == lo)):
-        raise ConfigError(source, where, value, allowed)
-    if hi is not None and (x > hi or (hi_open and x == hi)):
-        raise ConfigError(source, where, value, allowed)
-    return x
+    raise ConfigError(source, where, value,
+                      f"a number in {interval(lo, hi, lo_open, hi_open)}{unit_s}")
 
 
 def check_float_list(
