@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from swarm.bench.rig import RigError, RigSpec, run_rig
+from swarm.runs.summarydoc import RunInfo
 from swarm.scenario.placement import host_of
 
 FRAME_RATE_HZ = 50.0
@@ -56,7 +57,7 @@ def measure(ns: tuple[int, ...], sim_s: float, workdir: Path) -> dict[str, Any]:
             except RigError as exc:  # the other N still say something
                 runs[str(n)] = {"n": n, "error": str(exc)}
                 continue
-            run = json.loads((res.run_dir / "run.json").read_text(encoding="utf-8"))
+            run: RunInfo = json.loads((res.run_dir / "run.json").read_text(encoding="utf-8"))
             where = {name: host_of(p["worker"]) for name, p in run["processes"].items()}
             runs[str(n)] = figures(n, res.sim, res.cores, where,
                                    {h: hosts.address(h) for h in HOSTS[1:]})

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from swarm.bench.document import BenchDoc, RigSection
+
 HEADER = f"{'section':<10} {'N':>4}  result"
 PLOT_FILE = "bench-scaling.png"
 
@@ -46,12 +48,12 @@ def _num(x: float | None) -> str:
     return "-" if x is None else f"{x:.4g}"
 
 
-def row(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> str:
+def row(section: str, key: str | None, entry: Any, doc: BenchDoc) -> str:
     """One line of the running table."""
     return f"{section:<10} {key or '-':>4}  {row_text(section, key, entry, doc)}"
 
 
-def row_text(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> str:
+def row_text(section: str, key: str | None, entry: Any, doc: BenchDoc) -> str:
     """What one line of the running table says about one result."""
     nproc = doc["machine"]["nproc"]
     if isinstance(entry, dict) and "error" in entry:
@@ -137,13 +139,13 @@ def row_text(section: str, key: str | None, entry: Any, doc: dict[str, Any]) -> 
     return text
 
 
-def target_rows(doc: dict[str, Any]) -> list[str]:
+def target_rows(doc: BenchDoc) -> list[str]:
     return [f"{'target':<10} {'':>4}  {'met   ' if t['met'] else 'MISSED'} {t['target']}: "
             f"{t['measured']:.3g} {t['unit']} (limit {t['limit']:g})"
             for t in doc.get("targets", [])]
 
 
-def markdown(doc: dict[str, Any]) -> str:
+def markdown(doc: BenchDoc) -> str:
     """The performance tables of docs/performance.md from a result document."""
     m = doc["machine"]
     nproc = m["nproc"]
@@ -287,7 +289,7 @@ def _legend(ax: Any) -> None:
         ax.legend()
 
 
-def plot(doc: dict[str, Any], path: str) -> None:
+def plot(doc: BenchDoc, path: str) -> None:
     """Cost against N: the kernel, lockstep wall time per frame and its CPU split, lateness."""
     import matplotlib
 
@@ -346,12 +348,13 @@ def plot(doc: dict[str, Any], path: str) -> None:
     plt.close(fig)
 
 
-def rows(doc: dict[str, Any]) -> list[str]:
+def rows(doc: BenchDoc) -> list[str]:
     """Every row of a finished document, in the order the suite measures them."""
     out = [row("fdm", n, v, doc) for n, v in _by_n_str(doc.get("fdm_us_per_uav_step", {}))]
     if "jsbsim" in doc:
         out.append(row("jsbsim", None, doc["jsbsim_us_per_step"], doc))
-    for section in ("lockstep", "realtime"):
+    rig_sections: tuple[RigSection, ...] = ("lockstep", "realtime")
+    for section in rig_sections:
         out += [row(section, n, e, doc) for n, e in _by_n_str(doc.get(section, {}))]
     if "link" in doc:
         out.append(row("link", str(doc["link"]["n_radios"]), doc["link"], doc))

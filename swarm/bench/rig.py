@@ -32,6 +32,7 @@ import yaml
 
 from obc import journal
 from swarm.rig.freeports import free_udp_block
+from swarm.runs.summarydoc import RunInfo
 
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 LAUNCHER = "launcher"
@@ -301,7 +302,7 @@ def run_rig(spec: RigSpec, workdir: Path, *, sample_period_s: float | None = Non
     bench_cores = (snaps[-1].self_cpu_s - snaps[0].self_cpu_s) / wall
     machine_cores = (snaps[-1].machine_busy_s - snaps[0].machine_busy_s) / wall
     try:
-        run_info = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
+        run_info: RunInfo = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
         restarts = {str(k): int(v) for k, v in run_info.get("restarts", {}).items()}
     except (OSError, ValueError):
         restarts = {}

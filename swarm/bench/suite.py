@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import functools
 import os
 import platform
 import statistics
@@ -37,6 +38,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from swarm.bench.document import BenchDoc, ObcMemory, RigSection, Target
 from swarm.bench.rig import LAUNCHER, RigError, RigResult, RigSpec, answer_cpu, run_rig
 from swarm.runs.volume import run_volume
 
@@ -232,9 +234,9 @@ def linear_fit(xs: list[float], ys: list[float]) -> tuple[float, float]:
     return my - slope * mx, slope
 
 
-def targets(doc: dict[str, Any]) -> list[dict[str, Any]]:
+def targets(doc: BenchDoc) -> list[Target]:
     """Issue 8's targets that the document's numbers can judge."""
-    out = []
+    out: list[Target] = []
 
     def add(what: str, measured: float, limit: float, met: bool, unit: str) -> None:
         out.append({"target": what, "measured": measured, "limit": limit, "unit": unit,
@@ -287,7 +289,7 @@ class Suite:
     """Runs the sections of a plan, filling one result document; `report` hears each result."""
 
     def __init__(self, plan: Plan, report: Report, runs_dir: Path | None = None,
-                 base: dict[str, Any] | None = None) -> None:
+                 base: BenchDoc | None = None) -> None:
         """`base`: a document to update: what this suite measures replaces its entries, the
         rest is kept, and its ``updates`` list says when and on what each update ran."""
         self.plan = plan
@@ -298,7 +300,7 @@ class Suite:
             if bool(base.get("quick")) != plan.quick:
                 raise ValueError("a quick document is updated by quick measurements only, and "
                                  "a full one by full ones")
-            self.doc = base
+            self.doc: BenchDoc = base
             self.doc.setdefault("updates", []).append({"machine": machine(),
                                                        "plan": asdict(plan)})
         else:
@@ -315,13 +317,15 @@ class Suite:
     def _measured(self, section: str) -> set[str | None]:
         """The N (as strings) this suite measures in `section`; None for the sections without."""
         p = self.plan
-        return {"fdm": {str(n) for n in p.fdm_n}, "jsbsim": {None},
-                "lockstep": {str(n) for n, _ in p.lockstep},
-                "realtime": {str(n) for n, _ in p.realtime},
-                "link": {str(p.link_radios)}, "obc_rss": {str(p.rss_n)},
-                "sweep": {None}, "multihost": {str(n) for n in p.multihost_n}}[section]
+        by_section: dict[str, set[str | None]] = {
+            "fdm": {str(n) for n in p.fdm_n}, "jsbsim": {None},
+            "lockstep": {str(n) for n, _ in p.lockstep},
+            "realtime": {str(n) for n, _ in p.realtime},
+            "link": {str(p.link_radios)}, "obc_rss": {str(p.rss_n)},
+            "sweep": {None}, "multihost": {str(n) for n in p.multihost_n}}
+        return by_section[section]
 
-    def run(self, sections: Iterable[str]) -> dict[str, Any]:
+    def run(self, sections: Iterable[str]) -> BenchDoc:
         wanted = [s for s in SECTIONS if s in set(sections)]
         if self.base is not None:  # the old errors of what is measured again go
             self.doc["errors"] = [e for e in self.doc.get("errors", []) if not (
@@ -351,8 +355,8 @@ class Suite:
         out = self.doc.setdefault("fdm_us_per_uav_step", {})
         for n in self.plan.fdm_n:
             steps = max(100, self.plan.fdm_uav_steps // n)
-            out[str(n)] = _median_of(self.plan.repeats, lambda n=n, s=steps: fdm_us_per_uav_step(
-                n, s))
+            out[str(n)] = _median_of(self.plan.repeats,
+                                     functools.partial(fdm_us_per_uav_step, n, steps))
             self.report("fdm", str(n), out[str(n)])
 
     def _jsbsim(self, workdir: Path) -> None:
@@ -373,7 +377,7 @@ class Suite:
                               "steps": self.plan.jsbsim_steps}
         self.report("jsbsim", None, us)
 
-    def _rig(self, section: str, mode: str, runs: tuple[tuple[int, float], ...],
+    def _rig(self, section: RigSection, mode: str, runs: tuple[tuple[int, float], ...],
              workdir: Path) -> None:
         out = self.doc.setdefault(section, {})
         for n, sim_s in runs:
@@ -404,7 +408,12 @@ class Suite:
         except (RuntimeError, OSError, ValueError) as exc:
             self._error("link", str(self.plan.link_radios), exc)
             return
-        self.doc["link_deliveries_per_s"] = float(res["frames_delivered_per_s"])
+        delivered = res["frames_delivered_per_s"]
+        if not isinstance(delivered, int | float):
+            self._error("link", str(self.plan.link_radios),
+                        RuntimeError(f"no delivery rate measured ({delivered!r})"))
+            return
+        self.doc["link_deliveries_per_s"] = float(delivered)
         self.doc["link"] = res
         self.report("link", str(self.plan.link_radios), res)
 
@@ -421,10 +430,11 @@ class Suite:
             self._error("obc_rss", str(n), RigError("no OBC memory was read"))
             return
         self.doc["obc_rss_mb"] = max(rss)
-        entry = {"n": n, "mode": "realtime", "sim_s": self.plan.rss_s, "rss_mb_max": max(rss),
-                 "rss_mb_mean": sum(rss) / len(rss), "hwm_mb_max": max(hwm, default=0.0),
-                 "sim_rss_mb": res.rss_mb.get("sim", 0.0),
-                 "link_rss_mb": res.rss_mb.get("link", 0.0)}
+        entry: ObcMemory = {"n": n, "mode": "realtime", "sim_s": self.plan.rss_s,
+                            "rss_mb_max": max(rss), "rss_mb_mean": sum(rss) / len(rss),
+                            "hwm_mb_max": max(hwm, default=0.0),
+                            "sim_rss_mb": res.rss_mb.get("sim", 0.0),
+                            "link_rss_mb": res.rss_mb.get("link", 0.0)}
         self.doc["obc_memory"] = entry
         self.report("obc_rss", str(n), entry)
 

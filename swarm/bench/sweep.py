@@ -33,7 +33,7 @@ import yaml
 
 from swarm.bench.rig import read_machine_busy_s
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]  # the repository: swarm/bench/sweep.py
 TABLE1 = ROOT / "scenarios" / "paper-table1-d3.yaml"
 SIXDOF3 = ROOT / "scenarios" / "paper-fig7-sixdof.yaml"
 GAIN_BOUNDARY = ROOT / "sweeps" / "fig6-gain-boundary.yaml"
@@ -157,6 +157,8 @@ def boundary(runs: int, steps: int, workers: int | None = None,
     def half(ci: Any) -> float | None:
         return None if ci is None else (ci[1] - ci[0]) / 2
 
+    grid_half = None if grid_fit is None else half(grid_fit.crossing_ci)
+    search_half = half(found["crossing_ci"]) if found["crossing_ci"] else None
     return {
         "sweep": sweep_file.name, "path": path, "steps": steps, "runs_per_cell": runs,
         "search_runs": len(rows), "search_cells": len(found["probes"]),
@@ -164,11 +166,11 @@ def boundary(runs: int, steps: int, workers: int | None = None,
         "search_halfwidth": half(found["crossing_ci"]),
         "grid_runs": len(grid_rows), "grid_cells": len(cells), "grid_wall_s": grid_wall,
         "grid_crossing": None if grid_fit is None else grid_fit.crossing,
-        "grid_halfwidth": None if grid_fit is None else half(grid_fit.crossing_ci),
+        "grid_halfwidth": grid_half,
         "runs_ratio": len(grid_rows) / len(rows),
         # an interval's half width goes as 1 / sqrt(runs): the grid's runs for the search's
-        "grid_runs_equal_precision": None if grid_fit is None or not found["crossing_ci"]
-        else len(grid_rows) * (half(grid_fit.crossing_ci) / half(found["crossing_ci"])) ** 2,
+        "grid_runs_equal_precision": None if grid_half is None or search_half is None
+        else len(grid_rows) * (grid_half / search_half) ** 2,
     }
 
 

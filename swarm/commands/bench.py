@@ -21,6 +21,7 @@ from typing import Any
 
 from swarm.bench import report as bench_report
 from swarm.bench import suite as bench
+from swarm.bench.document import BenchDoc
 from swarm.errors import UsageError
 
 
@@ -49,16 +50,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="show a saved JSON document (table, --markdown, --plot); measure nothing")
 
 
-def _write(path: Path, doc: dict[str, Any]) -> None:
+def _write(path: Path, doc: BenchDoc) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n", encoding="utf-8")
     tmp.replace(path)
 
 
-def _load(path: Path, option: str) -> dict[str, Any]:
+def _load(path: Path, option: str) -> BenchDoc:
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc: BenchDoc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise UsageError(f"{option} {path}: not a readable JSON document ({exc})") from None
     if not isinstance(doc, dict) or "machine" not in doc:

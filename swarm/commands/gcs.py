@@ -52,12 +52,13 @@ class _AnyName:
         return iter(self._names)
 
 
-class _ActionOrRunDir(argparse._SubParsersAction):  # type: ignore[type-arg]
+class _ActionOrRunDir(argparse._SubParsersAction):
     """`swarm gcs RUN_DIR` means `swarm gcs ui RUN_DIR`: a first word that is no action."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self.choices = _AnyName(self._name_parser_map)
+        # argparse only tests a word's membership in choices and lists them, as _AnyName does
+        self.choices = _AnyName(self._name_parser_map)  # type: ignore[assignment]  # not a dict
 
     def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
                  values: Any, option_string: str | None = None) -> None:

@@ -15,7 +15,7 @@ import dataclasses
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypedDict
 
 from link.config import MAX_NODES
 from swarm.errors import UsageError
@@ -102,6 +102,16 @@ def _resolved(path: str) -> NetworkConfig | None:
         raise UsageError(str(exc)) from None
 
 
+class _Overrides(TypedDict, total=False):
+    """The LinkConfig fields the options set, typed so that `dataclasses.replace` is checked."""
+
+    firmware: str
+    api_mode: int
+    feed_port: int
+    tcp_base_port: int
+    seed: int
+
+
 def _from_options(args: argparse.Namespace) -> tuple[LinkConfig, int, str, str | None]:
     from link.config import LinkConfig  # noqa: F811 (the class, not only its annotation)
     from swarm.scenario.link_section import load_link_config
@@ -112,7 +122,7 @@ def _from_options(args: argparse.Namespace) -> tuple[LinkConfig, int, str, str |
     if not 1 <= args.nodes <= MAX_NODES:
         raise UsageError(f"--nodes {args.nodes}: expected 1..{MAX_NODES}")
     config = load_link_config(args.config, nodes=args.nodes) if args.config else LinkConfig()
-    overrides: dict[str, object] = {}
+    overrides: _Overrides = {}
     if args.firmware is not None:
         overrides["firmware"] = args.firmware
     if args.api_mode is not None:

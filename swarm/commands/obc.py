@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     from swarm.profiling import maybe_profile
 
     key = None
-    if cfg.signing:
+    if cfg.signing and start.signing_key_file is not None:  # load() refuses one without other
         from obc.signing import SigningKeyError, load_key, now_timestamp
 
         try:

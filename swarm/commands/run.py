@@ -90,8 +90,8 @@ def run(args: argparse.Namespace) -> int:
           + (f"; restarts: {restarts}" if restarts else "")
           + ("; INTERRUPTED" if summary["interrupted"] else ""))
     print(f"run directory: {out}")
-    verdict = summary.get("realtime") or {}
-    if verdict.get("held") is False:
+    verdict = summary.get("realtime")
+    if verdict is not None and verdict["held"] is False:
         print(f"swarm run: warning: realtime x{speed:g} did not keep up: {verdict['reason']}; "
               f"{ADVICE}", file=sys.stderr)
     if summary["interrupted"]:

@@ -13,7 +13,7 @@ import numpy as np
 
 from swarm.flight import fast
 from swarm.flight import laws as lawflight
-from swarm.flight.metrics import unicycle_metrics
+from swarm.flight.metrics import Metrics, unicycle_metrics
 from swarm.runs import modes, report
 from swarm.runs.closest import closest_columns
 from swarm.runs.rundir import law_prediction
@@ -28,7 +28,7 @@ def batch_key(scn: Scenario) -> tuple[object, ...]:
     return (*common, scn.sim.vision_ranging, *lawflight.batch_key(scn))
 
 
-def rows(scns: Sequence[Scenario]) -> list[dict[str, object]]:
+def rows(scns: Sequence[Scenario]) -> list[Metrics]:
     """The formation columns of every run: what `swarm simulate` would report for each (the
     same analysis, with the modes the in-process model flies by design)."""
     flown = fast.fly(scns) if lawflight.calm_paper_law(scns[0]) else lawflight.fly(scns)

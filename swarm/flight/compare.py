@@ -20,6 +20,7 @@ from obc import formation
 from swarm.flight.simulate import simulate
 from swarm.rig import launcher
 from swarm.runs import rundir
+from swarm.runs.summarydoc import Summary
 from swarm.runs.trajectory import read_truth, write_truth
 from swarm.scenario.model import Scenario
 
@@ -35,7 +36,7 @@ def compare(scn: Scenario, out: Path, duration_s: float | None = None, port_offs
     duration = scn.duration_s if duration_s is None else duration_s
     unicycle = dataclasses.replace(scn, model="unicycle")
     sixdof = dataclasses.replace(scn, model="sixdof")
-    summaries: dict[str, dict[str, Any]] = {}
+    summaries: dict[str, Summary] = {}
 
     d_uni = rundir.prepare(out / "unicycle", unicycle)
     traj = simulate(unicycle, duration)
@@ -55,7 +56,7 @@ def compare(scn: Scenario, out: Path, duration_s: float | None = None, port_offs
     return doc
 
 
-def comparison_rows(summaries: dict[str, dict[str, Any]], scn: Scenario) -> list[dict[str, Any]]:
+def comparison_rows(summaries: dict[str, Summary], scn: Scenario) -> list[dict[str, Any]]:
     rows: list[dict[str, Any]] = []
     a = scn.agents
     ds = {s["measured"]["d"] for s in summaries.values()}

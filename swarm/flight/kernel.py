@@ -10,22 +10,26 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import numpy as np
+from numpy.typing import NDArray
 
 from obc import pursuit
 from swarm.scenario.model import Scenario
 
 
-def turn_rates(east_m: np.ndarray, north_m: np.ndarray, heading_rad: np.ndarray,
-               target_en_m: tuple[float, float], rho: np.ndarray, k: float | np.ndarray,
-               sees_target: np.ndarray, vision_range_m: float | None,
+def turn_rates(east_m: NDArray[np.float64], north_m: NDArray[np.float64],
+               heading_rad: NDArray[np.float64], target_en_m: tuple[float, float],
+               rho: NDArray[np.float64], k: float | NDArray[np.float64],
+               sees_target: NDArray[np.bool_], vision_range_m: float | None,
                range_schedule_near_m: float | None, omega_max_radps: float | None
-               ) -> np.ndarray:
+               ) -> NDArray[np.float64]:
     """Turn-rate commands (rad/s) from true positions and paper headings, last axis the agents.
 
     Works on (n,) arrays of one run and on (runs, n) arrays of many (`k` then (runs, 1)); the
     same arithmetic either way, so a batch of runs flies as each run alone does.
     """
-    tx, ty = target_en_m
+    # the target's position and `k` as (0-d) arrays: obc.pursuit takes floats or arrays, not
+    # both in one call, and a 0-d array broadcasts as the float would, to the same numbers
+    tx, ty = np.asarray(target_en_m[0]), np.asarray(target_en_m[1])
     n = east_m.shape[-1]
     nxt = np.roll(np.arange(n), -1)
     phi_t = pursuit.bearing(pursuit.line_of_sight(east_m, north_m, tx, ty), heading_rad)
@@ -33,14 +37,15 @@ def turn_rates(east_m: np.ndarray, north_m: np.ndarray, heading_rad: np.ndarray,
                                                   north_m[..., nxt]), heading_rad)
     ranged = vision_range_m is not None or range_schedule_near_m is not None
     range_m = np.hypot(east_m - tx, north_m - ty) if ranged else None
-    sees = sees_target if vision_range_m is None else sees_target & (range_m <= vision_range_m)
+    sees = sees_target if range_m is None or vision_range_m is None \
+        else sees_target & (range_m <= vision_range_m)
     rho_used = pursuit.effective_rho(rho, sees, range_m, range_schedule_near_m)
     phi_t = np.where(sees, phi_t, 0.0)
-    return pursuit.pursuit_turn_rate(phi_t, phi_n, rho_used, k, omega_max_radps)
+    return pursuit.pursuit_turn_rate(phi_t, phi_n, rho_used, np.asarray(k), omega_max_radps)
 
 
-def pursuit_turn_rates(scn: Scenario, east_m: np.ndarray, north_m: np.ndarray,
-                       heading_rad: np.ndarray) -> np.ndarray:
+def pursuit_turn_rates(scn: Scenario, east_m: NDArray[np.float64], north_m: NDArray[np.float64],
+                       heading_rad: NDArray[np.float64]) -> NDArray[np.float64]:
     """Turn-rate commands (rad/s) of every agent of `scn` from true positions."""
     a = scn.agents
     return turn_rates(east_m, north_m, heading_rad, scn.target_en_m, np.asarray(a.rho), a.k,

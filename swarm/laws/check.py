@@ -49,7 +49,7 @@ import subprocess
 import sys
 import time
 import warnings
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -106,8 +106,9 @@ class Failed(Exception):
 
 def run(law: Law, values: Mapping[str, float] | None = None) -> list[Result]:
     """Every check of :data:`CHECKS` on `law`, in order, at its parameters' defaults or
-    `values` (:func:`table`); a law that raises fails that check."""
-    params = table(law, values)
+    `values` (:func:`table`), read as the OBC passes them (:meth:`ParamTable.live`); a law that
+    raises fails that check."""
+    params = table(law, values).live()
     results = []
     for name, check in CHECKS:
         try:
@@ -121,7 +122,7 @@ def run(law: Law, values: Mapping[str, float] | None = None) -> list[Result]:
 
 # -- declarations ----------------------------------------------------------------------------
 
-def check_params(law: Law, params: ParamTable) -> str:
+def check_params(law: Law, params: Mapping[str, float]) -> str:
     specs = list(law.params)
     if not specs:
         raise Failed("declares no parameters (it needs at least its rate parameter)")
@@ -149,7 +150,7 @@ def check_params(law: Law, params: ParamTable) -> str:
             "OBC's or the autopilot's; defaults in range")
 
 
-def check_rate(law: Law, params: ParamTable) -> str:
+def check_rate(law: Law, params: Mapping[str, float]) -> str:
     spec = next((s for s in law.params if s.name == law.rate_param), None)
     if spec is None:
         raise Failed(f"rate_param {law.rate_param!r} is not one of its parameters")
@@ -167,7 +168,7 @@ def check_rate(law: Law, params: ParamTable) -> str:
            f"broadcasts at {says}"
 
 
-def check_outputs(law: Law, params: ParamTable) -> str:
+def check_outputs(law: Law, params: Mapping[str, float]) -> str:
     answers = [out for _, out in _grid(law, params)] + \
         [out for _, out, _ in _degraded_cases(law, params)]
     for out in answers:
@@ -204,7 +205,7 @@ def _check_telemetry(pairs: tuple[tuple[str, float], ...], what: str) -> None:
 
 # -- purity ----------------------------------------------------------------------------------
 
-def check_deterministic(law: Law, params: ParamTable) -> str:
+def check_deterministic(law: Law, params: Mapping[str, float]) -> str:
     chain = _chain_inputs()
     first = _fly_chain(law, params, chain)
     again = _fly_chain(law, params, chain)
@@ -232,7 +233,7 @@ def _unchanged(flown: list[tuple[LawOutput, Any, Any]]) -> None:
             raise Failed(f"the state update {k} returned was changed by a later call")
 
 
-def check_no_clock_io(law: Law, params: ParamTable) -> str:
+def check_no_clock_io(law: Law, params: Mapping[str, float]) -> str:
     chain = _chain_inputs()
     # a call refused may make the law raise: what it called is the verdict
     with _forbidden(law) as calls, contextlib.suppress(Exception):
@@ -285,7 +286,7 @@ def _forbidden(law: Law) -> Iterator[list[str]]:
 
 # -- behaviour -------------------------------------------------------------------------------
 
-def check_degraded(law: Law, params: ParamTable) -> str:
+def check_degraded(law: Law, params: Mapping[str, float]) -> str:
     cases = _degraded_cases(law, params)
     for what, out, _ in cases:
         bad = _not_finite(out)
@@ -301,7 +302,7 @@ def check_degraded(law: Law, params: ParamTable) -> str:
            f"{STALE_S:g} s old data as none, standing still)"
 
 
-def check_bounded(law: Law, params: ParamTable) -> str:
+def check_bounded(law: Law, params: Mapping[str, float]) -> str:
     answers = _grid(law, params)
     worst = 0.0
     for inputs, out in answers:
@@ -316,7 +317,7 @@ def check_bounded(law: Law, params: ParamTable) -> str:
            f"(limit {COURSE_RATE_LIMIT_RADPS:g})"
 
 
-def check_replay(law: Law, params: ParamTable) -> str:
+def check_replay(law: Law, params: Mapping[str, float]) -> str:
     first = _fly(type(law), params)
     second = _fly(type(law), params)
     for k, (a, b) in enumerate(zip(first, second, strict=True)):
@@ -327,7 +328,7 @@ def check_replay(law: Law, params: ParamTable) -> str:
            "identical when flown again"
 
 
-CHECKS: tuple[tuple[str, Callable[[Law, ParamTable], str]], ...] = (
+CHECKS: tuple[tuple[str, Callable[[Law, Mapping[str, float]], str]], ...] = (
     ("params", check_params), ("rate", check_rate), ("outputs", check_outputs),
     ("deterministic", check_deterministic), ("no-clock-io", check_no_clock_io),
     ("degraded", check_degraded), ("bounded", check_bounded), ("replay", check_replay),
@@ -357,7 +358,7 @@ def table(law: Law, values: Mapping[str, float] | None = None) -> ParamTable:
 
 
 def _inputs(t_s: float, sysid: int, poses: list[_Pose], target_en_m: tuple[float, float],
-            payloads: list[tuple[float, ...] | None], age_s: float) -> LawInputs:
+            payloads: Sequence[tuple[float, ...] | None], age_s: float) -> LawInputs:
     """UAV `sysid`'s view: the target's bearing and position, every other UAV heard."""
     me = poses[sysid - 1]
     los = math.atan2(target_en_m[1] - me.north_m, target_en_m[0] - me.east_m)
@@ -384,10 +385,10 @@ def _random_swarm(rng: random.Random, n: int) -> tuple[list[_Pose], tuple[float,
     return poses, target
 
 
-def _grid(law: Law, params: ParamTable) -> list[tuple[LawInputs, LawOutput]]:
+def _grid(law: Law, params: Mapping[str, float]) -> list[tuple[LawInputs, LawOutput]]:
     """Every UAV of random swarms, each hearing the payloads the others answer first."""
     rng = random.Random(SEED)
-    answers = []
+    answers: list[tuple[LawInputs, LawOutput]] = []
     while len(answers) < GRID_STATES:
         n = rng.choice((2, 3, 5))
         poses, target = _random_swarm(rng, n)
@@ -416,7 +417,7 @@ def _chain_inputs() -> list[LawInputs]:
     return chain
 
 
-def _fly_chain(law: Law, params: ParamTable, chain: list[LawInputs]
+def _fly_chain(law: Law, params: Mapping[str, float], chain: list[LawInputs]
                ) -> list[tuple[LawOutput, Any, Any]]:
     """(output, state, the state's canonical form when returned) of each update."""
     state = law.initial_state(LawContext(1, chain[0].n_uavs))
@@ -427,7 +428,7 @@ def _fly_chain(law: Law, params: ParamTable, chain: list[LawInputs]
     return out
 
 
-def _degraded_cases(law: Law, params: ParamTable) -> list[tuple[str, LawOutput, Any]]:
+def _degraded_cases(law: Law, params: Mapping[str, float]) -> list[tuple[str, LawOutput, Any]]:
     """(what, output, next state) of UAV 1 of 3 without the data a law would like."""
     rng = random.Random(SEED + 2)
     poses, target = _random_swarm(rng, 3)
@@ -455,7 +456,7 @@ def _degraded_cases(law: Law, params: ParamTable) -> list[tuple[str, LawOutput, 
     return out
 
 
-def _fly(cls: type[Law], params: ParamTable) -> list[LawOutput]:
+def _fly(cls: type[Law], params: Mapping[str, float]) -> list[LawOutput]:
     """Three UAVs, each its own instance, flown on an Euler integrator; each hears the others'
     payloads of the previous update, one update old. Every output, update by update."""
     rng = random.Random(SEED + 3)

@@ -10,16 +10,16 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
 
 from swarm.errors import UsageError, UserError
 from swarm.rig import launcher, remote
+from swarm.runs.summarydoc import Summary
 from swarm.scenario.model import Scenario
 from swarm.scenario.placement import UnknownWorker, host_of, pins_by_address, place
 from swarm.scenario.wiring import HostAddresses, RunOptions, resolve
 
 
-def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
+def run(scn: Scenario, out: Path, opts: RunOptions) -> Summary:
     """Run the whole rig on the cluster at ``opts.scheduler``; returns summary.json's
     content."""
     assert opts.scheduler is not None

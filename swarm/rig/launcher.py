@@ -38,6 +38,7 @@ from swarm.rig.steal import StealMeter
 from swarm.rig.supervision import Action, Exit, Record, Restart, Retire, Stop, SupervisionCore
 from swarm.runlayout import RunLayout, config_files
 from swarm.runs import rundir
+from swarm.runs.summarydoc import RunInfo, Summary
 from swarm.scenario.model import Scenario
 from swarm.scenario.wiring import Resolved, RunOptions, gcs_node
 
@@ -361,7 +362,7 @@ class Supervisor:
                 child.close()
 
 
-def run(scn: Scenario, out: Path, opts: RunOptions) -> dict[str, Any]:
+def run(scn: Scenario, out: Path, opts: RunOptions) -> Summary:
     """Run the whole rig on this host; returns summary.json's content."""
     from swarm.scenario.wiring import resolve
 
@@ -401,7 +402,7 @@ def prepare(out: Path, scn: Scenario, resolved: Resolved) -> RunLayout:
     return layout
 
 
-def supervised(sup: Supervisor) -> dict[str, Any]:
+def supervised(sup: Supervisor) -> Summary:
     """Start, supervise and stop the rig (Ctrl-C and SIGTERM stop it in order); summary."""
     opts = sup.opts
     progress = ProgressLine(enabled=False if opts.quiet else None)
@@ -431,11 +432,11 @@ def supervised(sup: Supervisor) -> dict[str, Any]:
     return finish(sup, wall, steal.fraction)
 
 
-def finish(sup: Supervisor, wall_s: float, steal_share: float | None = None) -> dict[str, Any]:
+def finish(sup: Supervisor, wall_s: float, steal_share: float | None = None) -> Summary:
     """run.json and sim-result.json, then summary.json; `steal_share`: of this host's CPU
     time over the run (swarm.rig.steal), for the summary's realtime verdict."""
     out = sup.layout.root
-    run_info = {
+    run_info: RunInfo = {
         "mode": "lockstep" if sup.opts.lockstep else f"realtime x{sup.opts.speed_factor:g}",
         "provenance": provenance.current().to_dict(),
         "steal_share": steal_share,

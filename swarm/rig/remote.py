@@ -114,7 +114,7 @@ class FileShipper:
                 self._state[rel] = (st.st_ino, st.st_mtime_ns, len(data))
                 continue
             whole = prev is None or prev[0] != st.st_ino or st.st_size < prev[2]
-            shipped = 0 if whole else prev[2]  # type: ignore[index]
+            shipped = prev[2] if prev is not None and not whole else 0
             if budget <= 0 or (st.st_size == shipped and not whole):
                 continue
             data = _read(path, shipped, budget)
@@ -328,7 +328,7 @@ def serve(spec: ProcessSpec) -> int:
     out = Queue(spec.out_queue)
     control = Queue(spec.control_queue)
     plugin = get_worker().plugins.get(shipper_name(spec.run_id))
-    if plugin is None:  # the launcher registers it before it submits any task
+    if not isinstance(plugin, WorkerShipper):  # the launcher registers it before any task
         raise RuntimeError(f"{spec.name}: this worker has no {shipper_name(spec.run_id)}")
     secede()
     work = Path(tempfile.mkdtemp(prefix=f"swarm-{spec.name}.{spec.incarnation}-"))
@@ -475,7 +475,7 @@ class RemoteChild(Child):
 
     def wait_readable(self, timeout_s: float) -> bool:
         with self._cond:
-            return self._cond.wait_for(lambda: self._inbox or self._ended.is_set(), timeout_s)
+            return self._cond.wait_for(lambda: bool(self._inbox) or self._ended.is_set(), timeout_s)
 
     def read_some(self) -> bool:
         with self._cond:
@@ -612,8 +612,10 @@ class RemoteRig:
     def _on_message(self, msg: dict[str, Any]) -> None:
         for one in msg.get("batch") or []:
             self._on_message(one)
+        name, inc = msg.get("name"), msg.get("inc")  # a batch's envelope names no child
         with self._lock:
-            child = self._children.get((msg.get("name"), msg.get("inc")))
+            child = self._children.get((name, inc)) \
+                if isinstance(name, str) and isinstance(inc, int) else None
         if child is None:
             return
         if "pid" in msg:

@@ -137,9 +137,9 @@ class Child:
         return self.proc is not None and self.proc.poll() is None
 
     def signal(self, sig: int) -> None:
-        if self.alive():
+        if self.proc is not None and self.alive():
             with contextlib.suppress(ProcessLookupError):  # it ended since alive()
-                os.kill(self.proc.pid, sig)  # type: ignore[union-attr]
+                os.kill(self.proc.pid, sig)
 
     def wait(self, timeout: float) -> int | None:
         if self.proc is None:

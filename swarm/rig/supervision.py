@@ -172,7 +172,8 @@ class SupervisionCore:
                 self.absent_since_s.setdefault(uav, now_s)
             return [self.record("absent", process=name, sim_t=event.get("t"))]
         if event.get("event") == "answering":
-            self.absent_since_s.pop(uav, None)
+            if uav is not None:
+                self.absent_since_s.pop(uav, None)
             return [self.record("answering", process=name)]
         return []
 

@@ -8,13 +8,34 @@ samples (5 Hz by default), so an approach between two samples can be closer stil
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, TypedDict
+
 import numpy as np
 
 from swarm.runs.trajectory import Trajectory
 
-# The four figures, as summary.json's `measured` block and a sweep's runs.csv name them.
-CLOSEST_COLUMNS = ("min_distance_m", "min_distance_time_s", "min_distance_3d_m",
-                   "min_distance_3d_time_s")
+
+class Closest(TypedDict):
+    """The four figures of one run, as summary.json's `measured` block and a sweep's runs.csv
+    name them."""
+
+    min_distance_m: float
+    min_distance_time_s: float
+    min_distance_3d_m: float
+    min_distance_3d_time_s: float
+
+
+CLOSEST_COLUMNS = tuple(Closest.__annotations__)
+
+
+def closest_of(columns: Mapping[str, Any]) -> Closest:
+    """One run's figures as floats, from :func:`closest_columns` of that run (0-d arrays) or
+    of a batch's run (its elements)."""
+    return {"min_distance_m": float(columns["min_distance_m"]),
+            "min_distance_time_s": float(columns["min_distance_time_s"]),
+            "min_distance_3d_m": float(columns["min_distance_3d_m"]),
+            "min_distance_3d_time_s": float(columns["min_distance_3d_time_s"])}
 
 
 def closest_approach(time_s: np.ndarray, east_m: np.ndarray, north_m: np.ndarray,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -75,12 +76,12 @@ def from_journals(run_dir: Path, n: int) -> list[Timeline] | None:
     return out
 
 
-def law_errors(run_dir: Path, n: int) -> list[dict[str, object]]:
+def law_errors(run_dir: Path, n: int) -> list[dict[str, Any]]:
     """Every ``law-error`` event the OBCs journaled (the law raised; the UAV held its last
     command), as events.json entries: sim time, UAV, law and error, in time order."""
     from swarm.runs.replay import ReplayError, journal_paths
 
-    out: list[dict[str, object]] = []
+    out: list[dict[str, Any]] = []
     for uav in range(1, n + 1):
         try:
             paths = journal_paths(run_dir, uav)
@@ -94,7 +95,7 @@ def law_errors(run_dir: Path, n: int) -> list[dict[str, object]]:
             out += [{"sim_t": ev.get("t", rec.time_us * 1e-6), "event": "law-error", "uav": uav,
                      "law": ev.get("law"), "error": ev.get("error")}
                     for rec, ev in jr.events() if ev.get("event") == "law-error"]
-    return sorted(out, key=lambda e: float(e["sim_t"]))  # type: ignore[arg-type]
+    return sorted(out, key=lambda e: float(e["sim_t"]))
 
 
 def by_design(scn: Scenario, traj: Trajectory) -> list[Timeline]:

@@ -11,8 +11,10 @@ see or make up for that). The figures behind each bound are in docs/runs.md (Rea
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
+
+from swarm.runs.summarydoc import Realtime
 
 # Of the frames. Realtime runs that kept up missed none of 3000-15 000, at N = 100 one of 3000
 # (0.03 %, an isolated stall); the 30-UAV run at 2.7 % steal missed 11 of 6000 (0.18 %), and
@@ -41,8 +43,10 @@ class Verdict:
     steal_share: float | None
     reason: str
 
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+    def to_dict(self) -> Realtime:
+        return {"held": self.held, "missed_frames": self.missed_frames,
+                "late_answer_share": self.late_answer_share, "steal_share": self.steal_share,
+                "reason": self.reason}
 
 
 def judge(lockstep: bool, counters: dict[str, Any] | None, n_uavs: int,

@@ -113,7 +113,7 @@ def load(run_dir: Path, scn: Scenario, progress: Progress = _quiet) -> RecordedR
                 events.append({"t": change.t_s, "uav": uav, "kind": "mode",
                                "text": f"mode {change.previous} -> {change.mode}"})
             elif what == "param":
-                changes[k].append(ParamChange(t, str(ev.get("name")), float(ev.get("new"))))
+                changes[k].append(ParamChange(t, str(ev.get("name")), float(ev["new"])))
                 events.append({"t": t, "uav": uav, "kind": "gain",
                                "text": f"{ev.get('name')} {ev.get('old'):g} -> "
                                        f"{ev.get('new'):g} ({ev.get('via')})"})

@@ -1,6 +1,7 @@
 """What a run did: the measured formation against the paper's analytic equilibrium.
 
-``summary.json`` (its key names are read by other tools; keep them):
+``summary.json`` (its key names are read by other tools; keep them; typed in
+:mod:`swarm.runs.summarydoc`):
 
     {"scenario", "model", "n", "duration_s",
      "analytic": {"d", "separations_deg", "radius_m", "phi_eq_deg", ...},
@@ -39,14 +40,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from obc import formation
 from obc.laws.base import Prediction
 from swarm.runs import modes as modesmod
-from swarm.runs.closest import trajectory_closest
+from swarm.runs.closest import closest_of, trajectory_closest
+from swarm.runs.summarydoc import (
+    Analysis,
+    Analytic,
+    LawAnalytic,
+    Measured,
+    Summary,
+    SummaryExtra,
+)
 from swarm.runs.trajectory import Trajectory
 from wire.modes import BLIND, PURSUIT
 
@@ -99,19 +107,19 @@ class LawPrediction:
     params: list[dict[str, float]]
     prediction: Prediction | None
 
-    def analytic(self) -> dict[str, Any] | None:
+    def analytic(self) -> LawAnalytic | None:
         p = self.prediction
         if p is None:
             return None
         seps = None if p.separations_deg is None else list(p.separations_deg)
-        d = None if seps is None else formation.winding_of(np.radians(seps))
+        d = None if seps is None else formation.winding_of([math.radians(x) for x in seps])
         return {"law": self.name, "d": d, "separations_deg": seps, "radius_m": p.radius_m}
 
 
 def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], k: float,
             speed_mps: float, modes: list[modesmod.Timeline] | None = None,
             sees_target: tuple[bool, ...] | None = None,
-            law: LawPrediction | None = None) -> dict[str, Any]:
+            law: LawPrediction | None = None) -> Analysis:
     """The `analytic`, `measured` blocks of summary.json for a trajectory.
 
     `modes`: each UAV's pursuit-mode timeline (None: unknown, no mode shares and no mode
@@ -124,7 +132,8 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
     duration = float(t[-1] - t[0]) if len(t) > 1 else 0.0
     window = max(WINDOW_MIN_S, WINDOW_FRAC * duration)
     in_window = t >= t[-1] - window
-    d_final = int(m.d[-1])
+    d_t = np.asarray(m.d)  # (T,), of a time series
+    d_final = int(d_t[-1])
 
     r_win = m.radii_m[in_window]
     s_win = m.separations_rad[in_window]
@@ -147,7 +156,7 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
                 and np.all(s_std < NOISE_SEPARATION_DEG))
     shared = bool(r_mean.max() - r_mean.min() < RADIUS_SHARED_FRAC * r_mean.mean())
     settled = (duration >= WINDOW_MIN_S and steady and calm and shared and d_final >= 1
-               and bool(np.all(m.d[in_window] == d_final)))
+               and bool(np.all(d_t[in_window] == d_final)))
 
     settling_time = None
     if settled:
@@ -165,7 +174,7 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
         first = 0 if len(bad) == 0 else int(bad[-1]) + 1
         settling_time = float(t[min(first, len(t) - 1)] - t[0])
 
-    analytic: dict[str, Any] | None = None
+    analytic: Analytic | None = None
     if law is not None:
         analytic = law.analytic()
     elif 1 <= d_final <= len(rho) - 1:
@@ -179,7 +188,7 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
                 "rho_eq": eq.rho_eq,
                 "inter_agent_m": list(eq.inter_agent_m),
             }
-    measured: dict[str, Any] = {
+    measured: Measured = {
         "d": d_final,
         "separations_deg": [float(x) for x in np.degrees(s_mean)],
         "radius_m": [float(x) for x in r_mean],
@@ -196,7 +205,7 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
         if duration < WINDOW_MIN_S:
             reasons.append(f"the run ({duration:.0f} s) is shorter than the {WINDOW_MIN_S:.0f} s "
                            "window")
-        elif d_final < 1 or not bool(np.all(m.d[in_window] == d_final)):
+        elif d_final < 1 or not bool(np.all(d_t[in_window] == d_final)):
             reasons.append("the agents do not keep one winding number d >= 1")
         else:
             if not steady:
@@ -233,9 +242,9 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
         for i, tl in enumerate(modes):
             w = modesmod.shares(tl, w0, t1)
             allowed = (PURSUIT,) if sees[i] else (PURSUIT, BLIND)
-            bad = {m: v for m, v in w.items() if m not in allowed and v > 0}
-            if bad:
-                what = ", ".join(f"{m} {100 * v:.0f} %" for m, v in bad.items())
+            off = {mode: v for mode, v in w.items() if mode not in allowed and v > 0}
+            if off:
+                what = ", ".join(f"{mode} {100 * v:.0f} %" for mode, v in off.items())
                 reasons.append(f"UAV {i + 1} in {what} of the trailing window")
     if reasons:
         measured["settled"] = False
@@ -247,17 +256,17 @@ def analyse(traj: Trajectory, target_en: tuple[float, float], rho: list[float], 
 
 def summary(scenario_name: str, model: str, traj: Trajectory, target_en: tuple[float, float],
             rho: list[float], k: float, speed_mps: float, duration_s: float,
-            extra: dict[str, Any] | None = None, modes: list[modesmod.Timeline] | None = None,
+            extra: SummaryExtra | None = None, modes: list[modesmod.Timeline] | None = None,
             sees_target: tuple[bool, ...] | None = None,
-            law: LawPrediction | None = None) -> dict[str, Any]:
-    result: dict[str, Any] = {
+            law: LawPrediction | None = None) -> Summary:
+    result: Summary = {
         "scenario": scenario_name,
         "model": model,
         "n": traj.n,
         "duration_s": duration_s,
+        **analyse(traj, target_en, rho, k, speed_mps, modes, sees_target, law),
     }
-    result.update(analyse(traj, target_en, rho, k, speed_mps, modes, sees_target, law))
-    result["measured"].update({name: float(v) for name, v in trajectory_closest(traj).items()})
+    result["measured"].update(closest_of(trajectory_closest(traj)))
     if law is None:
         result["gains"] = {"rho": list(rho), "k": k, "speed_mps": speed_mps}
     else:
@@ -267,7 +276,7 @@ def summary(scenario_name: str, model: str, traj: Trajectory, target_en: tuple[f
     return result
 
 
-def comparison_table(s: dict[str, Any]) -> str:
+def comparison_table(s: Summary) -> str:
     """A Table-I-style text table: analytic against simulated, with errors."""
     meas = s["measured"]
     ana = s["analytic"]
@@ -303,7 +312,7 @@ def comparison_table(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def plot_trajectories(traj: Trajectory, target_en: tuple[float, float], s: dict[str, Any],
+def plot_trajectories(traj: Trajectory, target_en: tuple[float, float], s: Summary,
                       path: str) -> None:
     """A picture like the paper's Fig. 5: paths, start (diamond) and end (star), the circle."""
     import matplotlib
@@ -320,11 +329,12 @@ def plot_trajectories(traj: Trajectory, target_en: tuple[float, float], s: dict[
         ax.plot(traj.east_m[-1, i], traj.north_m[-1, i], "*", color=colors[i], ms=12,
                 mec="k", mew=0.5)
     ax.plot(*target_en, "kx", ms=10, mew=2, label="target")
-    if s.get("analytic"):
-        radius = s["analytic"]["radius_m"]
+    ana = s["analytic"]
+    if ana:
+        radius = ana["radius_m"]
         a = np.linspace(0, 2 * math.pi, 361)
         ax.plot(target_en[0] + radius * np.cos(a), target_en[1] + radius * np.sin(a), "k--",
-                lw=1, label=f"predicted R = {radius:.2f} m (d = {s['analytic']['d']})")
+                lw=1, label=f"predicted R = {radius:.2f} m (d = {ana['d']})")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")
@@ -337,7 +347,7 @@ def plot_trajectories(traj: Trajectory, target_en: tuple[float, float], s: dict[
     plt.close(fig)
 
 
-def plot_radius(traj: Trajectory, target_en: tuple[float, float], s: dict[str, Any],
+def plot_radius(traj: Trajectory, target_en: tuple[float, float], s: Summary,
                 path: str) -> None:
     """Distance of each agent to the target over time, with the predicted radius."""
     import matplotlib
@@ -349,8 +359,9 @@ def plot_radius(traj: Trajectory, target_en: tuple[float, float], s: dict[str, A
     fig, ax = plt.subplots(figsize=(8, 4))
     for i in range(traj.n):
         ax.plot(traj.time_s, m.radii_m[:, i], lw=0.8, label=f"UAV {i + 1}")
-    if s.get("analytic"):
-        ax.axhline(s["analytic"]["radius_m"], color="k", ls="--", lw=1, label="predicted R")
+    ana = s["analytic"]
+    if ana:
+        ax.axhline(ana["radius_m"], color="k", ls="--", lw=1, label="predicted R")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("distance to target (m)")
     ax.grid(True, lw=0.3)

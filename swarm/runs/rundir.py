@@ -16,8 +16,9 @@ from obc import provenance
 from swarm.runs import modes
 from swarm.runs import realtime
 from swarm.runs import report
-from swarm.scenario.model import Scenario, link_to_dict
+from swarm.runs.summarydoc import Journal, RunInfo, Summary, SummaryExtra, Tuned
 from swarm.runs.trajectory import Trajectory
+from swarm.scenario.model import Scenario, link_to_dict
 
 SCENARIO_FILE = "scenario.yaml"
 SUMMARY_FILE = "summary.json"
@@ -51,7 +52,7 @@ class RunDirWriteError(OSError):
     """A file of the run directory that cannot be written (a full disk); the message names it
     and says why. Files are replaced atomically, so the old one (if any) is still whole."""
 
-    def __init__(self, path: Path, exc: OSError, summary: dict[str, Any]) -> None:
+    def __init__(self, path: Path, exc: OSError, summary: Summary) -> None:
         super().__init__(f"cannot write {path}: {exc.strerror or exc}")
         self.summary = summary  # what could not be written
 
@@ -59,7 +60,7 @@ class RunDirWriteError(OSError):
         return str(self.args[0])
 
 
-def _atomically(path: Path, write: Callable[[str], None]) -> None:
+def _atomically(path: Path, write: Callable[[str], object]) -> None:
     """`write(tmp)` then rename over `path`: readers see the old file or the new one."""
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")  # matplotlib goes by the suffix
     try:
@@ -85,13 +86,13 @@ def law_prediction(scn: Scenario) -> report.LawPrediction | None:
     own = {s.name for s in law.params}
     params = [{s.name: s.default for s in param_specs(scn.model, param_defaults(scn, uav), name)
                if s.name in own} for uav in range(1, scn.n + 1)]
-    return report.LawPrediction(name, params, law.predicted(scn.n, params))
+    return report.LawPrediction(name, params, law.predicted(scn.n, list(params)))
 
 
 def write_summary(out: Path, scn: Scenario, traj: Trajectory,
-                  extra: dict[str, Any] | None = None,
+                  extra: SummaryExtra | None = None,
                   mode_timelines: list[modes.Timeline] | None = None, *,
-                  modes_by_design: bool = True) -> dict[str, Any]:
+                  modes_by_design: bool = True) -> Summary:
     """summary.json and the plots from a trajectory; returns the summary. RunDirWriteError
     (with the summary) when one of them cannot be written.
 
@@ -102,7 +103,7 @@ def write_summary(out: Path, scn: Scenario, traj: Trajectory,
     """
     a = scn.agents
     # what made the run: this process, unless `extra` says (a run directory's run.json)
-    extra = {"provenance": provenance.current().to_dict(), **(extra or {})}
+    extra = {"provenance": provenance.current().to_dict(), **(extra or SummaryExtra())}
     if mode_timelines is None and modes_by_design:
         mode_timelines = modes.by_design(scn, traj)
     s = report.summary(scn.name, scn.model, traj, scn.target_en_m, list(a.rho), a.k,
@@ -128,7 +129,13 @@ def _json_or_none(path: Path) -> Any:
         return None
 
 
-def summarize(out: Path, scn: Scenario) -> dict[str, Any]:
+def _run_info(path: Path) -> RunInfo | None:
+    """run.json, None when there is none that is a JSON object (the run was killed)."""
+    info: RunInfo | None = _json_or_none(path)
+    return info if isinstance(info, dict) else None
+
+
+def summarize(out: Path, scn: Scenario) -> Summary:
     """summary.json and the plots from a run directory's logs (also of a killed run)."""
     from swarm.runs.trajectory import TruthFileError, read_truth
 
@@ -138,9 +145,9 @@ def summarize(out: Path, scn: Scenario) -> dict[str, Any]:
         raise RunDirError(f"no usable ground truth: {exc}") from None
     if len(traj) < 2:
         raise RunDirError(f"{out / TRUTH_FILE}: fewer than two complete samples")
-    extra: dict[str, Any] = {}
-    run_info = _json_or_none(out / RUN_FILE)
-    if isinstance(run_info, dict):
+    extra: SummaryExtra = {}
+    run_info = _run_info(out / RUN_FILE)
+    if run_info is not None:
         extra.update(run_info)
     else:
         extra["interrupted"] = True  # the launcher never finished: the run was killed
@@ -153,7 +160,7 @@ def summarize(out: Path, scn: Scenario) -> dict[str, Any]:
             _atomically(out / EVENTS_FILE, lambda p: Path(p).write_text(
                 json.dumps(events, indent=1), encoding="utf-8"))
     extra["supervision"] = {
-        "restarts": (run_info or {}).get("restarts", {}) if isinstance(run_info, dict) else {},
+        "restarts": run_info.get("restarts", {}) if run_info is not None else {},
         "events": events if isinstance(events, list) else [],
     }
     extra.pop("restarts", None)
@@ -183,13 +190,13 @@ def summarize(out: Path, scn: Scenario) -> dict[str, Any]:
                          modes_by_design=False)
 
 
-def journal_integrity(out: Path) -> dict[str, dict[str, Any]]:
+def journal_integrity(out: Path) -> dict[str, Journal]:
     """Per journal of the run (``uav-2``, ``uav-2.r1``): ``status`` (intact, cut short,
     damaged, unreadable), ``records`` read and ``detail`` (one line). Checked by its CRCs, not
     replayed (swarm replay does that)."""
     from obc import journal
 
-    found: dict[str, dict[str, Any]] = {}
+    found: dict[str, Journal] = {}
     folder = out / "journal"
     for path in sorted(folder.glob("uav-*.journal")) if folder.is_dir() else ():
         name = path.name.removesuffix(".journal")
@@ -202,7 +209,7 @@ def journal_integrity(out: Path) -> dict[str, dict[str, Any]]:
     return found
 
 
-def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, Any]]:
+def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, dict[str, Tuned]]]:
     """The scenario with the pursuit gains in force at the end (tuned live, persisted by the
     OBCs in params/), and per UAV each parameter that differs from the scenario's value:
     ``{"3": {"PUR_RHO": {"scenario": 0.5, "final": 0.4}}}``. The analytic block is then the
@@ -220,7 +227,7 @@ def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, Any]]:
     layout = RunLayout(out)
     rho = list(scn.agents.rho)
     ks = [scn.agents.k] * scn.n
-    tuned: dict[str, Any] = {}
+    tuned: dict[str, dict[str, Tuned]] = {}
     finals: list[dict[str, float]] = []  # per UAV, every parameter's value at the end
     for uav in range(1, scn.n + 1):
         values, _ = read_values(layout.params(uav))
@@ -229,7 +236,7 @@ def tuned_gains(out: Path, scn: Scenario) -> tuple[Scenario, dict[str, Any]]:
         finals.append(defaults | {n: float(v) for n, v in values.items() if n in defaults})
         if not values:
             continue
-        changed = {name: {"scenario": defaults[name], "final": float(v)}
+        changed: dict[str, Tuned] = {name: {"scenario": defaults[name], "final": float(v)}
                    for name, v in values.items() if name in defaults
                    and not math.isclose(float(v), defaults[name], rel_tol=1e-6, abs_tol=1e-9)}
         if changed:

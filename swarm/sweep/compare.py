@@ -17,6 +17,7 @@ import numpy as np
 
 from swarm.sweep import stats as st
 from swarm.sweep.results import CLOSE_THRESHOLDS_M, share_text, value_text
+from swarm.sweep.rows import Row
 
 ALPHA = 0.05
 COMPARE_DOMAIN = 3  # tells the comparison's bootstrap generator from a summary's
@@ -28,12 +29,12 @@ class Side:
 
     name: str
     stats: dict[str, Any]
-    rows: list[dict[str, Any]]
+    rows: list[Row]
     seed: int
     key: int
 
     @property
-    def flown(self) -> list[dict[str, Any]]:
+    def flown(self) -> list[Row]:
         return [r for r in self.rows if not r.get("error")]
 
     def settling_times(self) -> list[float]:

@@ -18,10 +18,10 @@ import math
 import os
 import tarfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
@@ -29,7 +29,11 @@ from obc import provenance
 from swarm.errors import Interrupted, UsageError, UserError
 from swarm.sweep import rows as rows_mod
 from swarm.sweep import spec as spec_mod
+from swarm.sweep.rows import Row
 from swarm.sweep.spec import SweepSpec
+
+if TYPE_CHECKING:
+    from swarm.sweep.tasks import RigResult
 
 SWEEP_FILE = "sweep.yaml"
 RUNS_FILE = "runs.csv"
@@ -71,7 +75,7 @@ class Task:
         return f"{spec_mod.run_id(*first)}..{spec_mod.run_id(*last)}"
 
 
-def plan(spec: SweepSpec, done: dict[str, dict[str, Any]], workers: int, batch: int | None
+def plan(spec: SweepSpec, done: Mapping[str, Row], workers: int, batch: int | None
          ) -> list[Task]:
     """The tasks still to run, in (cell, index) order: the runs each cell needs given the rows
     done (all of them, or with `until` the next step's)."""
@@ -93,7 +97,7 @@ def prepare_dir(spec: SweepSpec, out: Path, resume: bool) -> rows_mod.RowLog:
     out.mkdir(parents=True, exist_ok=True)
     resolved = out / SWEEP_FILE
     log = rows_mod.RowLog(out / RUNS_FILE, rows_mod.columns(spec.varied_paths))
-    started_by = provenance.current().to_dict()
+    started_by: dict[str, Any] | None = provenance.current().to_dict()
     if resolved.exists():
         old = spec_mod.load(resolved)
         if old.to_dict() != spec.to_dict():
@@ -110,7 +114,7 @@ def prepare_dir(spec: SweepSpec, out: Path, resume: bool) -> rows_mod.RowLog:
     return log
 
 
-def check_versions(out: Path, done: dict[str, dict[str, Any]], allow_mixed: bool) -> None:
+def check_versions(out: Path, done: Mapping[str, Row], allow_mixed: bool) -> None:
     """Refuse to add runs of this version to rows flown by another, unless `allow_mixed`."""
     this = provenance.current().version
     others = sorted({r.get("version") or provenance.UNKNOWN for r in done.values()} - {this})
@@ -131,7 +135,7 @@ def open_dir(sweep_dir: Path, strict: bool = False) -> tuple[SweepSpec, rows_mod
     return spec, rows_mod.RowLog(sweep_dir / RUNS_FILE, rows_mod.columns(spec.varied_paths))
 
 
-def read_dir(sweep_dir: Path) -> tuple[SweepSpec, dict[str, dict[str, Any]]]:
+def read_dir(sweep_dir: Path) -> tuple[SweepSpec, dict[str, Row]]:
     """The sweep of a sweep directory and every row recorded in it."""
     spec, log = open_dir(sweep_dir)
     try:
@@ -173,7 +177,7 @@ def default_workers() -> int:
 def execute(spec: SweepSpec, out: Path, *, workers: int | None = None,
             scheduler: str | None = None, resume: bool = False, batch: int | None = None,
             show: Callable[[str], None] | None = None, allow_mixed: bool = False
-            ) -> dict[str, dict[str, Any]]:
+            ) -> dict[str, Row]:
     """Fly every run not yet in ``runs.csv``; returns every row, by run id. `allow_mixed`:
     also when rows of another version are there (see :func:`check_versions`)."""
     from distributed import as_completed
@@ -212,7 +216,7 @@ def execute(spec: SweepSpec, out: Path, *, workers: int | None = None,
         by_future[fut] = task
         return fut
 
-    def record(new_rows: list[dict[str, Any]]) -> None:
+    def record(new_rows: list[Row]) -> None:
         fresh = [r for r in new_rows if r["run_id"] not in done]
         log.append(fresh)
         for r in fresh:
@@ -257,11 +261,11 @@ def execute(spec: SweepSpec, out: Path, *, workers: int | None = None,
 
 
 def _error_rows(spec: SweepSpec, task: Task, exc: BaseException, tries: int
-                ) -> list[dict[str, Any]]:
+                ) -> list[Row]:
     from swarm.sweep.tasks import key_row
 
     text = f"failed {tries} times; last: {type(exc).__name__}: {exc}".replace("\n", " ")[:500]
-    out = []
+    out: list[Row] = []
     for cid, idx in task.keys:
         row: dict[str, Any] = dict.fromkeys(rows_mod.columns(spec.varied_paths))
         try:
@@ -270,18 +274,19 @@ def _error_rows(spec: SweepSpec, task: Task, exc: BaseException, tries: int
             row.update(run_id=spec_mod.run_id(cid, idx), cell=cid, index=idx,
                        seed=spec.seed_of(cid, idx))
         row.update(error=text, version=provenance.current().version)
-        out.append(row)
+        out.append(rows_mod.by_column(row))
     return out
 
 
-def _store_rig(out: Path, result: dict[str, Any], keep: bool) -> None:
+def _store_rig(out: Path, result: RigResult, keep: bool) -> None:
     import io
     import json
 
     rid = result["row"]["run_id"]
     path = out / SUMMARIES_DIR / f"{rid}.json"
     path.write_text(json.dumps(result["summary"], indent=2) + "\n", encoding="utf-8")
-    if keep and result.get("archive"):
+    archive = result["archive"]
+    if keep and archive:
         (out / RUNS_DIR).mkdir(exist_ok=True)
-        with tarfile.open(fileobj=io.BytesIO(result["archive"]), mode="r:gz") as tar:
+        with tarfile.open(fileobj=io.BytesIO(archive), mode="r:gz") as tar:
             tar.extractall(out / RUNS_DIR, filter="data")

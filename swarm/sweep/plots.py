@@ -21,12 +21,14 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from swarm.sweep import boundary as boundary_mod
+from swarm.sweep.rows import Row
 from swarm.sweep.spec import SweepSpec
 
 D_PLOT = "d-distribution.png"
@@ -63,7 +65,7 @@ def labels(stats: list[dict[str, Any]], sep: str = "\n") -> list[str]:
     return out
 
 
-def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
+def write(out: Path, spec: SweepSpec, rows: Mapping[str, Row],
           stats: list[dict[str, Any]], found: list[dict[str, Any]],
           indices: dict[str, Any]) -> None:
     import matplotlib
@@ -72,7 +74,7 @@ def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
     import matplotlib.pyplot as plt
 
     names = labels(stats)
-    by_cell: dict[str, list[dict[str, Any]]] = {s["cell"]: [] for s in stats}
+    by_cell: dict[str, list[Row]] = {s["cell"]: [] for s in stats}
     for r in rows.values():
         if r["cell"] in by_cell and not r.get("error"):
             by_cell[r["cell"]].append(r)
@@ -136,7 +138,7 @@ def _d_shares(ax: Any, stats: list[dict[str, Any]], names: list[str]) -> None:
 
 
 def _panels(plt: Any, path: Path, stats: list[dict[str, Any]], names: list[str],
-            by_cell: dict[str, list[dict[str, Any]]], draw: Any, **extra: Any) -> None:
+            by_cell: dict[str, list[Row]], draw: Any, **extra: Any) -> None:
     shown = list(zip(stats, names, strict=True))[:MAX_PANELS]
     cols = min(4, len(shown))
     nrows = math.ceil(len(shown) / cols)
@@ -150,14 +152,14 @@ def _panels(plt: Any, path: Path, stats: list[dict[str, Any]], names: list[str],
     _save(plt, fig, path)
 
 
-def _settling(ax: Any, s: dict[str, Any], mine: list[dict[str, Any]]) -> None:
+def _settling(ax: Any, s: dict[str, Any], mine: list[Row]) -> None:
     times = [r["settling_time_s"] for r in mine if r["settled"] and r["settling_time_s"]
              is not None]
     ax.hist(times, bins=20, color="tab:blue")
     ax.set_xlabel("settling time (s)", fontsize=7)
 
 
-def _closest(ax: Any, s: dict[str, Any], mine: list[dict[str, Any]]) -> None:
+def _closest(ax: Any, s: dict[str, Any], mine: list[Row]) -> None:
     d = np.sort([float(r["min_distance_m"]) for r in mine if r["min_distance_m"] is not None])
     if len(d):
         ax.step(np.maximum(d, 1e-3), np.arange(1, len(d) + 1) / len(d), where="post")
@@ -176,13 +178,14 @@ def _targets(spec: SweepSpec, stats: list[dict[str, Any]]) -> dict[str, tuple[fl
     return {s["cell"]: spec.run(cells[s["cell"]], 0).scenario.target_en_m for s in stats}
 
 
-def _centre(ax: Any, s: dict[str, Any], mine: list[dict[str, Any]],
+def _centre(ax: Any, s: dict[str, Any], mine: list[Row],
             target: dict[str, tuple[float, float]]) -> None:
     te, tn = target[s["cell"]]
     for settled, colour, label in ((True, "tab:blue", "settled"), (False, "tab:orange",
                                                                    "not settled")):
-        pts = [(r["end_centre_east_m"] - te, r["end_centre_north_m"] - tn) for r in mine
-               if bool(r["settled"]) == settled and r.get("end_centre_east_m") is not None]
+        pts = [(ce - te, cn - tn) for r in mine if bool(r["settled"]) == settled
+               and (ce := r.get("end_centre_east_m")) is not None
+               and (cn := r["end_centre_north_m"]) is not None]
         if pts:
             e, n = zip(*pts, strict=True)
             ax.scatter(e, n, s=6, color=colour, label=label)
@@ -231,8 +234,9 @@ def _boundary(ax: Any, f: dict[str, Any], zoom: bool) -> None:
     ax.errorbar(x, p, yerr=[p - lo, hi - p], fmt="o", capsize=3, color="tab:blue",
                 label="probes (95 % Wilson)")
     if f["fit"] is not None:
+        (c00, c01), (c10, c11) = f["fit"]["cov"]
         fit = boundary_mod.Fit(f["fit"]["x0"], f["fit"]["a"], f["fit"]["b"],
-                               tuple(map(tuple, f["fit"]["cov"])), f["crossing"], None)
+                               ((c00, c01), (c10, c11)), f["crossing"], None)
         grid = np.linspace(x.min(), x.max(), 2000)
         curve, band_lo, band_hi = fit.curve(grid)
         ax.plot(grid, curve, color="tab:green", label="logistic fit")

@@ -12,12 +12,12 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from swarm.errors import UsageError
 from swarm.flight.metrics import METRIC_COLUMNS, unicycle_metrics
 from swarm.runs import rundir
 from swarm.sweep import engine, rows
+from swarm.sweep.rows import Row, RunMetrics
 from swarm.sweep.tasks import fly_rig_into, key_row, rig_row
 
 # A row recomputed by `swarm simulate` agrees with the fast path's to rounding.
@@ -28,8 +28,8 @@ ABS_TOL = 1e-6
 @dataclass
 class Rerun:
     out: Path
-    row: dict[str, Any]  # recomputed from the new run directory
-    recorded: dict[str, Any] | None  # the sweep's row, when it has one
+    row: RunMetrics  # recomputed from the new run directory
+    recorded: Row | None  # the sweep's row, when it has one
 
     def differences(self) -> list[str]:
         if self.recorded is None:
@@ -57,6 +57,7 @@ def rerun(sweep_dir: Path, rid: str, out: Path | None) -> Rerun:
         raise UsageError(f"{rid}: no such run in {sweep_dir} (run ids are CELL-INDEX with "
                          f"cells {cells} and indices 00000..{spec.runs - 1:05d})") from None
     recorded = log.read().get(rid) if log.path.exists() else None
+    row: RunMetrics
     target = out or Path("runs") / f"{spec.name}-{rid}-{time.strftime('%Y%m%d-%H%M%S')}"
     if spec.level == "rig":
         fly_rig_into(run, target)
@@ -73,6 +74,5 @@ def rerun(sweep_dir: Path, rid: str, out: Path | None) -> Rerun:
         summary = rundir.write_summary(target, scn, traj,
                                        {"wall_time_s": time.perf_counter() - started,
                                         "sweep": {"dir": str(sweep_dir), "run_id": rid}})
-        row = key_row(spec, run)
-        row.update(unicycle_metrics(traj, summary))
+        row = {**key_row(spec, run), **unicycle_metrics(traj, summary)}
     return Rerun(target, row, recorded)

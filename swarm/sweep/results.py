@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ from swarm.sweep import plots
 from swarm.sweep import sensitivity as sensitivity_mod
 from swarm.sweep import spec as spec_mod
 from swarm.sweep import stats as st
+from swarm.sweep.rows import Row
 from swarm.sweep.spec import INLINE_BASE, SweepSpec
 
 CELLS_FILE = "cells.json"
@@ -58,7 +60,7 @@ def _ci(ci: tuple[float, float] | None) -> list[float] | None:
     return None if ci is None else list(ci)
 
 
-def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+def cell_stats(spec: SweepSpec, rows: Mapping[str, Row]) -> list[dict[str, Any]]:
     out = []
     for cell in spec.cells():
         mine = [r for r in rows.values() if r["cell"] == cell.id]
@@ -77,9 +79,10 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
                  if r["settling_time_s"] is not None]
         closest = min(flown, key=lambda r: r["min_distance_m"], default=None)
         distances = [float(r["min_distance_m"]) for r in flown]
-        in_3d = [r for r in flown if r["min_distance_3d_m"] is not None]  # null: an older row
-        closest_3d = min(in_3d, key=lambda r: r["min_distance_3d_m"], default=None)
-        shares = [r["fallback_share"] for r in flown if r.get("fallback_share") is not None]
+        in_3d = [(d3, r) for r in flown
+                 if (d3 := r["min_distance_3d_m"]) is not None]  # null: an older row
+        closest_3d = min(in_3d, key=lambda dr: dr[0], default=None)
+        shares = [fb for r in flown if (fb := r.get("fallback_share")) is not None]
         drifts = centre_drifts_m(spec, cell, flown)
         p_settled = proportion(len(settled), len(flown))
         out.append({
@@ -107,8 +110,8 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
             "min_distance_median_ci_m": _ci(st.bootstrap_quantile(distances, 0.5, rng)),
             "closer_than_m": {f"{t:g}": proportion(sum(x < t for x in distances), len(flown))
                               for t in CLOSE_THRESHOLDS_M},
-            "min_distance_3d_m": None if closest_3d is None else closest_3d["min_distance_3d_m"],
-            "min_distance_3d_run": None if closest_3d is None else closest_3d["run_id"],
+            "min_distance_3d_m": None if closest_3d is None else closest_3d[0],
+            "min_distance_3d_run": None if closest_3d is None else closest_3d[1]["run_id"],
             "centre_drift_median_m": _quantile(drifts, 0.5),
             "centre_drift_median_ci_m": _ci(st.bootstrap_quantile(drifts, 0.5, rng)),
             "fallback_share_mean": float(np.mean(shares)) if shares else None,
@@ -116,15 +119,15 @@ def cell_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> list[dict[st
     return out
 
 
-def centre_drifts_m(spec: SweepSpec, cell: Any, flown: list[dict[str, Any]]) -> list[float]:
+def centre_drifts_m(spec: SweepSpec, cell: Any, flown: list[Row]) -> list[float]:
     """How far each run's formation centre ended from the target (m): the drift in wind; runs
     recorded before the end-centre columns have none."""
-    with_centre = [r for r in flown if r.get("end_centre_east_m") is not None]
-    if not with_centre:
+    centres = [(e, n) for r in flown if (e := r.get("end_centre_east_m")) is not None
+               and (n := r["end_centre_north_m"]) is not None]
+    if not centres:
         return []
     tx, ty = spec.run(cell, 0).scenario.target_en_m
-    return [math.hypot(r["end_centre_east_m"] - tx, r["end_centre_north_m"] - ty)
-            for r in with_centre]
+    return [math.hypot(e - tx, n - ty) for e, n in centres]
 
 
 def _fmt(x: Any, spec: str = ".1f") -> str:
@@ -181,7 +184,7 @@ def table(stats: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def boundary_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]],
+def boundary_stats(spec: SweepSpec, rows: Mapping[str, Row],
                    stats: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Each boundary search: its probes, bisection's bracket, the logistic fit and its
     crossing, and the runs a uniform grid of the bracket's spacing would have flown."""
@@ -237,7 +240,7 @@ def boundary_text(found: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def sensitivity_stats(spec: SweepSpec, rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def sensitivity_stats(spec: SweepSpec, rows: Mapping[str, Row]) -> dict[str, Any]:
     """Sobol' indices of a sensitivity sweep's outputs (empty for any other sweep)."""
     if spec.sensitivity is None:
         return {}
@@ -259,7 +262,7 @@ def runs_text(spec: SweepSpec, stats: list[dict[str, Any]]) -> str:
             f"({', '.join(map(str, counts))} runs)")
 
 
-def write(out: Path, spec: SweepSpec, rows: dict[str, dict[str, Any]],
+def write(out: Path, spec: SweepSpec, rows: Mapping[str, Row],
           wall_s: float | None = None) -> str:
     """Write cells.json, summary.md (boundary.json with a boundary axis) and the plots;
     return the table and the boundary sentences, as summary.md shows them."""

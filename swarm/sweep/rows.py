@@ -14,11 +14,65 @@ import csv
 import io
 import json
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NotRequired, TypedDict, cast
 
-from swarm.flight.metrics import METRIC_COLUMNS
+from swarm.flight.metrics import METRIC_COLUMNS, Metrics
+
+
+class RunKey(TypedDict):
+    """The columns that say which run a row is (:func:`swarm.sweep.tasks.key_row`). A row also
+    has a column per varied path of the sweep (after `seed`), named by the sweep file: a
+    TypedDict cannot name them, so they are read by column (:func:`encode`)."""
+
+    run_id: str
+    cell: str
+    index: int
+    seed: int
+    initial: list[list[float]] | None  # per UAV (east m, north m, heading deg); None: unknown
+
+
+class RunMetrics(RunKey, Metrics):
+    """A run's key and formation columns, before where and when it was flown is added (what
+    `swarm sweep rerun` compares)."""
+
+    realtime_held: NotRequired[bool | None]  # a rig run's: summary.json's realtime verdict
+
+
+class Row(RunKey):
+    """A row of runs.csv: which run, its formation columns (:class:`Metrics`) and where and
+    when it was flown (:data:`META_COLUMNS`). The columns are typed as a flown run has them: a
+    failed run's row (`error` set) has its formation columns, `wall_s` and `worker` null, so
+    readers take the flown rows (``not r.get("error")``); those of :data:`ADDED_COLUMNS` are
+    null in an older row too."""
+
+    d: int
+    settled: bool
+    settling_time_s: float | None
+    sep_error_deg: float | None
+    radius_error_m: float | None
+    radius_m: float
+    analytic_radius_m: float | None
+    min_distance_m: float
+    min_distance_time_s: float
+    min_distance_3d_m: float | None
+    min_distance_3d_time_s: float | None
+    fallback_share: float | None
+    end_centre_east_m: float | None
+    end_centre_north_m: float | None
+    wall_s: float
+    worker: str
+    version: str | None
+    realtime_held: NotRequired[bool | None]  # a rig run's; absent from a fast-path run's row
+    error: str | None
+
+
+def by_column(values: dict[str, Any]) -> Row:
+    """A row put together by column name: one read from runs.csv (its header checked against
+    the sweep's columns), or a failed run's (null but for its key, version and error)."""
+    return cast(Row, values)
+
 
 KEY_COLUMNS = ("run_id", "cell", "index", "seed")
 # `version`: the swarm-hils that flew the row (obc/provenance.py); `realtime_held`: rig level,
@@ -37,14 +91,14 @@ def columns(varied_paths: Sequence[str]) -> list[str]:
     return [*KEY_COLUMNS, *varied_paths, "initial", *METRIC_COLUMNS, *META_COLUMNS]
 
 
-def encode(row: dict[str, Any], cols: Sequence[str]) -> str:
+def encode(row: Mapping[str, object], cols: Sequence[str]) -> str:
     buf = io.StringIO()
     csv.writer(buf, lineterminator="\n").writerow(
         [_encode_value(c, row.get(c)) for c in cols])
     return buf.getvalue()
 
 
-def _encode_value(col: str, value: Any) -> str:
+def _encode_value(col: str, value: object) -> str:
     if value is None:
         return ""
     if col in _TEXT_COLUMNS:
@@ -68,7 +122,7 @@ class RowLog:
         self.cols = list(cols)
         self.older = False  # the file has fewer columns (written before some were added)
 
-    def read(self, strict: bool = True) -> dict[str, dict[str, Any]]:
+    def read(self, strict: bool = True) -> dict[str, Row]:
         """Every complete row, by run id (a torn last line is cut off the file). A file of
         an older version, some columns missing, reads with them null (:attr:`older`); not
         strict, a file with other columns too is read by its own header."""
@@ -88,7 +142,7 @@ class RowLog:
             raise ValueError(f"{self.path}: its columns are not this sweep's "
                              f"({', '.join(header)})")
         self.older = header != self.cols
-        out = {}
+        out: dict[str, Row] = {}
         for values in csv.reader(lines[1:]):
             if len(values) != len(header):
                 continue
@@ -96,10 +150,10 @@ class RowLog:
                 row = {c: _decode_value(c, v) for c, v in zip(header, values, strict=True)}
             except ValueError:
                 continue
-            out[row["run_id"]] = {**dict.fromkeys(self.cols), **row}
+            out[row["run_id"]] = by_column({**dict.fromkeys(self.cols), **row})
         return out
 
-    def append(self, rows: Iterable[dict[str, Any]]) -> None:
+    def append(self, rows: Iterable[Row]) -> None:
         if self.older:  # the columns added since, null in the old rows, first
             self.rewrite_sorted(self.read())
         new = not self.path.exists() or self.path.stat().st_size == 0
@@ -111,7 +165,7 @@ class RowLog:
             f.flush()
             os.fsync(f.fileno())
 
-    def rewrite_sorted(self, rows: dict[str, dict[str, Any]]) -> None:
+    def rewrite_sorted(self, rows: Mapping[str, Row]) -> None:
         tmp = self.path.with_suffix(".csv.tmp")
         with open(tmp, "w", encoding="utf-8") as f:
             f.write(",".join(self.cols) + "\n")

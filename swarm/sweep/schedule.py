@@ -10,11 +10,13 @@ of workers, the order runs finish in, or how often the sweep was interrupted and
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from swarm.scenario.schema import ConfigError, Section
 from swarm.sweep import stats as st
+from swarm.sweep.rows import Row
 
 
 @dataclass(frozen=True)
@@ -66,7 +68,7 @@ def parse_runs(value: object, source: str) -> tuple[int, Until | None]:
 
 
 def targets(cell_ids: list[str], runs: int, until: Until | None,
-            rows: dict[str, dict[str, Any]]) -> dict[str, int]:
+            rows: Mapping[str, Row]) -> dict[str, int]:
     """Runs each cell needs now: `runs` each, or by the sequential rule from the rows so far."""
     if until is None:
         return dict.fromkeys(cell_ids, runs)

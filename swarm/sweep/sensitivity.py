@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from swarm.scenario.schema import ConfigError, Section
+from swarm.sweep.rows import Row
 
 DEFAULT_SAMPLES = 128
 SEED_SPAN = 2**31 - 1  # the starts' seed is the starts' input times this
@@ -106,20 +107,20 @@ def assign(inputs: list[Input], point: np.ndarray) -> dict[str, Any]:
     return out
 
 
-def _settling(duration_s: float) -> Callable[[dict[str, Any]], float]:
-    def value(r: dict[str, Any]) -> float:
+def _settling(duration_s: float) -> Callable[[Row], float]:
+    def value(r: Row) -> float:
         t = r["settling_time_s"]
         return float(t) if r["settled"] and t is not None else duration_s
     return value
 
 
-def outputs(duration_s: float) -> dict[str, Callable[[dict[str, Any]], float]]:
+def outputs(duration_s: float) -> dict[str, Callable[[Row], float]]:
     return {"settled": lambda r: float(bool(r["settled"])),
             "settling_time_s": _settling(duration_s),
             "min_distance_m": lambda r: float(r["min_distance_m"])}
 
 
-def analyse(inputs: list[Input], ordered: list[dict[str, Any] | None], duration_s: float,
+def analyse(inputs: list[Input], ordered: list[Row | None], duration_s: float,
             seed: int) -> dict[str, Any]:
     """S1 and ST of each output over the rows in run order (a row missing or failed: no
     analysis, and the reason)."""

@@ -46,6 +46,7 @@ import itertools
 import json
 import os
 import zlib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -60,6 +61,7 @@ from swarm.sweep import boundary as boundary_mod
 from swarm.sweep import schedule
 from swarm.sweep import sensitivity as sensitivity_mod
 from swarm.sweep.boundary import Boundary
+from swarm.sweep.rows import Row
 from swarm.sweep.schedule import Until
 from swarm.sweep.sensitivity import Sensitivity
 from wire import hil
@@ -150,7 +152,7 @@ class SweepSpec:
     def cells(self) -> list[Cell]:
         grids = [[(path, v) for v in values] for path, values in self.axes()]
         explicit = list(self.explicit_cells) or [()]
-        out = []
+        out: list[Cell] = []
         for combo in itertools.product(*grids):
             for extra in explicit:
                 values = tuple(combo) + tuple(extra)
@@ -201,7 +203,7 @@ class SweepSpec:
         """Every run the sweep may fly (with `until`, each cell at its most)."""
         return len(self.cells()) * self.runs
 
-    def needed(self, rows: dict[str, dict[str, Any]]) -> dict[str, int]:
+    def needed(self, rows: Mapping[str, Row]) -> dict[str, int]:
         """The runs each cell needs, given the rows so far (:mod:`swarm.sweep.schedule`); with
         a boundary axis, only the cells its searches have asked for."""
         counts = schedule.targets([c.id for c in self.cells()], self.runs, self.until, rows)
@@ -213,7 +215,7 @@ class SweepSpec:
                 out[probes[j].id] = counts[probes[j].id]
         return out
 
-    def searches(self, rows: dict[str, dict[str, Any]], counts: dict[str, int] | None = None
+    def searches(self, rows: Mapping[str, Row], counts: dict[str, int] | None = None
                  ) -> list[tuple[str, boundary_mod.Search, dict[int, Cell]]]:
         """Each boundary search (one per combination of the other axes' values): its label,
         where bisection stands given the rows, and its cells by grid index."""
@@ -228,18 +230,19 @@ class SweepSpec:
             others = tuple((p, v) for p, v in cell.values if p != b.path)
             label = ", ".join(f"{p} = {json.dumps(v)}" for p, v in others) or "(base)"
             groups.setdefault(label, {})[values.index(dict(cell.values)[b.path])] = cell
-        by_cell: dict[str, list[dict[str, Any]]] = {}
+        by_cell: dict[str, list[Row]] = {}
         for r in rows.values():
             by_cell.setdefault(r["cell"], []).append(r)
 
-        def p_of(cell: Cell) -> float | None:
+        def p_at(probes: dict[int, Cell], j: int) -> float | None:
+            cell = probes[j]
             mine = by_cell.get(cell.id, [])
             if not set(range(counts[cell.id])) <= {int(r["index"]) for r in mine}:
                 return None
             flown = [r for r in mine if not r.get("error") and r["index"] < counts[cell.id]]
             return sum(bool(r["settled"]) for r in flown) / len(flown) if flown else 0.0
 
-        return [(label, boundary_mod.bisect(b, lambda j, g=probes: p_of(g[j])), probes)
+        return [(label, boundary_mod.bisect(b, functools.partial(p_at, probes)), probes)
                 for label, probes in groups.items()]
 
     def _sequence(self, cell: Cell, index: int) -> np.random.SeedSequence:
@@ -444,11 +447,11 @@ def _parse_draw(path: str, value: dict[str, Any], source: str, where: str) -> Dr
                               "{uniform: [lo, hi]} or {choice: [...]} for other fields")
         sec = Section(arg, source, f"{where}.random")
         if isinstance(arg, dict) and isinstance(arg.get("half_width"), list):
-            half: float | list[float] = sec.take_float_list("half_width", length=2, lo=0.0,
-                                                             lo_open=True, unit="m")
-            if not half[0] < half[1]:
-                raise ConfigError(source, f"{where}.random.half_width", half,
+            pair = sec.take_float_list("half_width", length=2, lo=0.0, lo_open=True, unit="m")
+            if not pair[0] < pair[1]:
+                raise ConfigError(source, f"{where}.random.half_width", pair,
                                   "a number, or [lo, hi] with lo < hi (m)")
+            half: float | list[float] = pair
         else:
             half = sec.take_float("half_width", lo=0.0, lo_open=True, unit="m")
         sec.finish()

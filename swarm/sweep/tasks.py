@@ -19,15 +19,17 @@ import tarfile
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import yaml
 
 from obc import provenance
-from swarm.flight.metrics import end_centre, fallback_share_of, metrics
+from swarm.flight.metrics import Metrics, end_centre, fallback_share_of, metrics
 from swarm.rig.freeports import free_udp_block
 from swarm.rig.spawner import die_with_parent
 from swarm.runs.closest import trajectory_closest
+from swarm.runs.summarydoc import Summary
+from swarm.sweep.rows import Row, RunKey, RunMetrics
 from swarm.sweep.spec import MISSING, RunSpec, SweepSpec, get_path
 
 RIG_TIMEOUT_S = 4 * 3600.0  # a rig run hung past this is killed and counted failed
@@ -43,19 +45,19 @@ def worker_name() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def key_row(spec: SweepSpec, run: RunSpec) -> dict[str, Any]:
+def key_row(spec: SweepSpec, run: RunSpec) -> RunKey:
     """The columns that say which run this is: ids, seed, varied values, starts."""
-    row: dict[str, Any] = {"run_id": run.run_id, "cell": run.cell.id, "index": run.index,
-                           "seed": run.seed}
+    varied: dict[str, Any] = {}
     for path in spec.varied_paths:
         value = run.scenario.n if path == "agents.n" else get_path(run.mapping, path)
-        row[path] = None if value is MISSING else value  # a cell that does not set it
+        varied[path] = None if value is MISSING else value  # a cell that does not set it
     init = run.scenario.initial_states()
-    row["initial"] = [[float(e), float(n), float(h * 57.29577951308232)] for e, n, h in init]
-    return row
+    return {"run_id": run.run_id, "cell": run.cell.id, "index": run.index, "seed": run.seed,
+            **varied,  # type: ignore[typeddict-item]  # columns the sweep file names
+            "initial": [[float(e), float(n), float(h * 57.29577951308232)] for e, n, h in init]}
 
 
-def fly_unicycle(spec: SweepSpec, keys: list[tuple[str, int]]) -> list[dict[str, Any]]:
+def fly_unicycle(spec: SweepSpec, keys: list[tuple[str, int]]) -> list[Row]:
     """Rows of unicycle-level runs, flown together by the fast path."""
     from swarm.flight import batch
 
@@ -65,19 +67,15 @@ def fly_unicycle(spec: SweepSpec, keys: list[tuple[str, int]]) -> list[dict[str,
     groups: dict[tuple[object, ...], list[int]] = {}
     for i, run in enumerate(runs):
         groups.setdefault(batch.batch_key(run.scenario), []).append(i)
-    measured: list[dict[str, Any] | None] = [None] * len(runs)
+    measured: dict[int, Metrics] = {}  # by the run's place in `runs`: every run is measured
     for members in groups.values():
         for i, m in zip(members, batch.rows([runs[i].scenario for i in members]), strict=True):
             measured[i] = m
     wall = (time.perf_counter() - started) / len(runs)
     where = worker_name()
-    out = []
-    for run, m in zip(runs, measured, strict=True):
-        row = key_row(spec, run)
-        row.update(m or {})
-        row.update(wall_s=wall, worker=where, version=provenance.current().version, error=None)
-        out.append(row)
-    return out
+    version = provenance.current().version
+    return [{**key_row(spec, run), **measured[i], "wall_s": wall, "worker": where,
+             "version": version, "error": None} for i, run in enumerate(runs)]
 
 
 def _rig_scenario(run: RunSpec, folder: Path) -> Path:
@@ -114,34 +112,45 @@ def fly_rig_into(run: RunSpec, out: Path) -> None:
     raise RuntimeError(f"swarm run failed: {last}")
 
 
-def rig_row(spec: SweepSpec, run: RunSpec, run_dir: Path) -> tuple[dict[str, Any],
-                                                                   dict[str, Any]]:
-    """The row and the summary of a finished rig run directory."""
+def rig_row(spec: SweepSpec, run: RunSpec, run_dir: Path) -> tuple[RunMetrics, Summary]:
+    """The row (but where and when it was flown) and the summary of a finished rig run
+    directory."""
     from swarm.runs.trajectory import read_truth
 
-    summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+    summary: Summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
     traj = read_truth(run_dir / "truth.csv", run.scenario.n)
-    row = key_row(spec, run)
-    row.update(metrics(summary, trajectory_closest(traj),
-                       fallback_share_of(summary), end_centre(traj)))
-    row["realtime_held"] = (summary.get("realtime") or {}).get("held")
+    realtime = summary.get("realtime")
+    row: RunMetrics = {
+        **key_row(spec, run),
+        **metrics(summary, trajectory_closest(traj), fallback_share_of(summary),
+                  end_centre(traj)),
+        "realtime_held": None if realtime is None else realtime["held"],
+    }
     return row, summary
 
 
-def fly_rig(spec: SweepSpec, cell_id: str, index: int, keep: bool) -> dict[str, Any]:
+class RigResult(TypedDict):
+    """What a rig-level task returns to the sweep's driver."""
+
+    row: Row
+    summary: Summary
+    archive: bytes | None  # the run directory as a tar.gz, when the sweep keeps them
+
+
+def fly_rig(spec: SweepSpec, cell_id: str, index: int, keep: bool) -> RigResult:
     """One rig-level run: its row, its summary and (keep) its run directory as a tar.gz."""
     started = time.perf_counter()
     run = spec.find(f"{cell_id}-{index:05d}")
     with tempfile.TemporaryDirectory(prefix=f"sweep-{run.run_id}-") as tmp:
         run_dir = Path(tmp) / run.run_id
         fly_rig_into(run, run_dir)
-        row, summary = rig_row(spec, run, run_dir)
+        measured, summary = rig_row(spec, run, run_dir)
         archive = None
         if keep:
             buf = io.BytesIO()
             with tarfile.open(fileobj=buf, mode="w:gz") as tar:
                 tar.add(run_dir, arcname=run.run_id)
             archive = buf.getvalue()
-    row.update(wall_s=time.perf_counter() - started, worker=worker_name(),
-               version=provenance.current().version, error=None)
+    row: Row = {**measured, "wall_s": time.perf_counter() - started, "worker": worker_name(),
+                "version": provenance.current().version, "error": None}
     return {"row": row, "summary": summary, "archive": archive}
