@@ -103,7 +103,8 @@ BAD = [
 
 
 @pytest.mark.parametrize(("path", "value", "field", "words"), BAD,
-                         ids=[f"{b[0]}={b[1]!r}"[:40] for b in BAD])
+                         ids=[f"{b[0]}={'(deleted)' if b[1] is DELETE else repr(b[1])}"[:40]
+                              for b in BAD])
 def test_bad_field_is_named(path, value, field, words):
     with pytest.raises(ConfigError) as info:
         scenario.from_mapping(mutated(path, value), "bad.yaml")
