@@ -43,7 +43,7 @@ def parse_link_section(data: object, source: str, path: str = "link", *,
                         "a positive duration in s when spike_rate_hz > 0")
     sec.finish()
     try:
-        return LinkConfig(**values)  # type: ignore[arg-type]
+        return LinkConfig(**values)  # type: ignore[arg-type]  # each read by its declared type
     except ValueError as exc:  # a combination the field checks above could not see
         raise ConfigError(source, path, data, str(exc)) from None
 

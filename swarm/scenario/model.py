@@ -481,7 +481,7 @@ def _placement(sec: Section, n: int) -> dict[str, tuple[int, ...]]:
     taken: set[int] = set()
     for key in sec.remaining():
         name = str(key)  # a worker named 1 in YAML is the worker ``--name 1``
-        value = sec.take_raw(key)  # type: ignore[arg-type]
+        value = sec.take_raw(key)  # type: ignore[arg-type]  # a YAML key as written (1, not '1')
         where = sec.where(name)
         if not isinstance(value, list) or not value:
             raise ConfigError(sec.source, where, value, allowed)
@@ -539,11 +539,12 @@ def _sensors_to_dict(cfg: SensorConfig) -> dict[str, object]:
     import dataclasses
 
     out: dict[str, object] = {"ideal": cfg.ideal}
+    defaults = SensorConfig()
     for f in dataclasses.fields(cfg):
         part = getattr(cfg, f.name)
         if not dataclasses.is_dataclass(part):
             continue
-        default = type(part)()
+        default = getattr(defaults, f.name)
         changed = {g.name: getattr(part, g.name) for g in dataclasses.fields(part)
                    if getattr(part, g.name) != getattr(default, g.name)}
         if changed:

@@ -14,6 +14,7 @@ import dataclasses
 import random
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypedDict
 
 from link import capacity
 from link.capacity import RadioPlan
@@ -247,10 +248,18 @@ def obc_config(scn: Scenario, uav: int, *, lockstep: bool) -> ObcConfig:
     )
 
 
-def law_config(scn: Scenario) -> dict[str, object]:
+class LawConfig(TypedDict, total=False):
+    """The control law's fields of :class:`obc.config.ObcConfig`."""
+
+    law: str
+    target_east_m: float
+    target_north_m: float
+
+
+def law_config(scn: Scenario) -> LawConfig:
     """The control law's part of an OBC configuration: its name and, where the law needs it,
     the target's position (as DCF's circle centre is a waypoint of the flight plan)."""
-    out: dict[str, object] = {"law": scn.control.law}
+    out: LawConfig = {"law": scn.control.law}
     if registry.load(scn.control.law).needs_target_position:
         out["target_east_m"], out["target_north_m"] = scn.target_en_m
     return out
