@@ -3,7 +3,6 @@
 
     python3 dev.py run      # install, then run the default scenario
     python3 dev.py test     # install (Chromium too, where it can), then ruff, mypy, all tests
-    python3 dev.py test ARGS  # the same, but pytest ARGS: one pytest, no workers
     python3 dev.py bench    # install (with the benchmark extra), then `swarm bench`
 
 Only python3 (with venv) is needed; everything else is installed into .venv. `test` also
@@ -27,7 +26,6 @@ DEFAULT_SCENARIO = "scenarios/paper-table1-d3.yaml"
 # what tests/web_browser.py drives: Debian's chromium and chromium-driver packages
 BROWSER = (Path("/usr/bin/chromium"), Path("/usr/bin/chromedriver"))
 BROWSER_PACKAGES = ["chromium", "chromium-driver"]
-TEST_WORKERS = 2  # pytest-xdist workers for the tests that may share the machine
 
 
 def _run(cmd: list[str]) -> None:
@@ -86,24 +84,6 @@ def ensure_browser() -> bool:
     return False
 
 
-def run_suite(env: dict[str, str]) -> int:
-    """The whole suite in two parts: two workers, then what must run alone.
-
-    Most tests either wait (for a realtime rig, a timeout, a browser) or run a lockstep rig
-    whose results do not depend on how fast it goes, so two pytest-xdist workers run them
-    side by side, each test file on one worker (its module fixtures are shared by its tests).
-    The tests marked ``alone`` judge wall-clock timing (realtime lateness, missed frames, paced
-    wall time) or bind the default ports, so they run after, one at a time, with nothing else.
-    """
-    pytest = [str(BIN / "python"), "-m", "pytest"]
-    together = subprocess.run([*pytest, "-n", str(TEST_WORKERS), "--dist", "loadfile",
-                               "-m", "not alone"], cwd=ROOT, env=env).returncode
-    print("dev.py: now the tests that run alone (timing judged on the wall clock, default "
-          "ports)", flush=True)
-    alone = subprocess.run([*pytest, "-m", "alone"], cwd=ROOT, env=env).returncode
-    return together or alone
-
-
 def main(argv: list[str]) -> int:
     job = argv[0] if argv else "run"
     rest = argv[1:]
@@ -123,8 +103,6 @@ def main(argv: list[str]) -> int:
         if types.returncode != 0:
             print("dev.py: mypy found problems (above); tests not run", file=sys.stderr)
             return types.returncode
-        if not rest:
-            return run_suite(env)
         cmd = [str(BIN / "python"), "-m", "pytest", *rest]
     elif job == "bench":
         ensure_venv("bench")

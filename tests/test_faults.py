@@ -207,7 +207,6 @@ def test_ctrl_c_leaves_nothing_behind(tmp_path, when):
             assert jr.stopped is None and json.loads(jr.records[-1].payload)["event"] == "exit"
 
 
-@pytest.mark.alone
 def test_realtime_frames_sent_late_are_events_a_ground_station_shows(tmp_path):
     from groundstation.web.live import supervision_text
 

@@ -208,13 +208,11 @@ def test_50_uavs_in_lockstep_at_the_rate_that_fits_hold_their_formation(tmp_path
     assert s["link"]["totals"]["lost"]["collision"] == 0
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 def test_30_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
     _scale_run(tmp_path, 30, ["--realtime", "--speed", "2"], 90, 1.65)
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 def test_50_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
     # half speed: fifty OBC processes on two cores answer on time (see swarm/runs/realtime.py)

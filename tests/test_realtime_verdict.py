@@ -98,7 +98,6 @@ def _realtime_block(run: Run) -> dict:
     return rt
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 def test_a_quiet_realtime_run_held_real_time(tmp_path: Path) -> None:
     run = Run(tmp_path, 15, "--realtime")
@@ -112,7 +111,6 @@ def test_a_quiet_realtime_run_held_real_time(tmp_path: Path) -> None:
     assert "did not keep up" not in err
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 def test_a_realtime_run_whose_obc_was_held_back_did_not_hold_real_time(tmp_path: Path) -> None:
     run = Run(tmp_path, 20, "--realtime")

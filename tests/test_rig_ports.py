@@ -61,7 +61,6 @@ def free_offset(ports: Ports, n: int) -> int:
     raise AssertionError("no free block for the layout")
 
 
-@pytest.mark.alone
 @pytest.mark.parametrize("n", [20, 50, 100])
 def test_default_ports_fly_n_uavs(tmp_path: Path, n: int) -> None:
     path = swarm_of(tmp_path, n)

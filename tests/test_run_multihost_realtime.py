@@ -36,7 +36,6 @@ BASE_PORT = 21000  # fresh namespaces: nothing else binds there
 P99_MAX_MS = 2.0
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 def test_thirty_uavs_in_realtime_over_three_hosts_keep_the_frame_schedule(tmp_path: Path) -> None:
     path = tmp_path / "rt30.yaml"

@@ -128,7 +128,6 @@ def test_stop_finishes_the_frame_in_progress() -> None:
     assert not result["done"] and result["t"] == pytest.approx(0.04)
 
 
-@pytest.mark.alone
 def test_the_sim_process_paces_frames_to_the_wall_clock_over_udp(tmp_path: Path) -> None:
     """`swarm sim --realtime --speed 0.5` against hand-written OBCs that answer every frame
     at once: what holds however loaded the machine is: every frame reaches every UAV in

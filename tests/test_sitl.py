@@ -91,7 +91,6 @@ def test_lockstep_run_reproduces_table1(tmp_path, name, duration):
     assert radio_in > 1000 * duration / 100
 
 
-@pytest.mark.alone
 def test_realtime_run_settles_to_the_same_formation(tmp_path):
     # x10: at x20 this 2-core machine is at its limit with 7 OBCs and the radio network at
     # the sim's priority (answers come late and the transient can end in another winding)
@@ -108,7 +107,6 @@ def test_realtime_run_settles_to_the_same_formation(tmp_path):
     assert 58 < s["sim"]["wall_s"] < 75
 
 
-@pytest.mark.alone
 def test_realtime_faster_than_the_machine_can_says_so_and_still_completes(tmp_path):
     """x500: a 20 ms frame every 0.04 ms of wall time, more than any machine keeps up with."""
     scn = scenario_copy(tmp_path, "paper-fig6-three")
