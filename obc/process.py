@@ -40,6 +40,7 @@ GCS_PEER_TTL_S = 60.0
 RADIO_SYNC_TIMEOUT_S = 0.5
 RADIO_RETRY_S = 0.5  # wall time between attempts to reopen a radio that went away
 JOURNAL_FLUSH_S = 0.05  # wall time between journal writes: at most this much is lost to SIGKILL
+IDLE_WAIT_S = 0.5  # the loop's longest sleep, so a lost radio is retried on time
 WRITE_FAILED_EXIT = 74  # sysexits' EX_IOERR: the journal or the parameters could not be written
 WRITE_FAILED = "WRITE-FAILED"  # the line on stdout that tells the launcher which file and why
 
@@ -89,6 +90,10 @@ class ObcProcess:
         if ends.radio:
             self._open_radio(ends.radio)
         self._stop = False
+        # stop() writes here: a signal handler runs between poll's retries (PEP 475), so
+        # without a descriptor to wake it the loop would sleep out its timeout first
+        self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_w, False)
         self.write_failed: str | None = None  # the first file that could not be written
         self.stats = {"sim_datagrams": 0, "gcs_datagrams": 0, "radio_bytes_in": 0,
                       "radio_sync_timeouts": 0, "radio_write_errors": 0, "radio_sync_bad": 0,
@@ -352,13 +357,14 @@ class ObcProcess:
         hil_fd, gcs_fd = self.hil.fileno(), self.gcs.fileno()
         poller.register(hil_fd, select.EPOLLIN)
         poller.register(gcs_fd, select.EPOLLIN)
+        poller.register(self._wake_r, select.EPOLLIN)
         if self.radio_fd >= 0:
             self._watch_radio(poller)
         next_flush = time.monotonic() + JOURNAL_FLUSH_S
         try:
             while not self._stop:
                 # Wake for the journal's next flush too, so an idle OBC's last records land.
-                wait = 0.5
+                wait = IDLE_WAIT_S
                 if self.journal is not None and self.journal.pending:
                     wait = max(0.0, min(wait, next_flush - time.monotonic()))
                 order = self.frame_order
@@ -388,6 +394,8 @@ class ObcProcess:
 
     def stop(self, *_: object) -> None:
         self._stop = True
+        with contextlib.suppress(BlockingIOError):  # already woken
+            os.write(self._wake_w, b"x")
 
     def close(self) -> None:
         if self.frame_order is not None:
@@ -403,6 +411,8 @@ class ObcProcess:
                 self.journal = None
         self.hil.close()
         self.gcs.close()
+        os.close(self._wake_r)
+        os.close(self._wake_w)
         if self.radio is not None:
             self.radio.close()
 
