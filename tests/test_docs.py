@@ -248,14 +248,15 @@ def _shown_meaning(decl: Declared) -> str:
     return decl.setting.doc + (f" (`{param}`)" if param else "")
 
 
-def _check_settings_table(rows: list[list[str]], cls: type, prefix: str = "") -> None:
-    """The rows (key, default, unit, range, meaning) are `cls`'s declarations, one each, in
-    the declarations' own words: a bound, unit or default changed in the code fails here."""
-    decls = declared(cls)
-    assert decls, cls  # something to compare
+def _check_settings_table(rows: list[list[str]], *classes: type, prefix: str = "") -> None:
+    """The rows (key, default, unit, range, meaning) are the declarations of `classes` (a
+    section's fields, and the keys its reader takes beside them), one each, in the
+    declarations' own words: a bound, unit or default changed in the code fails here."""
+    decls = [d for cls in classes for d in declared(cls)]
+    assert all(declared(cls) for cls in classes), classes  # something to compare
     table = {re.fullmatch(r"`(.+)`", cells[0]).group(1): cells for cells in rows}
     assert len(table) == len(rows), "a key listed twice"
-    assert set(table) == {prefix + d.key for d in decls}, cls.__name__
+    assert set(table) == {prefix + d.key for d in decls}, classes
     for d in decls:
         cells = table[prefix + d.key]
         want = [f"`{prefix}{d.key}`", _shown_default(d), d.setting.unit or "-",
@@ -274,7 +275,7 @@ def test_the_link_table_is_the_declarations() -> None:
     ("Top-level keys", scenario.Scenario), ("`agents:`", scenario.Agents),
     ("`agents.initial.random:`", scenario.RandomStarts),
     ("`sim:`", scenario.SimSettings), ("`control:`", scenario.ControlSettings),
-    ("`wind:`", WindSettings), ("`ports:`", scenario.Ports),
+    ("`wind:`", (WindSettings, scenario.HorizontalWind)), ("`ports:`", scenario.Ports),
     ("`supervision:`", scenario.Supervision),
     ("`sensors:`", sensor_config.SensorConfig), ("`sensors.imu:`", sensor_config.ImuConfig),
     ("`sensors.mag:`", sensor_config.MagConfig), ("`sensors.baro:`", sensor_config.BaroConfig),
@@ -282,8 +283,10 @@ def test_the_link_table_is_the_declarations() -> None:
     ("`sensors.gps:`", sensor_config.GpsConfig),
     ("`signing:`", scenario.Signing),
 ])
-def test_the_scenario_key_tables_are_the_declarations(heading: str, cls: type) -> None:
-    _check_settings_table(_rows(_section(SCENARIOS_MD, heading)), cls)
+def test_the_scenario_key_tables_are_the_declarations(heading: str,
+                                                      cls: type | tuple[type, ...]) -> None:
+    _check_settings_table(_rows(_section(SCENARIOS_MD, heading)),
+                          *(cls if isinstance(cls, tuple) else (cls,)))
 
 
 def test_every_declared_section_has_its_table() -> None:
@@ -293,8 +296,12 @@ def test_every_declared_section_has_its_table() -> None:
              LinkConfig, scenario.Ports, scenario.RandomStarts, sensor_config.SensorConfig,
              sensor_config.ImuConfig, sensor_config.MagConfig, sensor_config.BaroConfig,
              sensor_config.PitotConfig, sensor_config.GpsConfig}
+    shown.add(scenario.HorizontalWind)  # the wind table's keys beside WindSettings'
+    # the section classes, and every declared class of the scenario model (the keys a reader
+    # takes beside a section's fields are declared there)
     sections = {*typing.get_type_hints(scenario.Scenario).values(), scenario.Scenario,
-                scenario.RandomStarts}
+                *(v for v in vars(scenario).values()
+                  if isinstance(v, type) and v.__module__ == scenario.__name__)}
     sections |= {hint for c in set(sections) if dataclasses.is_dataclass(c)
                  for hint in typing.get_type_hints(c).values()}  # the sensor models
     declared_sections = {c for c in sections

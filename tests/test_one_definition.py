@@ -244,11 +244,6 @@ def test_the_scenario_reader_takes_its_defaults_from_the_dataclasses() -> None:
         (DEFAULT_ALTITUDE_M,) * 2, scenario.Agents.airframe)
 
 
-# keys read beside a declared field (the horizontal wind as a speed and a direction) are the
-# only ones whose bounds a reader writes itself
-_UNDECLARED_KEYS = {"_wind": {"speed", "from"}}
-
-
 def test_the_scenario_readers_write_no_bounds_of_their_own() -> None:
     """A declared section's reader takes every bound from the declarations (wire.settings)."""
     tree = ast.parse((ROOT / "swarm" / "scenario" / "model.py").read_text(encoding="utf-8"))
@@ -262,9 +257,6 @@ def test_the_scenario_readers_write_no_bounds_of_their_own() -> None:
                     and call.func.attr.startswith("take_")):
                 continue
             calls += 1
-            key = call.args[0] if call.args else None
-            if isinstance(key, ast.Constant) and key.value in _UNDECLARED_KEYS.get(fn.name, ()):
-                continue
             bounds = [k.arg for k in call.keywords if k.arg in ("lo", "hi", "unit")]
             if bounds:
                 written.append(f"{fn.name}: {ast.unparse(call)}")

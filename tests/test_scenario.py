@@ -99,6 +99,10 @@ BAD = [
     ("placement", {"worker-a": []}, "placement.worker-a", "at least one"),
     ("placement", {"worker-a": "1,2"}, "placement.worker-a", "a list of UAV numbers"),
     ("placement", [1, 2], "placement", "a mapping"),
+    ("wind", {"speed": 50.5}, "wind.speed", "expected a number in [0, 50] m/s"),
+    ("wind", {"speed": 4, "from": 361}, "wind.from", "expected a number in [-360, 360] deg"),
+    ("wind", {"from": 90}, "wind.from", "a direction together with wind.speed"),
+    ("wind", {"speed": 4, "steady": [1, 0, 0]}, "wind.speed", "not both"),
 ]
 
 

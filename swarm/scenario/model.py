@@ -163,6 +163,23 @@ class Supervision:
         hi=600.0, key="hang_timeout")
 
 
+_STEADY = next(d.setting for d in declared(WindSettings) if d.name == "steady_ned_mps")
+
+
+@dataclass(frozen=True)
+class HorizontalWind:
+    """The ``wind:`` keys read beside :class:`sim.config.WindSettings`: the horizontal wind as
+    a speed and a direction, so that a sweep can search the speed at which a formation breaks.
+    They are not kept: :func:`_wind` turns them into ``steady``'s north and east."""
+
+    speed_mps: float | None = setting(  # steady's bound and unit: the same air mass
+        None, "the horizontal wind's speed, instead of `steady`'s north and east",
+        unit=_STEADY.unit, lo=0.0, hi=_STEADY.hi, key="speed", default_doc="null")
+    from_deg: float = setting(
+        0.0, "the compass direction the wind blows from (0: from the north), with `speed`",
+        unit="deg", lo=-360.0, hi=360.0, key="from")
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A scenario file, read. Its top-level keys are declared here, each section's keys on the
@@ -569,19 +586,17 @@ def _autopilot(sec: Section) -> dict[str, float]:
 
 def _wind(sec: Section) -> WindSettings:
     steady_decl, turbulence_decl = declared(WindSettings)
+    speed_decl, from_decl = declared(HorizontalWind)
     steady = list(sec.take_declared(steady_decl))
-    # `speed` and `from` (the compass direction it blows from): the horizontal wind as two
-    # numbers, so that a sweep can search the speed at which a formation breaks.
-    speed = sec.take_float("speed", None, lo=0.0, hi=steady_decl.setting.hi,
-                           unit=steady_decl.setting.unit)
-    from_deg = sec.take_float("from", 0.0 if speed is not None else None, lo=-360.0, hi=360.0,
-                              unit="deg, compass: where the wind blows from")
-    if from_deg is not None and speed is None:
-        raise sec.error("from", from_deg, "a direction together with wind.speed")
+    speed = sec.take_declared(speed_decl)
+    given_from = sec.has(from_decl.key)
+    from_deg = sec.take_declared(from_decl)
+    if given_from and speed is None:
+        raise sec.error(from_decl.key, from_deg, "a direction together with wind.speed")
     if speed is not None:
         if any(steady[:2]):
-            raise sec.error("speed", speed, "wind.speed and wind.from, or wind.steady's north "
-                            "and east, not both")
+            raise sec.error(speed_decl.key, speed, "wind.speed and wind.from, or "
+                            "wind.steady's north and east, not both")
         towards = math.radians(from_deg + 180.0)  # the air moves away from where it blows from
         steady = [round(speed * math.cos(towards), 12), round(speed * math.sin(towards), 12),
                   steady[2]]
