@@ -238,6 +238,8 @@ def _number(x: float) -> str:
 
 def _shown_range(decl: Declared) -> str:
     s = decl.setting
+    if decl.elements:
+        return decl.shape()
     if s.choices is not None:
         return ", ".join(f"`{c}`" for c in s.choices)
     return "-" if s.lo is None and s.hi is None else s.interval()
@@ -306,7 +308,9 @@ def test_every_declared_section_has_its_table() -> None:
                  for hint in typing.get_type_hints(c).values()}  # the sensor models
     declared_sections = {c for c in sections
                          if isinstance(c, type) and dataclasses.is_dataclass(c) and declared(c)}
-    assert declared_sections == shown
+    # a list's elements (agents.initial's Start) are shown in the list's own row
+    elements = {d.setting.elements for c in declared_sections for d in declared(c)}
+    assert declared_sections - elements == shown
 
 
 def test_a_settings_table_that_differs_from_its_declaration_fails() -> None:

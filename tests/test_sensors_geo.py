@@ -37,7 +37,7 @@ def test_degree_lengths_match_wgs84():
 
 
 def test_home_is_validated():
-    with pytest.raises(ValueError, match="latitude"):
+    with pytest.raises(ValueError, match=r"lat_deg: 91.0 .* \[-89, 89\] deg"):
         GeoOrigin(91.0, 0.0)
-    with pytest.raises(ValueError, match="longitude"):
+    with pytest.raises(ValueError, match=r"lon_deg: 200.0 .* \[-180, 180\] deg"):
         GeoOrigin(0.0, 200.0)

@@ -32,6 +32,17 @@ class _Radio:
 
 
 @dataclass(frozen=True)
+class _Fix:
+    lat_deg: float = field(metadata=about("latitude", unit="deg", lo=-90.0, hi=90.0))
+    alt_m: float = field(metadata=about("altitude", unit="m"))
+
+
+@dataclass(frozen=True)
+class _Beacon:
+    at: tuple[float, float] = setting((1.0, 2.0), "where", elements=_Fix)
+
+
+@dataclass(frozen=True)
 class _Copy:
     gain: float = like(_Radio, "gain_db", key="g")
 
@@ -95,3 +106,18 @@ def test_a_setting_held_by_two_classes_is_declared_once() -> None:
     assert dataclasses.replace(copy.setting, key=None) == original.setting
     with pytest.raises(KeyError):
         like(_Radio, "note")
+
+
+def test_a_list_whose_elements_differ_holds_each_to_its_own_declaration() -> None:
+    (at,) = declared(_Beacon)
+    assert [e.name for e in at.elements] == ["lat_deg", "alt_m"]
+    assert at.shape() == "[lat_deg in [-90, 90], alt_m]" and at.allowed() == at.shape()
+    assert Section({"at": [-90, 5000]}, "b.yaml").take_declared(at) == (-90.0, 5000.0)
+    with pytest.raises(ConfigError) as info:
+        Section({"at": [91, 0]}, "b.yaml", "beacon").take_declared(at)
+    assert str(info.value) == ("b.yaml: beacon.at[0]: 91.0 is not allowed; expected a number "
+                               "in [-90, 90] deg (latitude)")
+    assert at.refuses((91.0, 0.0)) and at.refuses((0.0,)) and not at.refuses((90.0, -1e9))
+    with pytest.raises(configfile.ConfigFileError, match=r"at: \[91, 0\] is not allowed; "
+                       r"expected \[lat_deg in \[-90, 90\], alt_m\]"):
+        configfile.decode(_Beacon, {"at": [91, 0]}, "b.json")

@@ -17,6 +17,8 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, TypeVar
 
+from wire import settings
+
 if TYPE_CHECKING:
     import numpy as np
     from numpy.typing import NDArray
@@ -33,18 +35,17 @@ _E2 = WGS84_F * (2.0 - WGS84_F)  # first eccentricity squared
 class GeoOrigin:
     """The home point: origin of the local NED frame (down = -(altitude - alt_m))."""
 
-    lat_deg: float
-    lon_deg: float
-    alt_m: float = 0.0  # above mean sea level
+    lat_deg: float = field(metadata=settings.about("latitude", unit="deg", lo=-89.0,
+                                                   hi=89.0))
+    lon_deg: float = field(metadata=settings.about("longitude", unit="deg", lo=-180.0,
+                                                   hi=180.0))
+    alt_m: float = settings.setting(0.0, "altitude above mean sea level", unit="m")
     # metres per radian of latitude / longitude at the home latitude (derived)
     _m_per_rad_lat: float = field(init=False, repr=False, compare=False)
     _m_per_rad_lon: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if not (-89.0 <= self.lat_deg <= 89.0):
-            raise ValueError(f"home latitude {self.lat_deg} deg outside [-89, 89]")
-        if not (-180.0 <= self.lon_deg <= 180.0):
-            raise ValueError(f"home longitude {self.lon_deg} deg outside [-180, 180]")
+        settings.check(self)  # the flat-earth radii need a latitude short of a pole
         s = math.sin(math.radians(self.lat_deg))
         w = 1.0 - _E2 * s * s
         meridional = WGS84_A_M * (1.0 - _E2) / (w * math.sqrt(w))

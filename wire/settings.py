@@ -45,6 +45,9 @@ class Setting:
     key: str | None = None  # its key in a scenario file, when that is not the field's name
     default_doc: str = ""  # the default in words, when it is not a plain value ("origin")
     param: str = ""  # the OBC parameter the value becomes (its range and meaning are its own)
+    # A fixed-length list whose elements differ (sim.home: latitude, longitude, altitude): the
+    # class whose declared fields are its elements, in order, each with its own bounds.
+    elements: type[Any] | None = None
 
     def note(self) -> str:
         """What an error message adds after the range: where the range comes from."""
@@ -77,33 +80,37 @@ def interval(lo: float | None, hi: float | None, lo_open: bool = False,
 
 def about(doc: str, *, unit: str = "", lo: float | None = None, hi: float | None = None,
           lo_open: bool = False, hi_open: bool = False, choices: tuple[str, ...] | None = None,
-          key: str | None = None, default_doc: str = "", param: str = ""
-          ) -> Mapping[str, Setting]:
+          key: str | None = None, default_doc: str = "", param: str = "",
+          elements: type[Any] | None = None) -> Mapping[str, Setting]:
     """The metadata of a declared field (for ``field(default_factory=..., metadata=...)``, or
     ``field(metadata=...)`` for a field without a default)."""
     return {METADATA_KEY: Setting(doc, unit, lo, hi, lo_open, hi_open, choices, key,
-                                   default_doc, param)}
+                                   default_doc, param, elements)}
 
 
 def setting(default: T, doc: str, *, unit: str = "", lo: float | None = None,
             hi: float | None = None, lo_open: bool = False, hi_open: bool = False,
             choices: tuple[str, ...] | None = None, key: str | None = None,
-            default_doc: str = "", param: str = "") -> T:
+            default_doc: str = "", param: str = "", elements: type[Any] | None = None) -> T:
     """A dataclass field with `default` and its declaration (see :class:`Setting`)."""
     meta = about(doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
-                 choices=choices, key=key, default_doc=default_doc, param=param)
+                 choices=choices, key=key, default_doc=default_doc, param=param,
+                 elements=elements)
     return dataclasses.field(default=default, metadata=meta)
 
 
-def like(cls: type[Any], name: str, *, key: str | None = None) -> Any:
+def like(cls: type[Any], name: str, *, key: str | None = None,
+         default: object = dataclasses.MISSING) -> Any:
     """A field declared as field `name` of dataclass `cls` is (same default, unit, range and
     meaning), for a class that holds the same setting under its own name: the scenario's
     ``sim.step`` and the sim process's ``step_s`` are one setting, declared once.
-    `key`: the new field's key in a file (None: its own name)."""
+    `key`: the new field's key in a file (None: its own name); `default`: the new field's,
+    where `cls` has none (a process's home latitude, of the home point's required one)."""
     for f in dataclasses.fields(cls):
         if f.name == name and METADATA_KEY in f.metadata:
             meta = {METADATA_KEY: dataclasses.replace(f.metadata[METADATA_KEY], key=key)}
-            return dataclasses.field(default=f.default, metadata=meta)
+            own = f.default if default is dataclasses.MISSING else default
+            return dataclasses.field(default=own, metadata=meta)
     raise KeyError(f"{cls.__name__}.{name} is not a declared setting")
 
 
@@ -130,6 +137,22 @@ class Declared:
             return others[0] if len(others) == 1 else self.hint
         return self.hint
 
+    @functools.cached_property
+    def elements(self) -> tuple[Declared, ...]:
+        """The declarations of a fixed-length list's elements (none: the list's own bounds
+        hold for each element)."""
+        cls = self.setting.elements
+        return () if cls is None else declared(cls)
+
+    def shape(self) -> str:
+        """The elements as messages and tables write them: ``[lat_deg in [-89, 89], lon_deg
+        in [-180, 180], alt_m]`` (an element's unit is in its name)."""
+        def one(e: Declared) -> str:
+            bounded = e.setting.lo is not None or e.setting.hi is not None
+            return e.name + (f" in {e.setting.interval()}" if bounded else "")
+
+        return "[" + ", ".join(one(e) for e in self.elements) + "]"
+
     def bounds(self) -> dict[str, Any]:
         """The bounds and unit as keyword arguments of the scenario reader's ``take_*``."""
         s = self.setting
@@ -142,6 +165,8 @@ class Declared:
         kind = self.kind
         if s.choices is not None:
             text = "one of " + ", ".join(repr(c) for c in s.choices)
+        elif self.elements:
+            text = self.shape()
         elif kind is bool:
             text = "true or false"
         elif kind is int:
@@ -169,6 +194,9 @@ class Declared:
                                                   and value not in s.choices)
         if kind in (int, float):
             return not _is_number(value) or not s.admits(float(value))
+        if isinstance(value, tuple) and self.elements:
+            return len(value) != len(self.elements) or any(
+                e.refuses(x) for e, x in zip(self.elements, value, strict=False))
         if isinstance(value, tuple) and (s.lo is not None or s.hi is not None):
             return not all(_is_number(x) and s.admits(float(x)) for x in value)
         return False

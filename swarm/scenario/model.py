@@ -34,10 +34,27 @@ from swarm.scenario.altitude_section import (
 from swarm.scenario.law_section import parse_law, parse_params
 from swarm.scenario.link_section import parse_link_section
 from swarm.scenario.ports import PortError, Ports, layout
-from swarm.scenario.schema import ConfigError, Section, check_float_list, load_yaml
+from swarm.scenario.schema import (
+    ConfigError,
+    Section,
+    check_elements,
+    check_float_list,
+    load_yaml,
+)
 from wire import address, hil
-from wire.geo import DEFAULT_HOME
-from wire.settings import Setting, about, declared, like, setting
+from wire.geo import DEFAULT_HOME, GeoOrigin
+from wire.settings import Declared, Setting, about, declared, like, setting
+
+
+@dataclass(frozen=True)
+class Start:
+    """The elements of one explicit start in ``agents.initial``: ``[east_m, north_m,
+    heading_deg]`` (their declarations; the starts are kept as plain triples)."""
+
+    east_m: float = field(metadata=about("east of the origin", unit="m"))
+    north_m: float = field(metadata=about("north of the origin", unit="m"))
+    heading_deg: float = field(metadata=about("compass heading", unit="deg", lo=-360.0,
+                                              hi=360.0))
 
 
 @dataclass(frozen=True)
@@ -85,7 +102,7 @@ class Agents:
     rho: tuple[float, ...] = field(metadata=_required_param("PUR_RHO"))  # one per agent: n
     initial: tuple[tuple[float, float, float], ...] | RandomStarts = field(metadata=about(
         "one [east_m, north_m, heading_deg] per agent, or {random: {seed: S, half_width: W}}: "
-        "uniform in a square around the target, uniform headings"))
+        "uniform in a square around the target, uniform headings", elements=Start))
     sees_target: tuple[bool, ...] = field(metadata=about(
         "`all`, or a list of the agent numbers (1-based) that see the target",
         default_doc="`all`"))
@@ -119,10 +136,9 @@ class SimSettings:
     gps_rate_hz: float = like(SimConfig, "gps_rate_hz")
     vision_rate_hz: float = like(SimConfig, "vision_rate_hz")
     lockstep_timeout_s: float = like(SimConfig, "lockstep_timeout_s", key="lockstep_timeout")
-    home: tuple[float, float, float] = setting(
+    home: tuple[float, float, float] = setting(  # its elements' bounds: the home point's
         (DEFAULT_HOME.lat_deg, DEFAULT_HOME.lon_deg, DEFAULT_HOME.alt_m),
-        "lat, lon (deg), altitude MSL (m) of the local origin; lat in [-89, 89], lon in "
-        "[-180, 180]")
+        "lat, lon (deg), altitude MSL (m) of the local origin", elements=GeoOrigin)
 
 
 @dataclass(frozen=True)
@@ -369,7 +385,7 @@ def _agents(sec: Section) -> Agents:
     rho = sec.take_declared(decl["rho"], min_length=2)
     n = len(rho)
     initial = sec.take_with(decl["initial"].key, _MISSING_INITIAL,
-                            lambda v, where: _initial(v, where, n, sec.source))
+                            lambda v, where: _initial(v, where, n, sec.source, decl["initial"]))
     sees = sec.take_with(decl["sees_target"].key, "all",
                          lambda v, where: _sees(v, where, n, sec.source))
     near = None
@@ -394,7 +410,7 @@ def _agents(sec: Section) -> Agents:
 _MISSING_INITIAL = object()
 
 
-def _initial(value: object, where: str, n: int, source: str
+def _initial(value: object, where: str, n: int, source: str, decl: Declared
              ) -> tuple[tuple[float, float, float], ...] | RandomStarts:
     if value is _MISSING_INITIAL:
         raise ConfigError(source, where, "(missing)",
@@ -416,9 +432,8 @@ def _initial(value: object, where: str, n: int, source: str
                           f"exactly {n} initial states, one per agent (rho has {n} entries)")
     states = []
     for i, row in enumerate(value):
-        e, nn, h = check_float_list(row, source, f"{where}[{i}]", length=3)
-        if not -360.0 <= h <= 360.0:
-            raise ConfigError(source, f"{where}[{i}][2]", h, "a heading in [-360, 360] deg")
+        e, nn, h = check_float_list(row, source, f"{where}[{i}]", length=len(decl.elements))
+        check_elements((e, nn, h), decl, source, f"{where}[{i}]")
         states.append((e, nn, h))
     return tuple(states)
 
@@ -444,11 +459,6 @@ def _sim(sec: Section) -> SimSettings:
     _check_divides(sec, "imu_rate_hz", imu, step, "sim.step")
     for name in ("record_rate_hz", "gps_rate_hz", "vision_rate_hz"):
         _check_divides(sec, name, values[name], 1.0 / imu, "the IMU period 1/sim.imu_rate_hz")
-    home = values["home"]
-    if not -89.0 <= home[0] <= 89.0:
-        raise sec.error("home", list(home), "[lat_deg in [-89, 89], lon_deg, alt_m]")
-    if not -180.0 <= home[1] <= 180.0:
-        raise sec.error("home", list(home), "[lat_deg, lon_deg in [-180, 180], alt_m]")
     return SimSettings(**values)
 
 

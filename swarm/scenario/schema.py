@@ -243,8 +243,10 @@ class Section:
         if typing.get_origin(kind) is tuple and args and set(args) <= {float, ...}:
             listed = MISSING if default is MISSING else list(cast(tuple[float, ...], default))
             length = None if ... in args else len(args)
-            return tuple(self.take_float_list(decl.key, listed, length=length,
-                                              min_length=min_length, **decl.bounds()))
+            values = self.take_float_list(decl.key, listed, length=length,
+                                          min_length=min_length, **decl.bounds())
+            check_elements(values, decl, self.source, self.where(decl.key))
+            return tuple(values)
         raise TypeError(f"{decl.name}: a {kind} setting has its own reader")
 
     def take_section(self, key: str, *, required: bool = False) -> Section:
@@ -319,3 +321,12 @@ def check_float_list(
                     hi_open=hi_open, unit=unit)
         for i, v in enumerate(value)
     ]
+
+
+def check_elements(values: Sequence[float], decl: Declared, source: str, where: str) -> None:
+    """Each element of a fixed-length list within its own declared bounds (``decl.elements``:
+    ``sim.home``'s latitude, an initial state's heading); the error names the element."""
+    for i, (element, x) in enumerate(zip(decl.elements, values, strict=False)):
+        if element.refuses(x):
+            raise ConfigError(source, f"{where}[{i}]", x,
+                              f"{element.allowed()} ({element.setting.doc})")
