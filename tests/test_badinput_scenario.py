@@ -80,7 +80,7 @@ BAD = [
     ("agents.altitude", {"base": 100, "step": 10, "top": 200}, "agents.altitude.top",
      "unknown key"),
     ("agents.initial", [[0, 0, 400], [1, 1, 1], [2, 2, 2]], "agents.initial[0][2]",
-     "a heading in [-360, 360] deg"),
+     "a number in [-360, 360] deg (compass heading)"),
     # ports
     ("ports.sim", 0, "ports.sim", "an integer in [1, 65535]"),
     ("ports.sim", 70000, "ports.sim", "an integer in [1, 65535]"),

@@ -13,6 +13,7 @@ import argparse
 import dataclasses
 import importlib
 import json
+import pkgutil
 import re
 import typing
 from pathlib import Path
@@ -20,6 +21,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+import swarm.scenario
 from link.config import LinkConfig
 from obc import formation
 from obc.autopilot import AUTOPILOT_PARAMS
@@ -30,6 +32,7 @@ from sim.config import WindSettings
 from swarm.bench import report as bench_report
 from swarm.cli import _command_names
 from swarm.runs import rundir
+from swarm.scenario import altitude_section
 from swarm.scenario import model as scenario
 from wire.settings import Declared, declared
 
@@ -240,8 +243,9 @@ def _shown_range(decl: Declared) -> str:
     s = decl.setting
     if decl.elements:
         return decl.shape()
-    if s.choices is not None:
-        return ", ".join(f"`{c}`" for c in s.choices)
+    options = s.options()
+    if options is not None:
+        return ", ".join(f"`{c}`" for c in options) + (f", or {s.others}" if s.others else "")
     return "-" if s.lo is None and s.hi is None else s.interval()
 
 
@@ -276,6 +280,7 @@ def test_the_link_table_is_the_declarations() -> None:
 @pytest.mark.parametrize(("heading", "cls"), [
     ("Top-level keys", scenario.Scenario), ("`agents:`", scenario.Agents),
     ("`agents.initial.random:`", scenario.RandomStarts),
+    ("`agents.altitude:` as layers", altitude_section.Layers),
     ("`sim:`", scenario.SimSettings), ("`control:`", scenario.ControlSettings),
     ("`wind:`", (WindSettings, scenario.HorizontalWind)), ("`ports:`", scenario.Ports),
     ("`supervision:`", scenario.Supervision),
@@ -298,14 +303,17 @@ def test_every_declared_section_has_its_table() -> None:
              LinkConfig, scenario.Ports, scenario.RandomStarts, sensor_config.SensorConfig,
              sensor_config.ImuConfig, sensor_config.MagConfig, sensor_config.BaroConfig,
              sensor_config.PitotConfig, sensor_config.GpsConfig}
-    shown.add(scenario.HorizontalWind)  # the wind table's keys beside WindSettings'
-    # the section classes, and every declared class of the scenario model (the keys a reader
-    # takes beside a section's fields are declared there)
-    sections = {*typing.get_type_hints(scenario.Scenario).values(), scenario.Scenario,
-                *(v for v in vars(scenario).values()
-                  if isinstance(v, type) and v.__module__ == scenario.__name__)}
+    shown |= {scenario.HorizontalWind, altitude_section.Layers}  # keys read beside a field
+    # the section classes, and every declared class of the scenario reader's modules (the keys
+    # a reader takes beside a section's fields are declared there)
+    modules = [importlib.import_module(f"swarm.scenario.{m.name}")
+               for m in pkgutil.iter_modules(swarm.scenario.__path__)]
+    assert scenario in modules and altitude_section in modules
+    sections = {*typing.get_type_hints(scenario.Scenario).values(), scenario.Scenario}
     sections |= {hint for c in set(sections) if dataclasses.is_dataclass(c)
                  for hint in typing.get_type_hints(c).values()}  # the sensor models
+    sections |= {v for module in modules for v in vars(module).values()
+                 if isinstance(v, type) and v.__module__ == module.__name__}
     declared_sections = {c for c in sections
                          if isinstance(c, type) and dataclasses.is_dataclass(c) and declared(c)}
     # a list's elements (agents.initial's Start) are shown in the list's own row

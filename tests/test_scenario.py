@@ -105,6 +105,8 @@ BAD = [
     ("sim", {"home": [47.0, 8.0]}, "sim.home", "exactly 3 numbers"),
     ("agents.initial", [[0, 0, 0], [1, 1, 361], [2, 2, 2]], "agents.initial[1][2]",
      "361.0 is not allowed; expected a number in [-360, 360] deg (compass heading)"),
+    ("control", {"law": "no-such-law"}, "control.law",
+     "expected one of 'cyclic-pursuit', 'dcf', or package.module:Class (unknown control law"),
     ("wind", {"speed": 50.5}, "wind.speed", "expected a number in [0, 50] m/s"),
     ("wind", {"speed": 4, "from": 361}, "wind.from", "expected a number in [-360, 360] deg"),
     ("wind", {"from": 90}, "wind.from", "a direction together with wind.speed"),

@@ -121,3 +121,51 @@ def test_a_list_whose_elements_differ_holds_each_to_its_own_declaration() -> Non
     with pytest.raises(configfile.ConfigFileError, match=r"at: \[91, 0\] is not allowed; "
                        r"expected \[lat_deg in \[-90, 90\], alt_m\]"):
         configfile.decode(_Beacon, {"at": [91, 0]}, "b.json")
+
+
+_SHIPPED = ["a", "b"]  # what a computed list of choices finds when a file is read
+
+
+def _why_not(value: str) -> str | None:
+    return None if value in _SHIPPED or value.startswith("x:") else f"no {value!r} here"
+
+
+@dataclass(frozen=True)
+class _Pick:
+    layered: tuple[float, ...] = field(metadata=about("resolved", file_default=100.0))
+    shipped: str = setting("a", "one shipped", choices_from=lambda: tuple(_SHIPPED))
+    named: str = setting("a", "a name or x:path", choices_from=lambda: tuple(_SHIPPED),
+                         others="x:path", accepts=_why_not)
+    every: tuple[bool, ...] = field(default=(), metadata=about("resolved", file_default="all"))
+
+
+def test_computed_choices_are_the_ones_found_when_the_file_is_read() -> None:
+    shipped = declared(_Pick)[1]
+    assert Section({"shipped": "b"}, "p.yaml").take_declared(shipped) == "b"
+    _SHIPPED.append("c")
+    try:
+        assert shipped.allowed() == "one of 'a', 'b', 'c'"
+        assert Section({"shipped": "c"}, "p.yaml").take_declared(shipped) == "c"
+    finally:
+        _SHIPPED.remove("c")
+    with pytest.raises(ConfigError) as info:
+        Section({"shipped": "c"}, "p.yaml").take_declared(shipped)
+    assert str(info.value) == "p.yaml: shipped: 'c' is not allowed; expected one of 'a', 'b'"
+    assert shipped.refuses("c") and not shipped.refuses("a")
+
+
+def test_a_setting_that_also_takes_other_values_checks_each_by_its_own_rule() -> None:
+    named = declared(_Pick)[2]
+    assert named.allowed() == "one of 'a', 'b', or x:path"
+    assert Section({"named": "x:y"}, "p.yaml").take_declared(named) == "x:y"
+    with pytest.raises(ConfigError) as info:
+        Section({"named": "z"}, "p.yaml").take_declared(named)
+    assert str(info.value) == ("p.yaml: named: 'z' is not allowed; expected one of 'a', 'b', "
+                               "or x:path (no 'z' here)")
+    assert named.refuses("z") and not named.refuses("x:y") and named.refuses(3)
+
+
+def test_a_default_the_reader_resolves_is_the_declarations() -> None:
+    decls = {d.name: d for d in declared(_Pick)}
+    assert decls["every"].default == ()  # the dataclass's own default comes first
+    assert decls["layered"].default == 100.0  # none: the file's default, as written

@@ -22,7 +22,7 @@ import functools
 import math
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, TypeGuard, TypeVar
 
@@ -48,6 +48,19 @@ class Setting:
     # A fixed-length list whose elements differ (sim.home: latitude, longitude, altitude): the
     # class whose declared fields are its elements, in order, each with its own bounds.
     elements: type[Any] | None = None
+    # Choices known only when a file is read (the airframes shipped): computed then.
+    choices_from: Callable[[], tuple[str, ...]] | None = None
+    # A string setting that also takes values no list holds (a law's package.module:Class):
+    # those values in words, and the check of every value (why it is refused; None: taken).
+    others: str = ""
+    accepts: Callable[[str], str | None] | None = None
+    # The default as a file writes it, for a field the reader resolves and the dataclass holds
+    # without one (sees_target's "all": one flag per agent, true). None: it has none.
+    file_default: object = None
+
+    def options(self) -> tuple[str, ...] | None:
+        """The choices of a string setting, declared or computed now (None: any string)."""
+        return self.choices if self.choices_from is None else self.choices_from()
 
     def note(self) -> str:
         """What an error message adds after the range: where the range comes from."""
@@ -81,21 +94,28 @@ def interval(lo: float | None, hi: float | None, lo_open: bool = False,
 def about(doc: str, *, unit: str = "", lo: float | None = None, hi: float | None = None,
           lo_open: bool = False, hi_open: bool = False, choices: tuple[str, ...] | None = None,
           key: str | None = None, default_doc: str = "", param: str = "",
-          elements: type[Any] | None = None) -> Mapping[str, Setting]:
+          elements: type[Any] | None = None,
+          choices_from: Callable[[], tuple[str, ...]] | None = None, others: str = "",
+          accepts: Callable[[str], str | None] | None = None,
+          file_default: object = None) -> Mapping[str, Setting]:
     """The metadata of a declared field (for ``field(default_factory=..., metadata=...)``, or
     ``field(metadata=...)`` for a field without a default)."""
     return {METADATA_KEY: Setting(doc, unit, lo, hi, lo_open, hi_open, choices, key,
-                                   default_doc, param, elements)}
+                                   default_doc, param, elements, choices_from, others, accepts,
+                                   file_default)}
 
 
 def setting(default: T, doc: str, *, unit: str = "", lo: float | None = None,
             hi: float | None = None, lo_open: bool = False, hi_open: bool = False,
             choices: tuple[str, ...] | None = None, key: str | None = None,
-            default_doc: str = "", param: str = "", elements: type[Any] | None = None) -> T:
+            default_doc: str = "", param: str = "", elements: type[Any] | None = None,
+            choices_from: Callable[[], tuple[str, ...]] | None = None, others: str = "",
+            accepts: Callable[[str], str | None] | None = None) -> T:
     """A dataclass field with `default` and its declaration (see :class:`Setting`)."""
     meta = about(doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
                  choices=choices, key=key, default_doc=default_doc, param=param,
-                 elements=elements)
+                 elements=elements, choices_from=choices_from, others=others,
+                 accepts=accepts)
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -163,8 +183,10 @@ class Declared:
         """What the field takes, in the words of the error messages."""
         s = self.setting
         kind = self.kind
-        if s.choices is not None:
-            text = "one of " + ", ".join(repr(c) for c in s.choices)
+        options = s.options()
+        if options is not None:
+            text = "one of " + ", ".join(repr(c) for c in options) + (
+                f", or {s.others}" if s.others else "")
         elif self.elements:
             text = self.shape()
         elif kind is bool:
@@ -190,8 +212,12 @@ class Declared:
         if kind is bool:
             return not isinstance(value, bool)
         if kind is str:
-            return not isinstance(value, str) or (s.choices is not None
-                                                  and value not in s.choices)
+            if not isinstance(value, str):
+                return True
+            if s.accepts is not None:  # it checks every value, one of the choices too
+                return s.accepts(value) is not None
+            options = s.options()
+            return options is not None and value not in options
         if kind in (int, float):
             return not _is_number(value) or not s.admits(float(value))
         if isinstance(value, tuple) and self.elements:
@@ -222,6 +248,8 @@ def _declared(cls: type[Any]) -> tuple[Declared, ...]:
         default: object = f.default
         if default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
             default = f.default_factory()
+        if default is dataclasses.MISSING and s.file_default is not None:
+            default = s.file_default
         out.append(Declared(f.name, s.key or f.name, hints[f.name], default, s))
     return tuple(out)
 

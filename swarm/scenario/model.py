@@ -23,6 +23,7 @@ import numpy as np
 from link.config import LinkConfig
 from obc.laws import registry
 from obc.paramdefs import OBC_PARAMS, param_specs
+from sim.airframe import available_airframes
 from sim.config import SimConfig, WindSettings
 from sim.sensor_config import SensorConfig
 from swarm.scenario.altitude_section import (
@@ -31,7 +32,7 @@ from swarm.scenario.altitude_section import (
     altitude_to_yaml,
     parse_altitude,
 )
-from swarm.scenario.law_section import parse_law, parse_params
+from swarm.scenario.law_section import installed_laws, law_refusal, parse_params
 from swarm.scenario.link_section import parse_link_section
 from swarm.scenario.ports import PortError, Ports, layout
 from swarm.scenario.schema import (
@@ -105,16 +106,17 @@ class Agents:
         "uniform in a square around the target, uniform headings", elements=Start))
     sees_target: tuple[bool, ...] = field(metadata=about(
         "`all`, or a list of the agent numbers (1-based) that see the target",
-        default_doc="`all`"))
+        file_default="all"))
     altitude_m: tuple[float, ...] = field(metadata=about(  # swarm.scenario.altitude_section
         "above home: one for all, one per agent or layers {base: B, step: S} (agent i at "
         "B + (i - 1) S)", unit="m", lo=0.0, hi=MAX_ALTITUDE_M, key="altitude",
-        default_doc=f"{DEFAULT_ALTITUDE_M:g}"))
+        file_default=DEFAULT_ALTITUDE_M))
     omega_max_radps: float | None = _param("PUR_OMEGA_MAX", key="omega_max", zero_is_null=True)
     range_schedule_near_m: float | None = _param(  # rho_i * min(1, near / range), Sec. III
         "PUR_NEAR_M", key="range_schedule.near", zero_is_null=True)
     airframe: str = setting(  # choices: the files sim/airframes/NAME.yaml
-        "zagi", "sixdof: the 6-DOF airframe, zagi (15 m/s flying wing) or aerosonde (25 m/s)")
+        "zagi", "sixdof: the 6-DOF airframe, zagi (15 m/s flying wing) or aerosonde (25 m/s)",
+        choices_from=lambda: tuple(available_airframes()))
 
     @property
     def n(self) -> int:
@@ -151,7 +153,9 @@ class ControlSettings:
     neighbour_timeout_s: float = _param("PUR_NBR_TMO", key="neighbour_timeout")
     target_timeout_s: float = _param("PUR_TGT_TMO", key="target_timeout")
     law: str = setting(registry.DEFAULT, "the control law: a built-in (cyclic-pursuit, dcf), an "
-                       "installed entry point (group swarm_hils.laws) or package.module:Class")
+                       "installed entry point (group swarm_hils.laws) or package.module:Class",
+                       choices_from=installed_laws, others="package.module:Class",
+                       accepts=law_refusal)
     # OBC parameters set by the scenario (swarm.scenario.law_section): name -> one value per UAV
     params: dict[str, tuple[float, ...]] = field(default_factory=dict, metadata=about(
         "OBC parameters of the law, radio or autopilot (docs/parameters.md): NAME: value for "
@@ -386,7 +390,7 @@ def _agents(sec: Section) -> Agents:
     n = len(rho)
     initial = sec.take_with(decl["initial"].key, _MISSING_INITIAL,
                             lambda v, where: _initial(v, where, n, sec.source, decl["initial"]))
-    sees = sec.take_with(decl["sees_target"].key, "all",
+    sees = sec.take_with(decl["sees_target"].key, decl["sees_target"].default,
                          lambda v, where: _sees(v, where, n, sec.source))
     near = None
     section, _, near_key = decl["range_schedule_near_m"].key.partition(".")
@@ -397,11 +401,10 @@ def _agents(sec: Section) -> Agents:
                                         default=dataclasses.MISSING)
         near = schedule.take_declared(near_decl)
         schedule.finish()
-    altitude = sec.take_with(decl["altitude_m"].key, DEFAULT_ALTITUDE_M,
-                             lambda v, where: parse_altitude(v, sec.source, where, n))
-    from sim.airframe import available_airframes
-
-    airframe = sec.take_str("airframe", Agents.airframe, choices=tuple(available_airframes()))
+    altitude = sec.take_with(decl["altitude_m"].key, decl["altitude_m"].default,
+                             lambda v, where: parse_altitude(v, sec.source, where, n,
+                                                             decl["altitude_m"]))
+    airframe = sec.take_declared(decl["airframe"])
     sec.finish()
     return Agents(speed, k_value, rho, initial, sees, altitude, omega_max, near,
                   airframe)
@@ -467,7 +470,7 @@ def _control(sec: Section, sim: SimSettings) -> ControlSettings:
               if d.name not in ("law", "params")}
     _check_divides(sec, "pursuit_rate_hz", values["pursuit_rate_hz"], 1.0 / sim.imu_rate_hz,
                    "the IMU period 1/sim.imu_rate_hz")
-    law = parse_law(sec)
+    (law,) = (sec.take_declared(d) for d in declared(ControlSettings) if d.name == "law")
     return ControlSettings(**values, law=law)  # params: once the agents are known
 
 

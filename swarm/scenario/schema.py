@@ -233,7 +233,13 @@ class Section:
         if kind is bool:
             return self.take_bool(decl.key, default)
         if kind is str:
-            return self.take_str(decl.key, default, choices=s.choices)
+            if s.accepts is None:
+                return self.take_str(decl.key, default, choices=s.options())
+            value = self.take_str(decl.key, default)
+            reason = s.accepts(value)
+            if reason is not None:
+                raise self.error(decl.key, value, f"{decl.allowed()} ({reason})")
+            return value
         if kind is int:
             return self.take_int(decl.key, default, lo=_whole(s.lo), hi=_whole(s.hi),
                                  unit=s.unit)
