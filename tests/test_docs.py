@@ -34,7 +34,7 @@ from swarm.cli import _command_names
 from swarm.runs import rundir
 from swarm.scenario import altitude_section
 from swarm.scenario import model as scenario
-from wire.settings import Declared, declared
+from wire.settings import Declared, declared, rules
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -296,16 +296,9 @@ def test_the_scenario_key_tables_are_the_declarations(heading: str,
                           *(cls if isinstance(cls, tuple) else (cls,)))
 
 
-def test_every_declared_section_has_its_table() -> None:
-    """A section class that gains declarations gains a table: none is declared unseen."""
-    shown = {scenario.Scenario, scenario.Agents, scenario.SimSettings,
-             scenario.ControlSettings, WindSettings, scenario.Supervision, scenario.Signing,
-             LinkConfig, scenario.Ports, scenario.RandomStarts, sensor_config.SensorConfig,
-             sensor_config.ImuConfig, sensor_config.MagConfig, sensor_config.BaroConfig,
-             sensor_config.PitotConfig, sensor_config.GpsConfig}
-    shown |= {scenario.HorizontalWind, altitude_section.Layers}  # keys read beside a field
-    # the section classes, and every declared class of the scenario reader's modules (the keys
-    # a reader takes beside a section's fields are declared there)
+def _scenario_classes() -> set[type]:
+    """The section classes, and every class of the scenario reader's modules (the keys a
+    reader takes beside a section's fields are declared there)."""
     modules = [importlib.import_module(f"swarm.scenario.{m.name}")
                for m in pkgutil.iter_modules(swarm.scenario.__path__)]
     assert scenario in modules and altitude_section in modules
@@ -314,11 +307,39 @@ def test_every_declared_section_has_its_table() -> None:
                  for hint in typing.get_type_hints(c).values()}  # the sensor models
     sections |= {v for module in modules for v in vars(module).values()
                  if isinstance(v, type) and v.__module__ == module.__name__}
-    declared_sections = {c for c in sections
-                         if isinstance(c, type) and dataclasses.is_dataclass(c) and declared(c)}
+    return {c for c in sections if isinstance(c, type) and dataclasses.is_dataclass(c)}
+
+
+def test_every_declared_section_has_its_table() -> None:
+    """A section class that gains declarations gains a table: none is declared unseen."""
+    shown = {scenario.Scenario, scenario.Agents, scenario.SimSettings,
+             scenario.ControlSettings, WindSettings, scenario.Supervision, scenario.Signing,
+             LinkConfig, scenario.Ports, scenario.RandomStarts, sensor_config.SensorConfig,
+             sensor_config.ImuConfig, sensor_config.MagConfig, sensor_config.BaroConfig,
+             sensor_config.PitotConfig, sensor_config.GpsConfig}
+    shown |= {scenario.HorizontalWind, altitude_section.Layers}  # keys read beside a field
+    declared_sections = {c for c in _scenario_classes() if declared(c)}
     # a list's elements (agents.initial's Start) are shown in the list's own row
     elements = {d.setting.elements for c in declared_sections for d in declared(c)}
     assert declared_sections - elements == shown
+
+
+# the sections whose classes declare rules between keys, and their prefixes in a file
+_RULED = ((scenario.Agents, "agents."), (scenario.SimSettings, "sim."), (scenario.Scenario, ""))
+
+
+def _rule_rows() -> list[list[str]]:
+    return [[f"`{prefix}{rule.key}`", rule.text] for cls, prefix in _RULED
+            for rule in rules(cls)]
+
+
+def test_the_rules_table_is_the_declared_rules() -> None:
+    """Every rule between keys, in its declaration's words and order: a rule added, dropped or
+    reworded in the code fails here."""
+    table = _rows(_section(SCENARIOS_MD, "Rules between keys"))
+    assert len(table) >= 6 and table == _rule_rows()
+    with_rules = {c for c in _scenario_classes() if rules(c)}
+    assert with_rules == {cls for cls, _ in _RULED}
 
 
 def test_a_settings_table_that_differs_from_its_declaration_fails() -> None:

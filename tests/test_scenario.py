@@ -107,6 +107,12 @@ BAD = [
      "361.0 is not allowed; expected a number in [-360, 360] deg (compass heading)"),
     ("control", {"law": "no-such-law"}, "control.law",
      "expected one of 'cyclic-pursuit', 'dcf', or package.module:Class (unknown control law"),
+    ("control", {"pursuit_rate_hz": 3.0}, "control.pursuit_rate_hz",
+     "3.0 is not allowed; expected a rate whose period is a whole multiple of the IMU period "
+     "1/sim.imu_rate_hz = 0.02 s"),
+    ("sim", {"vision_rate_hz": 100.0}, "sim.vision_rate_hz",
+     "expected a rate at most 1/the IMU period 1/sim.imu_rate_hz = 50 Hz, whose period is a "
+     "whole multiple of it"),
     ("wind", {"speed": 50.5}, "wind.speed", "expected a number in [0, 50] m/s"),
     ("wind", {"speed": 4, "from": 361}, "wind.from", "expected a number in [-360, 360] deg"),
     ("wind", {"from": 90}, "wind.from", "a direction together with wind.speed"),
@@ -141,8 +147,9 @@ def test_k_above_omega_max_bound():
     data["agents"]["k"] = 0.1  # 0.1 > 0.5 / (2 pi) = 0.0796
     with pytest.raises(ConfigError) as info:
         scenario.from_mapping(data, "bad.yaml")
-    assert info.value.path == "agents.k"
-    assert "omega_max / (2 pi)" in str(info.value)
+    assert str(info.value) == ("bad.yaml: agents.k: 0.1 is not allowed; expected a gain in "
+                               "(0, 0.0795775] 1/s = (0, omega_max / (2 pi)] with omega_max = "
+                               "0.5 rad/s")
     data["agents"]["k"] = 0.5 / (2 * math.pi)
     assert scenario.from_mapping(data).agents.k == pytest.approx(0.0796, abs=1e-4)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import pytest
 
@@ -169,3 +170,20 @@ def test_a_default_the_reader_resolves_is_the_declarations() -> None:
     decls = {d.name: d for d in declared(_Pick)}
     assert decls["every"].default == ()  # the dataclass's own default comes first
     assert decls["layered"].default == 100.0  # none: the file's default, as written
+
+
+@dataclass(frozen=True)
+class _Pair:
+    RULES: ClassVar[tuple[settings.Rule, ...]] = (settings.Rule(
+        "hi", "at least `lo`", lambda v: None if v["hi"] >= v["lo"] else (v["hi"], "more")),)
+
+    lo: float = setting(0.0, "low")
+    hi: float = setting(1.0, "high")
+
+
+def test_rules_are_declared_on_the_class_and_not_fields() -> None:
+    (rule,) = settings.rules(_Pair)
+    assert [d.name for d in declared(_Pair)] == ["lo", "hi"]  # the rules are no field
+    assert rule.broken({"lo": 0.0, "hi": 1.0}) is None
+    assert rule.broken({"lo": 2.0, "hi": 1.0}) == (1.0, "more")
+    assert settings.rules(_Radio) == ()

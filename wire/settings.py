@@ -79,6 +79,24 @@ class Setting:
         return self.hi is None or not (x > self.hi or (self.hi_open and x == self.hi))
 
 
+@dataclass(frozen=True)
+class Rule:
+    """A condition between settings, declared once beside them: a section class lists its rules
+    as ``RULES``; the documents show `text`, the reader applies `broken`."""
+
+    key: str  # the key an error names, in the section's vocabulary (dotted below it)
+    text: str  # the rule in the documents' words
+    # the section's values by field name -> None, or (the value the error names, what would be
+    # allowed: the message's end)
+    broken: Callable[[Mapping[str, Any]], tuple[object, str] | None]
+
+
+def rules(cls: type[Any]) -> tuple[Rule, ...]:
+    """The rules section class `cls` declares (``RULES``; none: ())."""
+    found: tuple[Rule, ...] = getattr(cls, "RULES", ())
+    return found
+
+
 def interval(lo: float | None, hi: float | None, lo_open: bool = False,
              hi_open: bool = False) -> str:
     """A range as text; integers are written whole (a seed's 2**63 - 1 is not 9.22337e+18)."""

@@ -16,7 +16,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -44,7 +44,38 @@ from swarm.scenario.schema import (
 )
 from wire import address, hil
 from wire.geo import DEFAULT_HOME, GeoOrigin
-from wire.settings import Declared, Setting, about, declared, like, setting
+from wire.settings import Declared, Rule, Setting, about, declared, like, rules, setting
+
+
+def _broken_multiple(rate_hz: float, step_s: float, step_name: str
+                     ) -> tuple[object, str] | None:
+    """A rate whose period is not a whole number of steps of `step_s` (at most one must fall
+    in a step): the value and what is allowed; None: it is."""
+    steps = 1.0 / (rate_hz * step_s)
+    if round(steps) < 1:
+        return rate_hz, (f"a rate at most 1/{step_name} = {1.0 / step_s:g} Hz, whose period is "
+                         "a whole multiple of it")
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        return rate_hz, f"a rate whose period is a whole multiple of {step_name} = {step_s:g} s"
+    return None
+
+
+_IMU_PERIOD = "the IMU period 1/sim.imu_rate_hz"
+
+
+def _of_imu_period(name: str) -> Rule:
+    """The rule of a rate of the ``sim:`` section sampled on the IMU's frames."""
+    return Rule(name, "its period is a whole number of IMU periods (1 / `sim.imu_rate_hz`)",
+                lambda v: _broken_multiple(v[name], 1.0 / v["imu_rate_hz"], _IMU_PERIOD))
+
+
+def _broken_k(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    """The paper's Note 1: with a turn-rate bound, k * 2 pi <= omega_max."""
+    k, omega_max = v["k"], v["omega_max_radps"]
+    if omega_max is None or k <= omega_max / (2.0 * math.pi):
+        return None
+    return k, (f"a gain in (0, {omega_max / (2.0 * math.pi):.6g}] 1/s = "
+               f"(0, omega_max / (2 pi)] with omega_max = {omega_max:g} rad/s")
 
 
 @dataclass(frozen=True)
@@ -96,6 +127,11 @@ class Agents:
     """The scenario's ``agents:`` section. The meanings, units and ranges of its keys are
     declared here (:mod:`wire.settings`); :func:`_agents` reads them by these declarations."""
 
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        Rule("k", "at most `agents.omega_max` / (2 pi) when `omega_max` is given (the paper's "
+             "Note 1: the law's turn rate stays within the bound)", _broken_k),
+    )
+
     speed_mps: float = field(metadata=about(
         "cruise speed (the 6-DOF autopilot holds it as airspeed)", unit="m/s", lo=0.0,
         hi=100.0, lo_open=True, key="speed"))
@@ -129,6 +165,13 @@ class SimSettings:
     declares them; the wiring copies them there), and the home point. Every rate's period is
     also a whole number of ``step`` (and of the IMU period, for the GPS, vision and record
     rates): :func:`_sim` checks that."""
+
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        Rule("imu_rate_hz", "its period is a whole number of `sim.step`s (one sensor frame "
+             "per so many physics steps)",
+             lambda v: _broken_multiple(v["imu_rate_hz"], v["step_s"], "sim.step")),
+        *(_of_imu_period(name) for name in ("record_rate_hz", "gps_rate_hz", "vision_rate_hz")),
+    )
 
     step_s: float = like(SimConfig, "step_s", key="step")
     record_rate_hz: float = like(SimConfig, "truth_rate_hz")
@@ -204,6 +247,13 @@ class HorizontalWind:
 class Scenario:
     """A scenario file, read. Its top-level keys are declared here, each section's keys on the
     section's class (:mod:`wire.settings`)."""
+
+    RULES: ClassVar[tuple[Rule, ...]] = (  # a rule between sections
+        Rule("control.pursuit_rate_hz", "its period is a whole number of IMU periods "
+             "(1 / `sim.imu_rate_hz`)",
+             lambda v: _broken_multiple(v["control"].pursuit_rate_hz,
+                                        1.0 / v["sim"].imu_rate_hz, _IMU_PERIOD)),
+    )
 
     name: str = field(metadata=about("the scenario's name (run directories and reports show it)"))
     duration_s: float = field(metadata=about("simulated time", unit="s", lo=0.0, lo_open=True,
@@ -336,7 +386,7 @@ def from_mapping(data: object, source: str = "<memory>") -> Scenario:
     agents = _agents(top.take_section("agents", required=True))
     sim = _sim(top.take_section("sim"))
     control_sec = top.take_section("control")
-    control = _control(control_sec, sim)
+    control = _control(control_sec, sim, top)
     link = parse_link_section(top.take_raw("link", None), source, "link", nodes=agents.n + 1)
     ports = _ports(top.take_section("ports"), agents.n)
     supervision = _supervision(top.take_section("supervision"))
@@ -381,11 +431,7 @@ def _agents(sec: Section) -> Agents:
     speed = sec.take_declared(decl["speed_mps"])
     omega_max = sec.take_declared(decl["omega_max_radps"])
     k_value = sec.take_declared(decl["k"])
-    if omega_max is not None and k_value > omega_max / (2.0 * math.pi):
-        # The bound of the paper's Note 1 gets its own message: it is the one users hit.
-        raise sec.error("k", k_value,
-                        f"a gain in (0, {omega_max / (2.0 * math.pi):.6g}] 1/s = "
-                        f"(0, omega_max / (2 pi)] with omega_max = {omega_max:g} rad/s")
+    _check_rules(sec, Agents, {"k": k_value, "omega_max_radps": omega_max})  # before the rest
     rho = sec.take_declared(decl["rho"], min_length=2)
     n = len(rho)
     initial = sec.take_with(decl["initial"].key, _MISSING_INITIAL,
@@ -458,20 +504,17 @@ def _sees(value: object, where: str, n: int, source: str) -> tuple[bool, ...]:
 def _sim(sec: Section) -> SimSettings:
     values = {d.name: sec.take_declared(d) for d in declared(SimSettings)}
     sec.finish()
-    step, imu = values["step_s"], values["imu_rate_hz"]
-    _check_divides(sec, "imu_rate_hz", imu, step, "sim.step")
-    for name in ("record_rate_hz", "gps_rate_hz", "vision_rate_hz"):
-        _check_divides(sec, name, values[name], 1.0 / imu, "the IMU period 1/sim.imu_rate_hz")
+    _check_rules(sec, SimSettings, values)
     return SimSettings(**values)
 
 
-def _control(sec: Section, sim: SimSettings) -> ControlSettings:
+def _control(sec: Section, sim: SimSettings, top: Section) -> ControlSettings:
     values = {d.name: sec.take_declared(d) for d in declared(ControlSettings)
               if d.name not in ("law", "params")}
-    _check_divides(sec, "pursuit_rate_hz", values["pursuit_rate_hz"], 1.0 / sim.imu_rate_hz,
-                   "the IMU period 1/sim.imu_rate_hz")
+    control = ControlSettings(**values)  # its law: read below; its params: with the agents
+    _check_rules(top, Scenario, {"sim": sim, "control": control})  # before the law loads
     (law,) = (sec.take_declared(d) for d in declared(ControlSettings) if d.name == "law")
-    return ControlSettings(**values, law=law)  # params: once the agents are known
+    return dataclasses.replace(control, law=law)  # params: once the agents are known
 
 
 def _ports(sec: Section, n: int) -> Ports:
@@ -632,12 +675,10 @@ def link_to_dict(cfg: LinkConfig) -> dict[str, object]:
     return out
 
 
-def _check_divides(sec: Section, key: str, rate_hz: float, step_s: float, step_name: str) -> None:
-    """A rate's period must be a whole number of physics steps (so at most one per step)."""
-    steps = 1.0 / (rate_hz * step_s)
-    if round(steps) < 1:
-        raise sec.error(key, rate_hz, f"a rate at most 1/{step_name} = {1.0 / step_s:g} Hz, "
-                        "whose period is a whole multiple of it")
-    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-        raise sec.error(key, rate_hz,
-                        f"a rate whose period is a whole multiple of {step_name} = {step_s:g} s")
+def _check_rules(sec: Section, cls: type, values: Mapping[str, Any]) -> None:
+    """The first of `cls`'s declared rules (:class:`wire.settings.Rule`) that `values` (the
+    section's, by field name) break, as the error naming its key."""
+    for rule in rules(cls):
+        broken = rule.broken(values)
+        if broken is not None:
+            raise sec.error(rule.key, *broken)
