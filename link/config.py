@@ -58,7 +58,7 @@ at its end; spikes start at random (Poisson, ``spike_rate_hz`` per radio).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from link.firmware import FIRMWARES, MAX_NONSTANDARD_BAUD
@@ -182,7 +182,8 @@ class NetworkConfig:
     """Everything the radio network process is told: ``config/link.json`` of a run."""
 
     link: LinkConfig
-    nodes: int  # radios: the UAVs' (1..N), then the ground station's
+    nodes: int = field(metadata=settings.about(
+        "radios: the UAVs' (1..N), then the ground station's", lo=1, hi=MAX_NODES))
     radio_dir: str  # where the radio-<n> serial ports appear
     stats_path: str | None = None  # statistics JSON; None = radio_dir/link-stats.json
     lockstep: bool = False  # the sim's feed is lockstep: no port is read before its first FEED
@@ -190,10 +191,8 @@ class NetworkConfig:
     @classmethod
     def from_dict(cls, data: object, source: str = "<link config>", where: str = ""
                   ) -> NetworkConfig:
-        cfg = configfile.decode(cls, data, source, where)
+        cfg = configfile.decode(cls, data, source, where)  # and the declared ranges
         at = f"{where}." if where else ""
-        if not 1 <= cfg.nodes <= MAX_NODES:
-            raise configfile.bad_value(source, f"{at}nodes", cfg.nodes, f"1..{MAX_NODES}")
         problem = cfg.link.check_nodes(cfg.nodes)
         if problem is not None:
             field, value, allowed = problem

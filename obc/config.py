@@ -15,34 +15,52 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from wire import configfile, hil
-from wire.geo import DEFAULT_HOME
+from link.config import LinkConfig
+from obc.laws import registry
+from wire import configfile, hil, settings
+from wire.geo import DEFAULT_HOME, GeoOrigin
 
 KIND = "obc"  # the `process` of its configuration file
 
 
+# the tolerance of the OBCs' clocks, of which each one's drift is a draw
+_DRIFT = next(d.setting for d in settings.declared(LinkConfig) if d.name == "clock_drift_ppm")
+
+
 @dataclass(frozen=True)
 class ObcConfig:
-    sysid: int  # MAVLink system id = UAV number (1-based)
-    n_uavs: int
-    model: str = "unicycle"  # or "sixdof"
-    home_lat_deg: float = DEFAULT_HOME.lat_deg  # local frame origin (the target's frame)
-    home_lon_deg: float = DEFAULT_HOME.lon_deg
-    home_alt_m: float = DEFAULT_HOME.alt_m
-    cruise_speed_mps: float = 15.0
-    cruise_alt_m: float = 100.0  # above home
+    sysid: int  # MAVLink system id = UAV number (1-based): 1..n_uavs, checked by from_dict
+    n_uavs: int = field(metadata=settings.about("UAVs in the swarm", lo=1, hi=hil.MAX_UAVS,
+                                                reason="the rig's MAVLink system ids"))
+    model: str = settings.setting("unicycle", "the vehicle model", choices=hil.MODELS)
+    # the local frame origin (the target's frame)
+    home_lat_deg: float = settings.like(GeoOrigin, "lat_deg", default=DEFAULT_HOME.lat_deg)
+    home_lon_deg: float = settings.like(GeoOrigin, "lon_deg", default=DEFAULT_HOME.lon_deg)
+    home_alt_m: float = settings.like(GeoOrigin, "alt_m", default=DEFAULT_HOME.alt_m)
+    cruise_speed_mps: float = settings.setting(15.0, "the speed the UAV holds", unit="m/s",
+                                               lo=0.0, lo_open=True)
+    cruise_alt_m: float = settings.setting(100.0, "the altitude it holds, above home",
+                                           unit="m", lo=0.0)
     lockstep: bool = False
-    radio_firmware: str = "802.15.4"
-    radio_api_mode: int = 1
+    radio_firmware: str = settings.like(LinkConfig, "firmware")  # the network's radios
+    radio_api_mode: int = settings.like(LinkConfig, "api_mode")
     airframe: str | None = None  # read by nothing; recorded journal headers carry it
     param_defaults: dict[str, float] = field(default_factory=dict)
     signing: bool = False  # a key is required for parameter writes and commands
-    signing_epoch_us: int = 0  # signing timestamps = epoch + sim time (deterministic)
+    signing_epoch_us: int = settings.setting(  # signing timestamps = epoch + sim time
+        0, "the signing clock's start (deterministic: the same for every run)", unit="us",
+        lo=0)
     # How fast this computer's own clock runs against sim time, in parts per million: its radio
     # schedule's period is off by that much, as a real companion computer's crystal is, so
     # that two UAVs whose broadcasts share a frame do not share it for ever.
-    clock_drift_ppm: float = 0.0
-    law: str = "cyclic-pursuit"  # the control law (obc.laws.registry: a name or module:Class)
+    clock_drift_ppm: float = settings.setting(
+        0.0, "this computer's clock drift against sim time", unit="ppm",
+        lo=-_DRIFT.hi if _DRIFT.hi is not None else None, hi=_DRIFT.hi)
+    # the scenario's control.law declares itself by reference (swarm.scenario.model)
+    law: str = settings.setting(
+        registry.DEFAULT, "the control law: a built-in (cyclic-pursuit, dcf), an installed "
+        "entry point (group swarm_hils.laws) or package.module:Class",
+        choices_from=registry.names, others="package.module:Class", accepts=registry.refusal)
     # The target's position in the local frame, m, where the scenario gives it to the UAV (a
     # law that needs it, as DCF's circle centre is a flight-plan waypoint); None: it does not.
     target_east_m: float | None = None
@@ -57,15 +75,9 @@ class ObcConfig:
         :class:`wire.configfile.ConfigFileError` (a ValueError) naming the bad field."""
         cfg = configfile.decode(cls, data, source, where)
         at = f"{where}." if where else ""
-        if not 1 <= cfg.n_uavs <= hil.MAX_UAVS:  # UAV i is system i; the sim is SIM_SYSID
-            raise configfile.bad_value(source, f"{at}n_uavs", cfg.n_uavs,
-                                       f"1..{hil.MAX_UAVS} (the rig's MAVLink system ids)")
-        if not 1 <= cfg.sysid <= cfg.n_uavs:
+        if not 1 <= cfg.sysid <= cfg.n_uavs:  # the rest: their declarations, checked by decode
             raise configfile.bad_value(source, f"{at}sysid", cfg.sysid, f"1..{cfg.n_uavs} "
                                        "(n_uavs)")
-        if cfg.model not in hil.MODELS:
-            raise configfile.bad_value(source, f"{at}model", cfg.model, " or ".join(
-                repr(m) for m in hil.MODELS))
         return cfg
 
 
@@ -78,7 +90,7 @@ class ObcEndpoints:
     gcs_bind: tuple[str, int]  # ground stations send here
     gcs_out: list[tuple[str, int]] = field(default_factory=list)  # also sent telemetry
     radio: str | None = None  # a pty path, /dev/ttyUSB0 or socket://host:port; None = none
-    radio_baud: int = 115200
+    radio_baud: int = settings.like(LinkConfig, "baud")
 
 
 @dataclass(frozen=True)
@@ -89,18 +101,16 @@ class ObcProcessConfig:
     endpoints: ObcEndpoints
     signing_key_file: str | None = None  # where the key is (required when config.signing)
     run_dir: str | None = None  # journal/ and params/ go here; None = no journal
-    # Lockstep: the sim's frame period, us. A frame one period ahead of the one due waits for it
+    # Lockstep: the sim's frame period. A frame one period ahead of the one due waits for it
     # (obc.frameorder: a network between hosts may reorder); None: frames taken as they come.
-    lockstep_frame_us: int | None = None
+    lockstep_frame_us: int | None = settings.setting(
+        None, "lockstep: the sim's frame period", unit="us", lo=1)
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<OBC process config>", where: str = ""
                   ) -> ObcProcessConfig:
         start = configfile.decode(cls, data, source, where)
         at = f"{where}." if where else ""
-        if start.lockstep_frame_us is not None and start.lockstep_frame_us <= 0:
-            raise configfile.bad_value(source, f"{at}lockstep_frame_us", start.lockstep_frame_us,
-                                       "a frame period in us, above 0, or null")
         if start.config.signing and start.signing_key_file is None:
             raise configfile.bad_value(source, f"{at}signing_key_file", None,
                                        "the signing key's file (config.signing is true)")

@@ -15,8 +15,8 @@ from typing import Any
 from sim.sensor_config import SensorConfig
 from sim.wind import DRYDEN_LEVELS
 from wire import configfile, hil
-from wire.geo import DEFAULT_HOME
-from wire.settings import about, setting
+from wire.geo import DEFAULT_HOME, GeoOrigin
+from wire.settings import about, like, setting
 
 KIND = "sim"  # the `process` of its configuration file
 
@@ -34,12 +34,16 @@ class WindSettings:
 
 @dataclass(frozen=True)
 class SimConfig:
-    n: int
-    model: str  # "unicycle" or "sixdof"
+    n: int = field(metadata=about("UAVs", lo=1, hi=hil.MAX_UAVS,
+                                  reason="the rig's MAVLink system ids"))
+    model: str = field(metadata=about("the vehicle model", choices=hil.MODELS))
     duration_s: float = field(metadata=about("simulated time", unit="s", lo=0.0,
                                              lo_open=True))
     initial: list[list[float]]  # per UAV: east_m, north_m, compass heading rad
-    speed_mps: float
+    # the scenario's agents.speed declares itself by reference (swarm.scenario.model.Agents)
+    speed_mps: float = field(metadata=about(
+        "cruise speed (the 6-DOF autopilot holds it as airspeed)", unit="m/s", lo=0.0,
+        hi=100.0, lo_open=True))
     altitude_m: tuple[float, ...]  # m above home, per UAV (a file's single number: every UAV)
     target_en_m: list[float]
     sees_target: list[bool]
@@ -56,27 +60,33 @@ class SimConfig:
     vision_range_m: float | None = setting(None, "the target sensor's range", unit="m", lo=0.0,
                                            lo_open=True, default_doc="null (unlimited)")
     vision_ranging: bool = setting(False, "the target sensor also measures the range")
-    home_lat_deg: float = DEFAULT_HOME.lat_deg
-    home_lon_deg: float = DEFAULT_HOME.lon_deg
-    home_alt_m: float = DEFAULT_HOME.alt_m
-    seed: int = 0
+    home_lat_deg: float = like(GeoOrigin, "lat_deg", default=DEFAULT_HOME.lat_deg)
+    home_lon_deg: float = like(GeoOrigin, "lon_deg", default=DEFAULT_HOME.lon_deg)
+    home_alt_m: float = like(GeoOrigin, "alt_m", default=DEFAULT_HOME.alt_m)
+    seed: int = setting(0, "noise seed (sensors, turbulence)", lo=0)  # the scenario's seed
     lockstep: bool = True
     speed_factor: float = setting(1.0, "realtime pacing: sim seconds per wall second", lo=0.0,
                                   lo_open=True)
     lockstep_timeout_s: float = setting(
         2.0, "wall time an OBC may take to answer a lockstep frame", unit="s", lo=0.01, hi=60.0)
-    first_frame_timeout_s: float = 20.0
-    host: str = "127.0.0.1"
-    sim_port: int = 14560
-    obc_host: str = "127.0.0.1"
-    obc_hil_base: int = 14600
+    first_frame_timeout_s: float = setting(
+        20.0, "wall time the OBCs may take to answer the first frame (they may still be "
+        "starting)", unit="s", lo=0.0, lo_open=True)
+    host: str = hil.DEFAULT_HOST
+    # the scenario's ports.sim and ports.obc_hil_base declare themselves by reference
+    sim_port: int = setting(hil.DEFAULT_SIM_PORT, "the sim's UDP port", lo=1, hi=hil.MAX_PORT)
+    obc_host: str = hil.DEFAULT_HOST
+    obc_hil_base: int = setting(hil.DEFAULT_OBC_HIL_BASE, "UAV i listens for the sim on "
+                                "base + i (base <= 65535 - N)", lo=1, hi=hil.MAX_PORT)
     # per UAV, where its OBC runs (a swarm spread over hosts); empty: every OBC at obc_host
     obc_hosts: tuple[str, ...] = ()
     link_feed: tuple[str, int] | None = None  # the radio network's feed; None = no radio
-    link_nodes: int = 0  # radios in the network (UAVs first, then the ground station)
+    link_nodes: int = setting(0, "radios in the network (UAVs first, then the ground "
+                              "station); 0: no radio", lo=0)
     run_dir: str | None = None  # truth.csv (and live tlogs) go here
     tlog: bool = False  # live tlogs of the sim <-> OBC traffic (swarm tlog writes them later)
-    status_rate_hz: float = 2.0  # status lines on stdout, wall time
+    status_rate_hz: float = setting(2.0, "status lines on stdout per second of wall time",
+                                    unit="Hz", lo=0.0, lo_open=True)
     sensors: SensorConfig = field(default_factory=SensorConfig)
     airframe: str | None = None
     wind: WindSettings = field(default_factory=WindSettings)
@@ -106,11 +116,6 @@ class SimConfig:
         """
         cfg = configfile.decode(cls, _altitude_per_uav(data), source, where)
         at = f"{where}." if where else ""
-        if cfg.model not in hil.MODELS:
-            raise configfile.bad_value(source, f"{at}model", cfg.model, " or ".join(hil.MODELS))
-        if not 1 <= cfg.n <= hil.MAX_UAVS:  # UAV i is system i; the sim is SIM_SYSID
-            raise configfile.bad_value(source, f"{at}n", cfg.n,
-                                       f"1..{hil.MAX_UAVS} UAVs (the rig's MAVLink system ids)")
         if cfg.obc_hosts and len(cfg.obc_hosts) != cfg.n:
             raise configfile.bad_value(source, f"{at}obc_hosts", list(cfg.obc_hosts),
                                        f"one host per UAV ({cfg.n}), or none")
@@ -124,7 +129,7 @@ class SimConfig:
         if any(len(row) != 3 for row in cfg.initial):
             raise configfile.bad_value(source, f"{at}initial", cfg.initial,
                                        "[east_m, north_m, heading_rad] per UAV")
-        return cfg  # the rates, step and time-outs: their declared ranges, checked by decode
+        return cfg  # n, model, the rates, ports and time-outs: declared, checked by decode
 
     @classmethod
     def load(cls, path: str | Path) -> SimConfig:

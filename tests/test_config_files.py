@@ -14,6 +14,8 @@ import signal
 import subprocess
 import sys
 import time
+import types
+import typing
 from pathlib import Path
 
 import pytest
@@ -23,11 +25,12 @@ from sitl_util import ROOT, assert_no_process_left, scenario_copy, swarm
 from link.config import NetworkConfig
 from obc import journal
 from obc.autopilot import AUTOPILOT_PARAMS
-from obc.config import ObcConfig, ObcProcessConfig
+from obc.config import ObcConfig, ObcEndpoints, ObcProcessConfig
 from sim.config import SimConfig
 from swarm.commands import configs as configs_command
 from swarm.rig import golden
 from wire import configfile
+from wire.settings import declared
 
 DOC = (ROOT / "docs" / "configs.md").read_text()
 README = (ROOT / "README.md").read_text()
@@ -123,7 +126,8 @@ def test_bad_configuration_files_are_refused_naming_file_field_and_value(
          ["b.json", "config.sysid", "9", "1..3"]),
         # by hand, a 250th OBC would be system 250, the flight-dynamics process's id
         (variant("n.json", lambda d: d["config"].update(sysid=250, n_uavs=250)),
-         ["n.json", "config.n_uavs", "250", "1..249"]),
+         ["n.json", "config.n_uavs", "250", "an integer in [1, 249] (the rig's MAVLink "
+          "system ids)"]),
         (variant("c.json", lambda d: d["endpoints"].update(sim=["127.0.0.1"])),
          ["c.json", "endpoints.sim", "[a string, an integer]"]),
         (variant("d.json", lambda d: d["config"]["param_defaults"].update(PUR_K="fast")),
@@ -154,7 +158,8 @@ def test_bad_configuration_files_are_refused_naming_file_field_and_value(
     sim = json.loads((out / "sim.json").read_text())
     sim["n"] = 250
     line = _one_line_refusal("sim", "--config", str(_bad(tmp_path / "u.json", json.dumps(sim))))
-    assert "u.json: n: 250 is not allowed; expected 1..249 UAVs" in line
+    assert ("u.json: n: 250 is not allowed; expected an integer in [1, 249] (the rig's "
+            "MAVLink system ids)") in line
     link = json.loads((out / "link.json").read_text())
     link["link"]["range_m"] = -5
     line = _one_line_refusal("link", "--config",
@@ -164,9 +169,92 @@ def test_bad_configuration_files_are_refused_naming_file_field_and_value(
     link["nodes"] = 0
     line = _one_line_refusal("link", "--config",
                              str(_bad(tmp_path / "m.json", json.dumps(link))))
-    assert "m.json: nodes: 0 is not allowed; expected 1..1000" in line
+    assert "m.json: nodes: 0 is not allowed; expected an integer in [1, 1000]" in line
     assert "--nodes" in _one_line_refusal("link", "--config", str(out / "link.json"),
                                           "--nodes", "4")
+
+
+def _sim_data(**changes: object) -> dict[str, object]:
+    sim = SimConfig(n=2, model="unicycle", duration_s=10.0, initial=[[0, 0, 0], [5, 0, 0]],
+                    speed_mps=15.0, altitude_m=(100.0, 100.0), target_en_m=[0.0, 0.0],
+                    sees_target=[True, True])
+    return {**configfile.to_data(sim), **changes}
+
+
+def _obc_data(**changes: object) -> dict[str, object]:
+    return {**ObcConfig(1, 2).to_dict(), **changes}
+
+
+_REFUSED = [  # (the decoder, the data of a file p.json, its one line)
+    (SimConfig.from_dict, _sim_data(model="quad"),
+     "p.json: model: \"quad\" is not allowed; expected one of 'unicycle', 'sixdof'"),
+    (SimConfig.from_dict, _sim_data(speed_mps=0),
+     "p.json: speed_mps: 0 is not allowed; expected a number in (0, 100] m/s"),
+    (SimConfig.from_dict, _sim_data(home_lat_deg=89.5),
+     "p.json: home_lat_deg: 89.5 is not allowed; expected a number in [-89, 89] deg"),
+    (SimConfig.from_dict, _sim_data(sim_port=65536),
+     "p.json: sim_port: 65536 is not allowed; expected an integer in [1, 65535]"),
+    (SimConfig.from_dict, _sim_data(first_frame_timeout_s=0),
+     "p.json: first_frame_timeout_s: 0 is not allowed; expected a number in (0, inf] s"),
+    (SimConfig.from_dict, _sim_data(status_rate_hz=0),
+     "p.json: status_rate_hz: 0 is not allowed; expected a number in (0, inf] Hz"),
+    (SimConfig.from_dict, _sim_data(seed=-1),
+     "p.json: seed: -1 is not allowed; expected an integer in [0, inf]"),
+    (SimConfig.from_dict, _sim_data(link_nodes=-1),
+     "p.json: link_nodes: -1 is not allowed; expected an integer in [0, inf]"),
+    (ObcConfig.from_dict, _obc_data(model="quad"),
+     "p.json: model: \"quad\" is not allowed; expected one of 'unicycle', 'sixdof'"),
+    (ObcConfig.from_dict, _obc_data(radio_firmware="zigbee"),
+     "p.json: radio_firmware: \"zigbee\" is not allowed; expected one of '802.15.4', "
+     "'digimesh'"),
+    (ObcConfig.from_dict, _obc_data(radio_api_mode=3),
+     "p.json: radio_api_mode: 3 is not allowed; expected an integer in [1, 2]"),
+    (ObcConfig.from_dict, _obc_data(cruise_speed_mps=-1),
+     "p.json: cruise_speed_mps: -1 is not allowed; expected a number in (0, inf] m/s"),
+    (ObcConfig.from_dict, _obc_data(clock_drift_ppm=-1001),
+     "p.json: clock_drift_ppm: -1001 is not allowed; expected a number in [-1000, 1000] ppm"),
+    (ObcConfig.from_dict, _obc_data(home_lon_deg=181),
+     "p.json: home_lon_deg: 181 is not allowed; expected a number in [-180, 180] deg"),
+    (ObcConfig.from_dict, _obc_data(law="no-such-law"),
+     "p.json: law: \"no-such-law\" is not allowed; expected one of 'cyclic-pursuit', 'dcf', "
+     "or package.module:Class"),
+    (ObcProcessConfig.from_dict, {"config": _obc_data(), "lockstep_frame_us": 0, "endpoints": {
+        "sim": ["h", 1], "hil_bind": ["h", 2], "gcs_bind": ["h", 3]}},
+     "p.json: lockstep_frame_us: 0 is not allowed; expected an integer in [1, inf] us, or "
+     "null"),
+    (ObcProcessConfig.from_dict, {"config": _obc_data(), "endpoints": {
+        "sim": ["h", 1], "hil_bind": ["h", 2], "gcs_bind": ["h", 3], "radio_baud": 300}},
+     "p.json: endpoints.radio_baud: 300 is not allowed; expected an integer in [1200, "
+     "250000] baud"),
+]
+
+
+@pytest.mark.parametrize(("decode", "data", "message"), _REFUSED,
+                         ids=[f"{d.__qualname__}-{m.split(': ')[1]}" for d, _, m in _REFUSED])
+def test_a_declared_field_out_of_range_is_refused_with_what_is_allowed(
+        decode: object, data: dict[str, object], message: str) -> None:
+    """Each process file's fields are held to their declarations (wire.settings), in one line
+    naming the file, the field, the value and what is allowed."""
+    with pytest.raises(configfile.ConfigFileError) as info:
+        decode(data, "p.json")  # type: ignore[operator]
+    assert str(info.value) == message
+
+
+def test_every_number_of_a_process_file_is_declared() -> None:
+    """A number a process is told has its range declared, or is here with the reason why not:
+    a field added without a declaration fails."""
+    classes = (SimConfig, ObcConfig, ObcProcessConfig, ObcEndpoints, NetworkConfig)
+    undeclared = set()
+    for cls in classes:
+        have = {d.name for d in declared(cls)}
+        for name, hint in typing.get_type_hints(cls).items():
+            optional = typing.get_origin(hint) is types.UnionType
+            scalar = set(typing.get_args(hint)) - {type(None)} if optional else {hint}
+            if scalar <= {int, float} and name not in have:
+                undeclared.add(f"{cls.__name__}.{name}")
+    # sysid: 1..n_uavs, checked by ObcConfig.from_dict; the target: anywhere in the frame
+    assert undeclared == {"ObcConfig.sysid", "ObcConfig.target_east_m",
+                          "ObcConfig.target_north_m"}
 
 
 def test_configuration_round_trips_through_its_file(tmp_path: Path) -> None:

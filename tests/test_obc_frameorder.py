@@ -106,7 +106,7 @@ def test_a_bad_period_in_an_obc_configuration_is_named() -> None:
     data = {"config": good.config.to_dict(), "endpoints": {
         "sim": ["127.0.0.1", 9], "hil_bind": ["127.0.0.1", 10], "gcs_bind": ["127.0.0.1", 11]},
         "lockstep_frame_us": -5}
-    with pytest.raises(ConfigFileError, match="lockstep_frame_us.*-5.*above 0"):
+    with pytest.raises(ConfigFileError, match=r"lockstep_frame_us: -5 .*\[1, inf\] us, or null"):
         ObcProcessConfig.from_dict(data, "obc-1.json")
 
 

@@ -45,6 +45,7 @@ class Setting:
     key: str | None = None  # its key in a scenario file, when that is not the field's name
     default_doc: str = ""  # the default in words, when it is not a plain value ("origin")
     param: str = ""  # the OBC parameter the value becomes (its range and meaning are its own)
+    reason: str = ""  # why the range is what it is, which messages say after it
     # A fixed-length list whose elements differ (sim.home: latitude, longitude, altitude): the
     # class whose declared fields are its elements, in order, each with its own bounds.
     elements: type[Any] | None = None
@@ -64,7 +65,9 @@ class Setting:
 
     def note(self) -> str:
         """What an error message adds after the range: where the range comes from."""
-        return f" (the OBC's {self.param}: {self.doc})" if self.param else ""
+        if self.param:
+            return f" (the OBC's {self.param}: {self.doc})"
+        return f" ({self.reason})" if self.reason else ""
 
     def interval(self) -> str:
         """The allowed range as written in messages and tables: ``(0, 1]``, ``[0, inf]``."""
@@ -111,7 +114,7 @@ def interval(lo: float | None, hi: float | None, lo_open: bool = False,
 
 def about(doc: str, *, unit: str = "", lo: float | None = None, hi: float | None = None,
           lo_open: bool = False, hi_open: bool = False, choices: tuple[str, ...] | None = None,
-          key: str | None = None, default_doc: str = "", param: str = "",
+          key: str | None = None, default_doc: str = "", param: str = "", reason: str = "",
           elements: type[Any] | None = None,
           choices_from: Callable[[], tuple[str, ...]] | None = None, others: str = "",
           accepts: Callable[[str], str | None] | None = None,
@@ -119,19 +122,20 @@ def about(doc: str, *, unit: str = "", lo: float | None = None, hi: float | None
     """The metadata of a declared field (for ``field(default_factory=..., metadata=...)``, or
     ``field(metadata=...)`` for a field without a default)."""
     return {METADATA_KEY: Setting(doc, unit, lo, hi, lo_open, hi_open, choices, key,
-                                   default_doc, param, elements, choices_from, others, accepts,
-                                   file_default)}
+                                   default_doc, param, reason, elements, choices_from, others,
+                                   accepts, file_default)}
 
 
 def setting(default: T, doc: str, *, unit: str = "", lo: float | None = None,
             hi: float | None = None, lo_open: bool = False, hi_open: bool = False,
             choices: tuple[str, ...] | None = None, key: str | None = None,
-            default_doc: str = "", param: str = "", elements: type[Any] | None = None,
+            default_doc: str = "", param: str = "", reason: str = "",
+            elements: type[Any] | None = None,
             choices_from: Callable[[], tuple[str, ...]] | None = None, others: str = "",
             accepts: Callable[[str], str | None] | None = None) -> T:
     """A dataclass field with `default` and its declaration (see :class:`Setting`)."""
     meta = about(doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
-                 choices=choices, key=key, default_doc=default_doc, param=param,
+                 choices=choices, key=key, default_doc=default_doc, param=param, reason=reason,
                  elements=elements, choices_from=choices_from, others=others,
                  accepts=accepts)
     return dataclasses.field(default=default, metadata=meta)
@@ -144,11 +148,22 @@ def like(cls: type[Any], name: str, *, key: str | None = None,
     ``sim.step`` and the sim process's ``step_s`` are one setting, declared once.
     `key`: the new field's key in a file (None: its own name); `default`: the new field's,
     where `cls` has none (a process's home latitude, of the home point's required one)."""
+    original = _field(cls, name)
+    own = original.default if default is dataclasses.MISSING else default
+    return dataclasses.field(default=own, metadata=about_like(cls, name, key=key))
+
+
+def about_like(cls: type[Any], name: str, *, key: str | None = None) -> Mapping[str, Setting]:
+    """As :func:`like`, the metadata only: for ``field(metadata=...)`` of a field that has no
+    default (so that type checkers see none either: the scenario's ``agents.speed``)."""
+    setting_ = _field(cls, name).metadata[METADATA_KEY]
+    return {METADATA_KEY: dataclasses.replace(setting_, key=key)}
+
+
+def _field(cls: type[Any], name: str) -> dataclasses.Field[Any]:
     for f in dataclasses.fields(cls):
         if f.name == name and METADATA_KEY in f.metadata:
-            meta = {METADATA_KEY: dataclasses.replace(f.metadata[METADATA_KEY], key=key)}
-            own = f.default if default is dataclasses.MISSING else default
-            return dataclasses.field(default=own, metadata=meta)
+            return f
     raise KeyError(f"{cls.__name__}.{name} is not a declared setting")
 
 
@@ -220,7 +235,7 @@ class Declared:
                                                                    else "")
         else:  # a compound value (positions): its reader says what it takes
             text = f"a value of type {kind}"
-        return text + s.note()
+        return text + (", or null" if self.optional else "") + s.note()
 
     def refuses(self, value: object) -> bool:
         """Whether `value` (of the field's type) is outside what the declaration allows."""

@@ -52,6 +52,21 @@ def target(name: str) -> str:
                    "package.module:Class")
 
 
+def names() -> tuple[str, ...]:
+    """The laws a plain name selects, sorted: the choices a configuration lists."""
+    return tuple(sorted(installed()))
+
+
+def refusal(name: str) -> str | None:
+    """Why `name` selects no law that loads (None: it does); a built-in name passes only if
+    its module imports, so that a configuration is refused before a process starts."""
+    try:
+        load(name)
+    except LawError as exc:
+        return str(exc)
+    return None
+
+
 def load(name: str) -> Law:
     """A fresh instance of the law `name` (:class:`LawError` saying why it cannot be)."""
     where = target(name)

@@ -1,7 +1,7 @@
 """The scenario's control law: ``control: {law: NAME, params: {PARAM: value}}``.
 
-``law`` (declared on ``swarm.scenario.model.ControlSettings`` with this module's choices and
-check) selects a law (:mod:`obc.laws.registry`: a built-in, an installed entry point or
+``law`` (declared on :class:`obc.config.ObcConfig`, whose choices and check are the
+registry's) selects a law (:mod:`obc.laws.registry`: a built-in, an installed entry point or
 ``package.module:Class``); ``params`` sets any OBC parameter of that law, of the radio and
 telemetry rates and, for the 6-DOF model, of the autopilot, as one number for every UAV or a
 list of one number per UAV. Each value is checked against the parameter's declared range when
@@ -13,26 +13,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from obc.laws import registry
-from obc.laws.base import LawError
 from obc.params import ParamSpec
 from swarm.scenario.schema import ConfigError
-
-
-def installed_laws() -> tuple[str, ...]:
-    """The laws a plain name selects (the built-ins and installed entry points), sorted: the
-    choices of ``control.law``'s declaration."""
-    return tuple(sorted(registry.installed()))
-
-
-def law_refusal(name: str) -> str | None:
-    """Why `name` selects no law that loads (None: it does): ``control.law``'s check, which
-    a built-in name passes too only if its module imports."""
-    try:
-        registry.load(name)
-    except LawError as exc:
-        return str(exc)
-    return None
 
 
 def parse_params(raw: object, source: str, where: str, specs: list[ParamSpec], n: int

@@ -21,6 +21,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from link.config import LinkConfig
+from obc.config import ObcConfig
 from obc.laws import registry
 from obc.paramdefs import OBC_PARAMS, param_specs
 from sim.airframe import available_airframes
@@ -32,7 +33,7 @@ from swarm.scenario.altitude_section import (
     altitude_to_yaml,
     parse_altitude,
 )
-from swarm.scenario.law_section import installed_laws, law_refusal, parse_params
+from swarm.scenario.law_section import parse_params
 from swarm.scenario.link_section import parse_link_section
 from swarm.scenario.ports import PortError, Ports, layout
 from swarm.scenario.schema import (
@@ -44,7 +45,17 @@ from swarm.scenario.schema import (
 )
 from wire import address, hil
 from wire.geo import DEFAULT_HOME, GeoOrigin
-from wire.settings import Declared, Rule, Setting, about, declared, like, rules, setting
+from wire.settings import (
+    Declared,
+    Rule,
+    Setting,
+    about,
+    about_like,
+    declared,
+    like,
+    rules,
+    setting,
+)
 
 
 def _broken_multiple(rate_hz: float, step_s: float, step_name: str
@@ -132,9 +143,7 @@ class Agents:
              "Note 1: the law's turn rate stays within the bound)", _broken_k),
     )
 
-    speed_mps: float = field(metadata=about(
-        "cruise speed (the 6-DOF autopilot holds it as airspeed)", unit="m/s", lo=0.0,
-        hi=100.0, lo_open=True, key="speed"))
+    speed_mps: float = field(metadata=about_like(SimConfig, "speed_mps", key="speed"))
     k: float = field(metadata=_required_param("PUR_K"))  # <= omega_max / (2 pi) if given
     rho: tuple[float, ...] = field(metadata=_required_param("PUR_RHO"))  # one per agent: n
     initial: tuple[tuple[float, float, float], ...] | RandomStarts = field(metadata=about(
@@ -195,10 +204,7 @@ class ControlSettings:
     broadcast_rate_hz: float = _param("RAD_BCAST_HZ")
     neighbour_timeout_s: float = _param("PUR_NBR_TMO", key="neighbour_timeout")
     target_timeout_s: float = _param("PUR_TGT_TMO", key="target_timeout")
-    law: str = setting(registry.DEFAULT, "the control law: a built-in (cyclic-pursuit, dcf), an "
-                       "installed entry point (group swarm_hils.laws) or package.module:Class",
-                       choices_from=installed_laws, others="package.module:Class",
-                       accepts=law_refusal)
+    law: str = like(ObcConfig, "law")  # every OBC flies it
     # OBC parameters set by the scenario (swarm.scenario.law_section): name -> one value per UAV
     params: dict[str, tuple[float, ...]] = field(default_factory=dict, metadata=about(
         "OBC parameters of the law, radio or autopilot (docs/parameters.md): NAME: value for "
@@ -261,7 +267,7 @@ class Scenario:
     agents: Agents
     model: str = setting("unicycle", "the vehicle model: unicycle, or sixdof (6-DOF airframes "
                          "flown by the PID autopilot)", choices=hil.MODELS)
-    seed: int = setting(0, "noise seed (sensors, turbulence)", lo=0)
+    seed: int = like(SimConfig, "seed")
     target_en_m: tuple[float, float] = setting((0.0, 0.0), "the target, local east/north",
                                                unit="m", key="target")
     sim: SimSettings = field(default_factory=SimSettings)
