@@ -9,7 +9,8 @@ drift apart. Here it is written once, as the field's metadata::
 and everything else reads it: the dataclass's own check (:func:`check`), the scenario reader
 (``swarm.scenario.schema.Section.take_declared``), the process configuration files
 (:mod:`wire.configfile`) and the documentation tests. So a bound, a unit or a file key cannot
-differ between the places that use it.
+differ between the places that use it. A condition between two settings (one rate's period a
+whole number of another's) is a :class:`Rule`, declared once on the class beside them.
 
 This module is in ``wire/``, the ground floor, because every layer declares settings; it imports
 only the standard library.
@@ -212,8 +213,9 @@ class Declared:
         return {"lo": s.lo, "hi": s.hi, "lo_open": s.lo_open, "hi_open": s.hi_open,
                 "unit": s.unit}
 
-    def allowed(self) -> str:
-        """What the field takes, in the words of the error messages."""
+    def allowed(self, *, note: bool = True) -> str:
+        """What the field takes, in the words of the error messages; `note`: with where the
+        range comes from (:meth:`Setting.note`)."""
         s = self.setting
         kind = self.kind
         options = s.options()
@@ -235,7 +237,7 @@ class Declared:
                                                                    else "")
         else:  # a compound value (positions): its reader says what it takes
             text = f"a value of type {kind}"
-        return text + (", or null" if self.optional else "") + s.note()
+        return text + (", or null" if self.optional else "") + (s.note() if note else "")
 
     def refuses(self, value: object) -> bool:
         """Whether `value` (of the field's type) is outside what the declaration allows."""

@@ -238,7 +238,8 @@ class Section:
             value = self.take_str(decl.key, default)
             reason = s.accepts(value)
             if reason is not None:
-                raise self.error(decl.key, value, f"{decl.allowed()} ({reason})")
+                # without the note: take_declared adds it to every message
+                raise self.error(decl.key, value, f"{decl.allowed(note=False)} ({reason})")
             return value
         if kind is int:
             return self.take_int(decl.key, default, lo=_whole(s.lo), hi=_whole(s.hi),
