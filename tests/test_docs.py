@@ -34,6 +34,7 @@ from swarm.cli import _command_names
 from swarm.runs import rundir
 from swarm.scenario import altitude_section
 from swarm.scenario import model as scenario
+from swarm.sweep import spec as sweep_spec
 from wire.settings import Declared, declared, rules
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -308,6 +309,11 @@ def _scenario_classes() -> set[type]:
     sections |= {v for module in modules for v in vars(module).values()
                  if isinstance(v, type) and v.__module__ == module.__name__}
     return {c for c in sections if isinstance(c, type) and dataclasses.is_dataclass(c)}
+
+
+def test_the_sweep_key_table_is_the_declarations() -> None:
+    text = _text(DOCS / "sweeps.md")
+    _check_settings_table(_rows(_section(text, "Plain keys")), sweep_spec.SweepSpec)
 
 
 def test_every_declared_section_has_its_table() -> None:

@@ -47,7 +47,7 @@ import json
 import os
 import zlib
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +65,7 @@ from swarm.sweep.rows import Row
 from swarm.sweep.schedule import Until
 from swarm.sweep.sensitivity import Sensitivity
 from wire import hil
+from wire.settings import about, declared, setting
 
 LEVELS = ("unicycle", "rig")
 DRAW_KINDS = ("random", "uniform", "choice")
@@ -127,18 +128,25 @@ def run_id(cell_id: str, index: int) -> str:
 
 @dataclass(frozen=True)
 class SweepSpec:
-    name: str
+    """A sweep file, read. Its plain keys are declared here (:mod:`wire.settings`: what
+    :func:`from_mapping` takes and docs/sweeps.md shows); the others have their own readers."""
+
+    name: str = field(metadata=about("the sweep's name (progress lines and plots show it)"))
     source: str  # the sweep file (or "<memory>")
     base: dict[str, Any]  # the base scenario's mapping, as written
     base_source: str  # the base scenario file relative to the sweep file, or "(inline)"
-    level: str
-    seed: int
+    level: str = field(metadata=about(
+        "what flies each run: unicycle (the in-process model) or rig (the full stack)",
+        choices=LEVELS, file_default="unicycle"))
+    seed: int = field(metadata=about("every run's seeds derive from it", lo=0,
+                                     file_default=0))
     runs: int  # per cell (with `until`, the most a cell may have)
     fixed: tuple[tuple[str, Any], ...]  # `set:`
     grid: tuple[tuple[str, tuple[Any, ...]], ...]  # list axes, in file order
     explicit_cells: tuple[tuple[tuple[str, Any], ...], ...]  # `cells:`
     draws: tuple[Draw, ...]
-    keep: str = "rows"
+    keep: str = setting("rows", "rig level: rows (and summaries) or all (run directories too)",
+                        choices=KEEP)
     until: Until | None = None  # add runs per cell until P(settled) is precise enough
     boundary: Boundary | None = None  # an axis searched for P(settled)'s crossing of a level
     sensitivity: Sensitivity | None = None  # the draws as the inputs of Sobol' indices
@@ -328,20 +336,21 @@ def from_mapping(data: object, source: str = "<memory>", folder: Path | None = N
                  ) -> SweepSpec:
     """Read and check a sweep; every cell is validated before this returns."""
     top = Section(data, source)
-    name = top.take_str("name")
+    decl = {d.name: d for d in declared(SweepSpec)}
+    name = top.take_declared(decl["name"])
     base_raw = top.take_raw("base")
     base, base_source = _base(base_raw, source, folder)
     # A resolved sweep.yaml carries its base inline and says where it came from.
     base_source = top.take_str("base_source", base_source)
-    level = top.take_str("level", "unicycle", choices=LEVELS)
-    seed = top.take_int("seed", 0, lo=0)
+    level = top.take_declared(decl["level"])
+    seed = top.take_declared(decl["seed"])
     runs_raw = top.take_raw("runs", None)
     sens = sensitivity_mod.parse(top.take_raw("analysis", None), source)
     if sens and runs_raw is not None:
         raise ConfigError(source, "runs", runs_raw, "no runs with analysis: sensitivity (its "
                           "samples N set the runs, N (inputs + 2))")
     runs, until = schedule.parse_runs(1 if runs_raw is None else runs_raw, source)
-    keep = top.take_str("keep", "rows", choices=KEEP)
+    keep = top.take_declared(decl["keep"])
     fixed = tuple(_path_values(top.take_raw("set", None), source, "set"))
     vary_raw = top.take_raw("vary", None)
     cells_raw = top.take_raw("cells", None)
