@@ -34,6 +34,7 @@ from swarm.cli import _command_names
 from swarm.runs import rundir
 from swarm.scenario import altitude_section
 from swarm.scenario import model as scenario
+from swarm.sweep import boundary, schedule, sensitivity
 from swarm.sweep import spec as sweep_spec
 from wire.settings import Declared, declared, rules
 
@@ -311,9 +312,25 @@ def _scenario_classes() -> set[type]:
     return {c for c in sections if isinstance(c, type) and dataclasses.is_dataclass(c)}
 
 
-def test_the_sweep_key_table_is_the_declarations() -> None:
-    text = _text(DOCS / "sweeps.md")
-    _check_settings_table(_rows(_section(text, "Plain keys")), sweep_spec.SweepSpec)
+SWEEPS_MD = _text(DOCS / "sweeps.md")
+# the sweep file's declared classes: their tables' headings, their keys' prefixes in the rules
+_SWEEP_TABLES = (("Plain keys", sweep_spec.SweepSpec, ""),
+                 ("`runs: {until: ...}`", schedule.Until, "runs."),
+                 ("`vary.PATH: {boundary: ...}`", boundary.Boundary, "vary.PATH.boundary."),
+                 ("`analysis: {sensitivity: ...}`", sensitivity.Sensitivity,
+                  "analysis.sensitivity."))
+
+
+@pytest.mark.parametrize(("heading", "cls"), [(h, c) for h, c, _ in _SWEEP_TABLES])
+def test_the_sweep_key_tables_are_the_declarations(heading: str, cls: type) -> None:
+    _check_settings_table(_rows(_section(SWEEPS_MD, heading)), cls)
+
+
+def test_the_sweep_rules_table_is_the_declared_rules() -> None:
+    table = _rows(_section(SWEEPS_MD, "Rules between sweep keys"))
+    want = [[f"`{prefix}{rule.key}`", rule.text] for _, cls, prefix in _SWEEP_TABLES
+            for rule in rules(cls)]
+    assert len(want) == 3 and table == want
 
 
 def test_every_declared_section_has_its_table() -> None:

@@ -101,6 +101,14 @@ BAD = [
     ({"seed": -1}, "seed", "-1 is not allowed; expected an integer in [0, inf]"),
     ({"keep": "some"}, "keep", "'some' is not allowed; expected one of 'rows', 'all'"),
     ({"name": ""}, "name", "'' is not allowed; expected a non-empty string"),
+    # the rules between keys (wire.settings.Rule), in their declarations' words
+    ({"runs": {"until": {"p_settled_halfwidth": 0.1}, "min": 10, "max": 5}}, "runs.max",
+     "5 is not allowed; expected an integer in [10, inf]"),
+    ({"vary": {"agents.k": {"boundary": {"lo": 0.2, "hi": 0.1, "p_settled": 0.5}}}},
+     "vary.agents.k.boundary.hi", "0.1 is not allowed; expected a number above lo = 0.2"),
+    ({"analysis": {"sensitivity": {"samples": 100}}}, "analysis.sensitivity.samples",
+     "100 is not allowed; expected a power of 2 (Sobol' points keep their balance only in "
+     "powers of 2)"),
     ({"base": "nowhere.yaml"}, "base", "a readable scenario file"),
     ({"base": None}, "base", "this required field"),
     ({"cells": [{"agents.k": 0.1}, {"agents.k": 0.1}]}, "cells[1]", "different from the"),

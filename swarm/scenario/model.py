@@ -53,7 +53,6 @@ from wire.settings import (
     about_like,
     declared,
     like,
-    rules,
     setting,
 )
 
@@ -437,7 +436,7 @@ def _agents(sec: Section) -> Agents:
     speed = sec.take_declared(decl["speed_mps"])
     omega_max = sec.take_declared(decl["omega_max_radps"])
     k_value = sec.take_declared(decl["k"])
-    _check_rules(sec, Agents, {"k": k_value, "omega_max_radps": omega_max})  # before the rest
+    sec.check_rules(Agents, {"k": k_value, "omega_max_radps": omega_max})  # before the rest
     rho = sec.take_declared(decl["rho"], min_length=2)
     n = len(rho)
     initial = sec.take_with(decl["initial"].key, _MISSING_INITIAL,
@@ -510,7 +509,7 @@ def _sees(value: object, where: str, n: int, source: str) -> tuple[bool, ...]:
 def _sim(sec: Section) -> SimSettings:
     values = {d.name: sec.take_declared(d) for d in declared(SimSettings)}
     sec.finish()
-    _check_rules(sec, SimSettings, values)
+    sec.check_rules(SimSettings, values)
     return SimSettings(**values)
 
 
@@ -518,7 +517,7 @@ def _control(sec: Section, sim: SimSettings, top: Section) -> ControlSettings:
     values = {d.name: sec.take_declared(d) for d in declared(ControlSettings)
               if d.name not in ("law", "params")}
     control = ControlSettings(**values)  # its law: read below; its params: with the agents
-    _check_rules(top, Scenario, {"sim": sim, "control": control})  # before the law loads
+    top.check_rules(Scenario, {"sim": sim, "control": control})  # before the law loads
     (law,) = (sec.take_declared(d) for d in declared(ControlSettings) if d.name == "law")
     return dataclasses.replace(control, law=law)  # params: once the agents are known
 
@@ -679,12 +678,3 @@ def link_to_dict(cfg: LinkConfig) -> dict[str, object]:
         else:
             out[f.name] = value
     return out
-
-
-def _check_rules(sec: Section, cls: type, values: Mapping[str, Any]) -> None:
-    """The first of `cls`'s declared rules (:class:`wire.settings.Rule`) that `values` (the
-    section's, by field name) break, as the error naming its key."""
-    for rule in rules(cls):
-        broken = rule.broken(values)
-        if broken is not None:
-            raise sec.error(rule.key, *broken)

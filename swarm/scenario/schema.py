@@ -5,7 +5,8 @@ through :class:`Section`: each ``take_*`` call removes one key, checks its type 
 raises :class:`ConfigError` naming the file, the dotted field path, the bad value and what is
 allowed. :meth:`Section.take_declared` reads a key as its dataclass field declares it
 (:mod:`wire.settings`: type, default, unit, range), which is how the sections whose keys are
-fields are read. :meth:`Section.finish` rejects whatever keys are left, so a typo never passes
+fields are read, and :meth:`Section.check_rules` applies the rules declared between them.
+:meth:`Section.finish` rejects whatever keys are left, so a typo never passes
 silently.
 """
 
@@ -20,7 +21,7 @@ from typing import Any, TypeVar, cast
 
 import yaml
 
-from wire.settings import Declared, interval
+from wire.settings import Declared, interval, rules
 
 T = TypeVar("T")
 
@@ -269,6 +270,14 @@ class Section:
     def take_with(self, key: str, default: object, parse: Callable[[object, str], T]) -> T:
         """Apply `parse(value, path)` to the value at `key` (or to `default`)."""
         return parse(self._take(key, default), self.where(key))
+
+    def check_rules(self, cls: type, values: Mapping[str, Any]) -> None:
+        """The first of `cls`'s declared rules (:class:`wire.settings.Rule`) that `values`
+        (the section's, by field name) break, as the error naming its key."""
+        for rule in rules(cls):
+            broken = rule.broken(values)
+            if broken is not None:
+                raise self.error(rule.key, *broken)
 
     def finish(self) -> None:
         """Reject every key nobody asked for."""

@@ -19,29 +19,39 @@ cells to bracket it as closely, against steps + 2 here.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 
 from swarm.scenario.schema import Section
 from swarm.sweep import stats as st
+from wire.settings import Rule, about, declared, setting
 
 MAX_STEPS = 10
 FIT_ITERATIONS = 50
 FIT_TOLERANCE = 1e-10
 
 
+def _broken_hi(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    return None if v["hi"] > v["lo"] else (v["hi"], f"a number above lo = {v['lo']:g}")
+
+
 @dataclass(frozen=True)
 class Boundary:
-    """Search `path` in [lo, hi] for the value where P(settled) crosses `level`."""
+    """Search `path` in [lo, hi] for the value where P(settled) crosses `level`. The keys of
+    ``{boundary: ...}`` are declared here (:mod:`wire.settings`)."""
+
+    RULES: ClassVar[tuple[Rule, ...]] = (Rule("hi", "above `lo`", _broken_hi),)
 
     path: str
-    lo: float
-    hi: float
-    level: float
-    steps: int
+    lo: float = field(metadata=about("the lowest value searched"))
+    hi: float = field(metadata=about("the highest value searched"))
+    level: float = field(metadata=about("the P(settled) whose crossing is searched", lo=0.0,
+                                        hi=1.0, lo_open=True, hi_open=True, key="p_settled"))
+    steps: int = setting(6, "bisection steps: the values probed are lo + (hi - lo) j / 2^steps",
+                         lo=1, hi=MAX_STEPS)
 
     @property
     def last(self) -> int:
@@ -60,14 +70,12 @@ class Boundary:
 
 def parse(path: str, arg: object, source: str, where: str) -> Boundary:
     sec = Section(arg, source, f"{where}.boundary")
-    lo = sec.take_float("lo")
-    hi = sec.take_float("hi")
-    if hi <= lo:
-        raise sec.error("hi", hi, f"a number above lo = {lo:g}")
-    level = sec.take_float("p_settled", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
-    steps = sec.take_int("steps", 6, lo=1, hi=MAX_STEPS)
+    lo_decl, hi_decl, level_decl, steps_decl = declared(Boundary)
+    values = {"lo": sec.take_declared(lo_decl), "hi": sec.take_declared(hi_decl)}
+    sec.check_rules(Boundary, values)
+    values |= {"level": sec.take_declared(level_decl), "steps": sec.take_declared(steps_decl)}
     sec.finish()
-    return Boundary(path, lo, hi, level, steps)
+    return Boundary(path, **values)
 
 
 @dataclass(frozen=True)

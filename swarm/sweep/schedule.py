@@ -10,23 +10,34 @@ of workers, the order runs finish in, or how often the sweep was interrupted and
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 from swarm.scenario.schema import ConfigError, Section
 from swarm.sweep import stats as st
 from swarm.sweep.rows import Row
+from wire.settings import Rule, about, declared
+
+
+def _broken_max(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    return None if v["max"] >= v["min"] else (v["max"], f"an integer in [{v['min']}, inf]")
 
 
 @dataclass(frozen=True)
 class Until:
-    """Add runs to a cell until P(settled)'s interval is at most +-halfwidth, or `max` runs."""
+    """Add runs to a cell until P(settled)'s interval is at most +-halfwidth, or `max` runs.
+    The keys of ``runs: {until: ...}`` are declared here (:mod:`wire.settings`)."""
 
-    halfwidth: float
-    min: int
-    max: int
-    step: int
+    RULES: ClassVar[tuple[Rule, ...]] = (Rule("max", "at least `min`", _broken_max),)
+
+    halfwidth: float = field(metadata=about(
+        "stop once P(settled)'s 95 % interval is within +-this", lo=0.0, hi=0.5, lo_open=True,
+        key="until.p_settled_halfwidth"))
+    min: int = field(metadata=about("runs 0..min-1 of every cell first", lo=1))
+    max: int = field(metadata=about("the most runs a cell may have", lo=1))
+    step: int = field(metadata=about("runs added at a time", lo=1, default_doc="`min`"))
 
     def to_dict(self) -> dict[str, Any]:
         return {"until": {"p_settled_halfwidth": self.halfwidth}, "min": self.min,
@@ -57,12 +68,15 @@ def parse_runs(value: object, source: str) -> tuple[int, Until | None]:
         raise ConfigError(source, "runs", value, "an integer in [1, inf] or {until: "
                           "{p_settled_halfwidth: H}, min: N, max: M, step: S}")
     sec = Section(value, source, "runs")
-    until = Section(sec.take_raw("until"), source, "runs.until")
-    half = until.take_float("p_settled_halfwidth", lo=0.0, hi=0.5, lo_open=True)
+    half_decl, min_decl, max_decl, step_decl = declared(Until)
+    section, _, key = half_decl.key.partition(".")  # until.p_settled_halfwidth: nested
+    until = Section(sec.take_raw(section), source, sec.where(section))
+    half = until.take_declared(dataclasses.replace(half_decl, key=key))
     until.finish()
-    lo = sec.take_int("min", lo=1)
-    hi = sec.take_int("max", lo=lo)
-    step = sec.take_int("step", lo, lo=1)
+    lo = sec.take_declared(min_decl)
+    hi = sec.take_declared(max_decl)
+    sec.check_rules(Until, {"min": lo, "max": hi})
+    step = sec.take_declared(step_decl, default=lo)
     sec.finish()
     return hi, Until(half, lo, hi, step)
 

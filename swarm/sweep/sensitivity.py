@@ -15,14 +15,15 @@ value) and the closest approach of two UAVs.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from swarm.scenario.schema import ConfigError, Section
 from swarm.sweep.rows import Row
+from wire.settings import Rule, declared, setting
 
 DEFAULT_SAMPLES = 128
 SEED_SPAN = 2**31 - 1  # the starts' seed is the starts' input times this
@@ -32,9 +33,22 @@ RESAMPLES = 200
 RARE_SHARE = 0.01
 
 
+_POWER_OF_2 = "a power of 2 (Sobol' points keep their balance only in powers of 2)"
+
+
+def _broken_samples(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    n = v["samples"]
+    return None if not n & (n - 1) else (n, _POWER_OF_2)
+
+
 @dataclass(frozen=True)
 class Sensitivity:
-    samples: int  # N, a power of 2
+    """``analysis: {sensitivity: {samples: N}}``, its key declared (:mod:`wire.settings`)."""
+
+    RULES: ClassVar[tuple[Rule, ...]] = (Rule("samples", _POWER_OF_2, _broken_samples),)
+
+    samples: int = setting(DEFAULT_SAMPLES, "N: the Sobol' base samples; the runs are N "
+                           "(inputs + 2)", lo=2)
 
     def to_dict(self) -> dict[str, Any]:
         return {"sensitivity": {"samples": self.samples}}
@@ -63,12 +77,10 @@ def parse(value: object, source: str) -> Sensitivity | None:
         raise ConfigError(source, "analysis", value,
                           "sensitivity or {sensitivity: {samples: N}} (N a power of 2)")
     sec = Section(value["sensitivity"] or {}, source, "analysis.sensitivity")
-    n = sec.take_int("samples", DEFAULT_SAMPLES, lo=2)
+    values = {d.name: sec.take_declared(d) for d in declared(Sensitivity)}
     sec.finish()
-    if n & (n - 1):
-        raise ConfigError(source, "analysis.sensitivity.samples", n,
-                          "a power of 2 (Sobol' points keep their balance only in powers of 2)")
-    return Sensitivity(n)
+    sec.check_rules(Sensitivity, values)
+    return Sensitivity(**values)
 
 
 def runs(sens: Sensitivity, inputs: list[Input]) -> int:
