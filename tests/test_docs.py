@@ -348,7 +348,8 @@ def test_every_declared_section_has_its_table() -> None:
 
 
 # the sections whose classes declare rules between keys, and their prefixes in a file
-_RULED = ((scenario.Agents, "agents."), (scenario.SimSettings, "sim."), (scenario.Scenario, ""))
+_RULED = ((scenario.Agents, "agents."), (scenario.SimSettings, "sim."),
+          (scenario.HorizontalWind, "wind."), (scenario.Scenario, ""))
 
 
 def _rule_rows() -> list[list[str]]:

@@ -115,8 +115,11 @@ BAD = [
      "whole multiple of it"),
     ("wind", {"speed": 50.5}, "wind.speed", "expected a number in [0, 50] m/s"),
     ("wind", {"speed": 4, "from": 361}, "wind.from", "expected a number in [-360, 360] deg"),
-    ("wind", {"from": 90}, "wind.from", "a direction together with wind.speed"),
-    ("wind", {"speed": 4, "steady": [1, 0, 0]}, "wind.speed", "not both"),
+    ("wind", {"from": 90}, "wind.from",
+     "90.0 is not allowed; expected a direction together with wind.speed"),
+    ("wind", {"speed": 4, "steady": [1, 0, 0]}, "wind.speed",
+     "4.0 is not allowed; expected wind.speed and wind.from, or wind.steady's north and east, "
+     "not both"),
 ]
 
 
@@ -132,6 +135,17 @@ def test_bad_field_is_named(path, value, field, words):
     assert text.startswith(f"bad.yaml: {field}: ")
     assert words in text
     assert "\n" not in text
+
+
+@pytest.mark.parametrize(("wind", "steady"), [
+    ({"speed": 4}, (-4.0, 0.0, 0.0)),  # from the north (the declared default): moving south
+    ({"speed": 4, "from": 90, "steady": [0, 0, 0.5]}, (0.0, -4.0, 0.5)),  # down is kept
+    ({"speed": 2, "from": -135}, (math.sqrt(2), math.sqrt(2), 0.0)),
+    ({"steady": [1, 2, 0]}, (1.0, 2.0, 0.0)),
+])
+def test_wind_speed_and_from_become_steady_north_and_east(wind, steady):
+    got = scenario.from_mapping(mutated("wind", wind)).wind.steady_ned_mps
+    assert got == pytest.approx(steady, abs=1e-12)
 
 
 def test_placement_pins_uavs_by_worker_name_and_round_trips():

@@ -101,6 +101,11 @@ BAD = [
     ({"seed": -1}, "seed", "-1 is not allowed; expected an integer in [0, inf]"),
     ({"keep": "some"}, "keep", "'some' is not allowed; expected one of 'rows', 'all'"),
     ({"name": ""}, "name", "'' is not allowed; expected a non-empty string"),
+    # random starts' half width: agents.initial.random's declaration, or a range of such
+    ({"vary": {"agents.initial": {"random": {"half_width": 0}}}},
+     "vary.agents.initial.random.half_width", "0 is not allowed; expected a number in (0, inf] m"),
+    ({"vary": {"agents.initial": {"random": {"half_width": [0, 300]}}}},
+     "vary.agents.initial.random.half_width[0]", "expected a number in (0, inf] m"),
     # the rules between keys (wire.settings.Rule), in their declarations' words
     ({"runs": {"until": {"p_settled_halfwidth": 0.1}, "min": 10, "max": 5}}, "runs.max",
      "5 is not allowed; expected an integer in [10, inf]"),

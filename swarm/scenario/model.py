@@ -234,11 +234,31 @@ class Supervision:
 _STEADY = next(d.setting for d in declared(WindSettings) if d.name == "steady_ned_mps")
 
 
+def _broken_from(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    """A direction given (not None) without a speed."""
+    if v["from_deg"] is None or v["speed_mps"] is not None:
+        return None
+    return v["from_deg"], "a direction together with wind.speed"
+
+
+def _broken_speed(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    """A speed given with steady's north or east: two horizontal winds."""
+    if v["speed_mps"] is None or not any(v["steady_ned_mps"][:2]):
+        return None
+    return v["speed_mps"], "wind.speed and wind.from, or wind.steady's north and east, not both"
+
+
 @dataclass(frozen=True)
 class HorizontalWind:
     """The ``wind:`` keys read beside :class:`sim.config.WindSettings`: the horizontal wind as
     a speed and a direction, so that a sweep can search the speed at which a formation breaks.
-    They are not kept: :func:`_wind` turns them into ``steady``'s north and east."""
+    They are not kept: :func:`_wind` turns them into ``steady``'s north and east. Its rules
+    see ``steady_ned_mps`` too, and a ``from_deg`` of None when ``from`` is not given."""
+
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        Rule("from", "only with `wind.speed`", _broken_from),
+        Rule("speed", "not with a north or east `wind.steady`", _broken_speed),
+    )
 
     speed_mps: float | None = setting(  # steady's bound and unit: the same air mass
         None, "the horizontal wind's speed, instead of `steady`'s north and east",
@@ -652,12 +672,9 @@ def _wind(sec: Section) -> WindSettings:
     speed = sec.take_declared(speed_decl)
     given_from = sec.has(from_decl.key)
     from_deg = sec.take_declared(from_decl)
-    if given_from and speed is None:
-        raise sec.error(from_decl.key, from_deg, "a direction together with wind.speed")
+    sec.check_rules(HorizontalWind, {"steady_ned_mps": steady, "speed_mps": speed,
+                                     "from_deg": from_deg if given_from else None})
     if speed is not None:
-        if any(steady[:2]):
-            raise sec.error(speed_decl.key, speed, "wind.speed and wind.from, or "
-                            "wind.steady's north and east, not both")
         towards = math.radians(from_deg + 180.0)  # the air moves away from where it blows from
         steady = [round(speed * math.cos(towards), 12), round(speed * math.sin(towards), 12),
                   steady[2]]

@@ -55,7 +55,7 @@ import numpy as np
 import yaml
 
 from swarm.scenario import model as scenario_mod
-from swarm.scenario.model import Scenario
+from swarm.scenario.model import RandomStarts, Scenario
 from swarm.scenario.schema import MISSING, ConfigError, Section, load_yaml
 from swarm.sweep import boundary as boundary_mod
 from swarm.sweep import schedule
@@ -455,14 +455,16 @@ def _parse_draw(path: str, value: dict[str, Any], source: str, where: str) -> Dr
                               "{random: ...} only for agents.initial (random starts); use "
                               "{uniform: [lo, hi]} or {choice: [...]} for other fields")
         sec = Section(arg, source, f"{where}.random")
-        if isinstance(arg, dict) and isinstance(arg.get("half_width"), list):
-            pair = sec.take_float_list("half_width", length=2, lo=0.0, lo_open=True, unit="m")
+        # the random starts' own half width (RandomStarts declares it), or a range of them
+        (decl,) = (d for d in declared(RandomStarts) if d.name == "half_width_m")
+        if isinstance(arg, dict) and isinstance(arg.get(decl.key), list):
+            pair = sec.take_float_list(decl.key, length=2, **decl.bounds())
             if not pair[0] < pair[1]:
-                raise ConfigError(source, f"{where}.random.half_width", pair,
-                                  "a number, or [lo, hi] with lo < hi (m)")
+                raise ConfigError(source, sec.where(decl.key), pair,
+                                  f"a number, or [lo, hi] with lo < hi ({decl.setting.unit})")
             half: float | list[float] = pair
         else:
-            half = sec.take_float("half_width", lo=0.0, lo_open=True, unit="m")
+            half = sec.take_declared(decl)
         sec.finish()
         return Draw(path, kind, {"half_width": half})
     if kind == "uniform":
