@@ -244,23 +244,33 @@ def test_the_scenario_reader_takes_its_defaults_from_the_dataclasses() -> None:
         (DEFAULT_ALTITUDE_M,) * 2, scenario.Agents.airframe)
 
 
+# the readers of declared keys: module -> its functions that read them (None: every one)
+_READERS = {"swarm/scenario/model.py": {*_DEFAULTED, "_initial", "from_mapping"},
+            "swarm/scenario/altitude_section.py": None, "swarm/sweep/spec.py": None,
+            "swarm/sweep/schedule.py": None, "swarm/sweep/boundary.py": None,
+            "swarm/sweep/sensitivity.py": None}
+
+
 def test_the_scenario_readers_write_no_bounds_of_their_own() -> None:
-    """A declared section's reader takes every bound from the declarations (wire.settings)."""
-    tree = ast.parse((ROOT / "swarm" / "scenario" / "model.py").read_text(encoding="utf-8"))
+    """A declared section's reader takes every bound and choice from the declarations
+    (wire.settings); a tighter bound that depends on the file goes to take_declared."""
     written: list[str] = []
     calls = 0
-    for fn in tree.body:
-        if not isinstance(fn, ast.FunctionDef) or fn.name not in _DEFAULTED:
-            continue
-        for call in ast.walk(fn):
-            if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute)
-                    and call.func.attr.startswith("take_")):
+    for module, names in _READERS.items():
+        tree = ast.parse((ROOT / module).read_text(encoding="utf-8"))
+        for fn in tree.body:
+            if not isinstance(fn, ast.FunctionDef) or (names is not None and fn.name not in names):
                 continue
-            calls += 1
-            bounds = [k.arg for k in call.keywords if k.arg in ("lo", "hi", "unit")]
-            if bounds:
-                written.append(f"{fn.name}: {ast.unparse(call)}")
-    assert calls > 10
+            for call in ast.walk(fn):
+                if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute)
+                        and call.func.attr.startswith("take_")):
+                    continue
+                calls += 1
+                bounds = [k.arg for k in call.keywords
+                          if k.arg in ("lo", "hi", "unit", "choices", "lo_open", "hi_open")]
+                if bounds and call.func.attr != "take_declared":
+                    written.append(f"{module}: {fn.name}: {ast.unparse(call)}")
+    assert calls > 30
     assert written == []
 
 

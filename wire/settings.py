@@ -175,7 +175,7 @@ class Declared:
     name: str  # the dataclass field
     key: str  # its key in a scenario file
     hint: Any  # its resolved type hint
-    default: object  # dataclasses.MISSING when it has none
+    default: object  # the field's, else its file_default; dataclasses.MISSING: neither
     setting: Setting
 
     @functools.cached_property
