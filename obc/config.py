@@ -11,9 +11,10 @@ Nothing secret goes in either (the signing key is read from its file and never j
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from link.config import LinkConfig
 from obc.laws import registry
@@ -27,9 +28,22 @@ KIND = "obc"  # the `process` of its configuration file
 _DRIFT = next(d.setting for d in settings.declared(LinkConfig) if d.name == "clock_drift_ppm")
 
 
+def _broken_sysid(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    return None if 1 <= v["sysid"] <= v["n_uavs"] else (v["sysid"], f"1..{v['n_uavs']} (n_uavs)")
+
+
+def _broken_key_file(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    if not v["config"].signing or v["signing_key_file"] is not None:
+        return None
+    return None, "the signing key's file (config.signing is true)"
+
+
 @dataclass(frozen=True)
 class ObcConfig:
-    sysid: int  # MAVLink system id = UAV number (1-based): 1..n_uavs, checked by from_dict
+    RULES: ClassVar[tuple[settings.Rule, ...]] = (
+        settings.Rule("sysid", "in 1..`n_uavs`", _broken_sysid),)
+
+    sysid: int  # MAVLink system id = UAV number (1-based)
     n_uavs: int = field(metadata=settings.about("UAVs in the swarm", lo=1, hi=hil.MAX_UAVS,
                                                 reason="the rig's MAVLink system ids"))
     model: str = settings.setting("unicycle", "the vehicle model", choices=hil.MODELS)
@@ -73,12 +87,7 @@ class ObcConfig:
     def from_dict(cls, data: Any, source: str = "<OBC config>", where: str = "") -> ObcConfig:
         """The configuration in `data` (JSON values, e.g. a journal header's ``config``);
         :class:`wire.configfile.ConfigFileError` (a ValueError) naming the bad field."""
-        cfg = configfile.decode(cls, data, source, where)
-        at = f"{where}." if where else ""
-        if not 1 <= cfg.sysid <= cfg.n_uavs:  # the rest: their declarations, checked by decode
-            raise configfile.bad_value(source, f"{at}sysid", cfg.sysid, f"1..{cfg.n_uavs} "
-                                       "(n_uavs)")
-        return cfg
+        return configfile.decode(cls, data, source, where)  # the declarations and RULES
 
 
 @dataclass(frozen=True)
@@ -97,6 +106,10 @@ class ObcEndpoints:
 class ObcProcessConfig:
     """Everything one OBC process is told: ``config/obc-N.json``."""
 
+    RULES: ClassVar[tuple[settings.Rule, ...]] = (
+        settings.Rule("signing_key_file", "given when `config.signing` is true",
+                      _broken_key_file),)
+
     config: ObcConfig
     endpoints: ObcEndpoints
     signing_key_file: str | None = None  # where the key is (required when config.signing)
@@ -109,12 +122,7 @@ class ObcProcessConfig:
     @classmethod
     def from_dict(cls, data: Any, source: str = "<OBC process config>", where: str = ""
                   ) -> ObcProcessConfig:
-        start = configfile.decode(cls, data, source, where)
-        at = f"{where}." if where else ""
-        if start.config.signing and start.signing_key_file is None:
-            raise configfile.bad_value(source, f"{at}signing_key_file", None,
-                                       "the signing key's file (config.signing is true)")
-        return start
+        return configfile.decode(cls, data, source, where)  # the declarations and RULES
 
     @classmethod
     def load(cls, path: str | Path) -> ObcProcessConfig:

@@ -8,15 +8,16 @@ it with :mod:`wire.configfile`; ``swarm sim --config FILE`` reads it back with
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from sim.sensor_config import SensorConfig
 from sim.wind import DRYDEN_LEVELS
 from wire import configfile, hil
 from wire.geo import DEFAULT_HOME, GeoOrigin
-from wire.settings import about, like, setting
+from wire.settings import Rule, about, like, setting
 
 KIND = "sim"  # the `process` of its configuration file
 
@@ -32,8 +33,31 @@ class WindSettings:
                                      choices=tuple(DRYDEN_LEVELS), default_doc="null")
 
 
+def _per_uav(name: str) -> Rule:
+    return Rule(name, "one entry per UAV (`n`)", lambda v: None if len(v[name]) == v["n"]
+                else (v[name], f"one entry per UAV ({v['n']})"))
+
+
+def _broken_hosts(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    if not v["obc_hosts"] or len(v["obc_hosts"]) == v["n"]:
+        return None
+    return list(v["obc_hosts"]), f"one host per UAV ({v['n']}), or none"
+
+
+def _shape(name: str, ok: Callable[[Any], bool], shape: str) -> Rule:
+    return Rule(name, shape, lambda v: None if ok(v[name]) else (v[name], shape))
+
+
 @dataclass(frozen=True)
 class SimConfig:
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        Rule("obc_hosts", "one host per UAV (`n`), or none", _broken_hosts),
+        *(_per_uav(name) for name in ("initial", "sees_target", "altitude_m")),
+        _shape("target_en_m", lambda xy: len(xy) == 2, "[east_m, north_m]"),
+        _shape("initial", lambda rows: all(len(row) == 3 for row in rows),
+               "[east_m, north_m, heading_rad] per UAV"),
+    )
+
     n: int = field(metadata=about("UAVs", lo=1, hi=hil.MAX_UAVS,
                                   reason="the rig's MAVLink system ids"))
     model: str = field(metadata=about("the vehicle model", choices=hil.MODELS))
@@ -114,22 +138,8 @@ class SimConfig:
         A file written when every UAV flew at one altitude says it as one number: it still
         reads, as that altitude for each UAV.
         """
-        cfg = configfile.decode(cls, _altitude_per_uav(data), source, where)
-        at = f"{where}." if where else ""
-        if cfg.obc_hosts and len(cfg.obc_hosts) != cfg.n:
-            raise configfile.bad_value(source, f"{at}obc_hosts", list(cfg.obc_hosts),
-                                       f"one host per UAV ({cfg.n}), or none")
-        for name in ("initial", "sees_target", "altitude_m"):
-            if len(getattr(cfg, name)) != cfg.n:
-                raise configfile.bad_value(source, f"{at}{name}", getattr(cfg, name),
-                                           f"one entry per UAV ({cfg.n})")
-        if len(cfg.target_en_m) != 2:
-            raise configfile.bad_value(source, f"{at}target_en_m", cfg.target_en_m,
-                                       "[east_m, north_m]")
-        if any(len(row) != 3 for row in cfg.initial):
-            raise configfile.bad_value(source, f"{at}initial", cfg.initial,
-                                       "[east_m, north_m, heading_rad] per UAV")
-        return cfg  # n, model, the rates, ports and time-outs: declared, checked by decode
+        # the fields' declarations and RULES, checked by decode
+        return configfile.decode(cls, _altitude_per_uav(data), source, where)
 
     @classmethod
     def load(cls, path: str | Path) -> SimConfig:

@@ -30,7 +30,7 @@ from sim.config import SimConfig
 from swarm.commands import configs as configs_command
 from swarm.rig import golden
 from wire import configfile
-from wire.settings import declared
+from wire.settings import declared, rules
 
 DOC = (ROOT / "docs" / "configs.md").read_text()
 README = (ROOT / "README.md").read_text()
@@ -229,6 +229,23 @@ _REFUSED = [  # (the decoder, the data of a file p.json, its one line)
 ]
 
 
+_ENDPOINTS = {"sim": ["h", 1], "hil_bind": ["h", 2], "gcs_bind": ["h", 3]}
+_REFUSED += [  # the rules between fields (RULES)
+    (ObcConfig.from_dict, _obc_data(sysid=3),
+     "p.json: sysid: 3 is not allowed; expected 1..2 (n_uavs)"),
+    (ObcProcessConfig.from_dict, {"config": _obc_data(signing=True), "endpoints": _ENDPOINTS},
+     "p.json: signing_key_file: null is not allowed; expected the signing key's file "
+     "(config.signing is true)"),
+    (SimConfig.from_dict, _sim_data(obc_hosts=["a"]),
+     "p.json: obc_hosts: ['a'] is not allowed; expected one host per UAV (2), or none"),
+    (SimConfig.from_dict, _sim_data(target_en_m=[0]),
+     "p.json: target_en_m: [0.0] is not allowed; expected [east_m, north_m]"),
+    (SimConfig.from_dict, _sim_data(initial=[[0, 0, 0], [0, 0]]),
+     "p.json: initial: [[0.0, 0.0, 0.0], [0.0, 0.0]] is not allowed; expected [east_m, "
+     "north_m, heading_rad] per UAV"),
+]
+
+
 @pytest.mark.parametrize(("decode", "data", "message"), _REFUSED,
                          ids=[f"{d.__qualname__}-{m.split(': ')[1]}" for d, _, m in _REFUSED])
 def test_a_declared_field_out_of_range_is_refused_with_what_is_allowed(
@@ -238,6 +255,17 @@ def test_a_declared_field_out_of_range_is_refused_with_what_is_allowed(
     with pytest.raises(configfile.ConfigFileError) as info:
         decode(data, "p.json")  # type: ignore[operator]
     assert str(info.value) == message
+
+
+def test_the_reference_lists_the_rules_between_fields() -> None:
+    """docs/configs.md's rules table is the RULES of the files' classes, in their words."""
+    section = DOC[DOC.index("### Rules between fields"):]
+    rows = re.findall(r"^\| `(\w+)` \| `([\w.]+)` \| (.+) \|$", section, flags=re.M)
+    want = [(kind, prefix + rule.key, rule.text)
+            for kind, cls, prefix in (("sim", SimConfig, ""), ("obc", ObcConfig, "config."),
+                                      ("obc", ObcProcessConfig, ""))
+            for rule in rules(cls)]
+    assert len(want) == 8 and rows == want
 
 
 def test_every_number_of_a_process_file_is_declared() -> None:

@@ -187,3 +187,8 @@ def test_rules_are_declared_on_the_class_and_not_fields() -> None:
     assert rule.broken({"lo": 0.0, "hi": 1.0}) is None
     assert rule.broken({"lo": 2.0, "hi": 1.0}) == (1.0, "more")
     assert settings.rules(_Radio) == ()
+    # a configuration file is held to them after its fields' ranges, its defaults included
+    with pytest.raises(configfile.ConfigFileError) as info:
+        configfile.decode(_Pair, {"lo": 2}, "p.json", "pair")
+    assert str(info.value) == "p.json: pair.hi: 1.0 is not allowed; expected more"
+    assert configfile.decode(_Pair, {"hi": 2}, "p.json") == _Pair(hi=2.0)

@@ -7,8 +7,9 @@ the fields of one frozen dataclass: numbers, strings, booleans, null, lists for 
 tuples, objects for nested dataclasses and ``dict[str, float]`` tables.
 
 Decoding is checked field by field against the dataclass's type hints and, for a field declared
-with :func:`wire.settings.setting`, against its declared range or choices: an unknown or missing
-field, or a value of the wrong type or out of range, raises :class:`ConfigFileError` naming the
+with :func:`wire.settings.setting`, against its declared range or choices, then against the
+rules the class declares between its fields (``RULES``): an unknown or missing field, or a value
+of the wrong type, out of range or breaking a rule, raises :class:`ConfigFileError` naming the
 file, the dotted field, the value and what is allowed. Integers are accepted where a float is
 expected (JSON writes ``1.0`` as ``1.0``, but a hand-edited file may say ``1``) and become
 floats.
@@ -137,9 +138,15 @@ def decode(cls: type[T], data: object, source: str, where: str = "") -> T:
         if decl is not None and decl.refuses(values[name]):
             raise bad_value(source, _join(where, name), data[name], decl.allowed())
     try:
-        return cls(**values)
+        obj = cls(**values)
     except (ValueError, TypeError) as exc:  # the dataclass's own checks
         raise ConfigFileError(source, where, str(exc)) from None
+    whole = {f.name: getattr(obj, f.name) for f in dataclasses.fields(cls)}  # defaults too
+    for rule in settings.rules(cls):  # the rules between its fields
+        broken = rule.broken(whole)
+        if broken is not None:
+            raise bad_value(source, _join(where, rule.key), *broken)
+    return obj
 
 
 def _value(hint: Any, value: object, source: str, where: str) -> Any:
