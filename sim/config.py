@@ -33,6 +33,24 @@ class WindSettings:
                                      choices=tuple(DRYDEN_LEVELS), default_doc="null")
 
 
+def whole_steps(rate_hz: float, step_s: float, step_name: str) -> tuple[object, str] | None:
+    """A rate whose period is not a whole number of steps of `step_s` (at most one must fall
+    in a step: the sim samples on its steps and frames), as the value and what is allowed;
+    None: it is. `step_name`: the step in the words of the file (``sim.step``)."""
+    steps = 1.0 / (rate_hz * step_s)
+    if round(steps) < 1:
+        return rate_hz, (f"a rate at most 1/{step_name} = {1.0 / step_s:g} Hz, whose period is "
+                         "a whole multiple of it")
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        return rate_hz, f"a rate whose period is a whole multiple of {step_name} = {step_s:g} s"
+    return None
+
+
+def _of_frames(name: str) -> Rule:
+    return Rule(name, "its period is a whole number of frames (1 / `imu_rate_hz`)",
+                lambda v: whole_steps(v[name], 1.0 / v["imu_rate_hz"], "the frame 1/imu_rate_hz"))
+
+
 def _per_uav(name: str) -> Rule:
     return Rule(name, "one entry per UAV (`n`)", lambda v: None if len(v[name]) == v["n"]
                 else (v[name], f"one entry per UAV ({v['n']})"))
@@ -56,6 +74,9 @@ class SimConfig:
         _shape("target_en_m", lambda xy: len(xy) == 2, "[east_m, north_m]"),
         _shape("initial", lambda rows: all(len(row) == 3 for row in rows),
                "[east_m, north_m, heading_rad] per UAV"),
+        Rule("imu_rate_hz", "its period is a whole number of `step_s`",
+             lambda v: whole_steps(v["imu_rate_hz"], v["step_s"], "step_s")),
+        *(_of_frames(name) for name in ("gps_rate_hz", "vision_rate_hz", "truth_rate_hz")),
     )
 
     n: int = field(metadata=about("UAVs", lo=1, hi=hil.MAX_UAVS,

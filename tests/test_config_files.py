@@ -238,6 +238,12 @@ _REFUSED += [  # the rules between fields (RULES)
      "(config.signing is true)"),
     (SimConfig.from_dict, _sim_data(obc_hosts=["a"]),
      "p.json: obc_hosts: ['a'] is not allowed; expected one host per UAV (2), or none"),
+    (SimConfig.from_dict, _sim_data(gps_rate_hz=7.0),
+     "p.json: gps_rate_hz: 7.0 is not allowed; expected a rate whose period is a whole "
+     "multiple of the frame 1/imu_rate_hz = 0.02 s"),
+    (SimConfig.from_dict, _sim_data(imu_rate_hz=1000.0),
+     "p.json: imu_rate_hz: 1000.0 is not allowed; expected a rate at most 1/step_s = 500 Hz, "
+     "whose period is a whole multiple of it"),
     (SimConfig.from_dict, _sim_data(target_en_m=[0]),
      "p.json: target_en_m: [0.0] is not allowed; expected [east_m, north_m]"),
     (SimConfig.from_dict, _sim_data(initial=[[0, 0, 0], [0, 0]]),
@@ -265,7 +271,7 @@ def test_the_reference_lists_the_rules_between_fields() -> None:
             for kind, cls, prefix in (("sim", SimConfig, ""), ("obc", ObcConfig, "config."),
                                       ("obc", ObcProcessConfig, ""))
             for rule in rules(cls)]
-    assert len(want) == 8 and rows == want
+    assert len(want) == 12 and rows == want
 
 
 def test_every_number_of_a_process_file_is_declared() -> None:

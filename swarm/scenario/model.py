@@ -25,7 +25,7 @@ from obc.config import ObcConfig
 from obc.laws import registry
 from obc.paramdefs import OBC_PARAMS, param_specs
 from sim.airframe import available_airframes
-from sim.config import SimConfig, WindSettings
+from sim.config import SimConfig, WindSettings, whole_steps
 from sim.sensor_config import SensorConfig
 from swarm.scenario.altitude_section import (
     DEFAULT_ALTITUDE_M,
@@ -56,27 +56,14 @@ from wire.settings import (
     setting,
 )
 
-
-def _broken_multiple(rate_hz: float, step_s: float, step_name: str
-                     ) -> tuple[object, str] | None:
-    """A rate whose period is not a whole number of steps of `step_s` (at most one must fall
-    in a step): the value and what is allowed; None: it is."""
-    steps = 1.0 / (rate_hz * step_s)
-    if round(steps) < 1:
-        return rate_hz, (f"a rate at most 1/{step_name} = {1.0 / step_s:g} Hz, whose period is "
-                         "a whole multiple of it")
-    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-        return rate_hz, f"a rate whose period is a whole multiple of {step_name} = {step_s:g} s"
-    return None
-
-
+# the scenario's word for the step of the rates sampled on the sensor frames (sim.config's rule)
 _IMU_PERIOD = "the IMU period 1/sim.imu_rate_hz"
 
 
 def _of_imu_period(name: str) -> Rule:
     """The rule of a rate of the ``sim:`` section sampled on the IMU's frames."""
     return Rule(name, "its period is a whole number of IMU periods (1 / `sim.imu_rate_hz`)",
-                lambda v: _broken_multiple(v[name], 1.0 / v["imu_rate_hz"], _IMU_PERIOD))
+                lambda v: whole_steps(v[name], 1.0 / v["imu_rate_hz"], _IMU_PERIOD))
 
 
 def _broken_k(v: Mapping[str, Any]) -> tuple[object, str] | None:
@@ -177,7 +164,7 @@ class SimSettings:
     RULES: ClassVar[tuple[Rule, ...]] = (
         Rule("imu_rate_hz", "its period is a whole number of `sim.step`s (one sensor frame "
              "per so many physics steps)",
-             lambda v: _broken_multiple(v["imu_rate_hz"], v["step_s"], "sim.step")),
+             lambda v: whole_steps(v["imu_rate_hz"], v["step_s"], "sim.step")),
         *(_of_imu_period(name) for name in ("record_rate_hz", "gps_rate_hz", "vision_rate_hz")),
     )
 
@@ -276,8 +263,8 @@ class Scenario:
     RULES: ClassVar[tuple[Rule, ...]] = (  # a rule between sections
         Rule("control.pursuit_rate_hz", "its period is a whole number of IMU periods "
              "(1 / `sim.imu_rate_hz`)",
-             lambda v: _broken_multiple(v["control"].pursuit_rate_hz,
-                                        1.0 / v["sim"].imu_rate_hz, _IMU_PERIOD)),
+             lambda v: whole_steps(v["control"].pursuit_rate_hz, 1.0 / v["sim"].imu_rate_hz,
+                                   _IMU_PERIOD)),
     )
 
     name: str = field(metadata=about("the scenario's name (run directories and reports show it)"))
