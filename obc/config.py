@@ -18,7 +18,7 @@ from typing import Any, ClassVar
 
 from link.config import LinkConfig
 from obc.laws import registry
-from wire import configfile, hil, settings
+from wire import address, configfile, hil, settings
 from wire.geo import DEFAULT_HOME, GeoOrigin
 
 KIND = "obc"  # the `process` of its configuration file
@@ -94,9 +94,12 @@ class ObcConfig:
 class ObcEndpoints:
     """Where the OBC process listens and sends: (host, port) pairs and the radio's port."""
 
-    sim: tuple[str, int]  # the sim's HIL port (answers go there)
-    hil_bind: tuple[str, int]  # sensor frames arrive here
-    gcs_bind: tuple[str, int]  # ground stations send here
+    sim: tuple[str, int] = field(metadata=settings.about(
+        "the sim's HIL port (answers go there)", elements=address.Address))
+    hil_bind: tuple[str, int] = field(metadata=settings.about(
+        "sensor frames arrive here", elements=address.Address))
+    gcs_bind: tuple[str, int] = field(metadata=settings.about(
+        "ground stations send here", elements=address.Address))
     gcs_out: list[tuple[str, int]] = field(default_factory=list)  # also sent telemetry
     radio: str | None = None  # a pty path, /dev/ttyUSB0 or socket://host:port; None = none
     radio_baud: int = settings.like(LinkConfig, "baud")

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 
 from sim.sensor_config import SensorConfig
 from sim.wind import DRYDEN_LEVELS
-from wire import configfile, hil
+from wire import address, configfile, hil
 from wire.geo import DEFAULT_HOME, GeoOrigin
 from wire.settings import Rule, about, like, setting
 
@@ -119,13 +119,15 @@ class SimConfig:
         "starting)", unit="s", lo=0.0, lo_open=True)
     host: str = hil.DEFAULT_HOST
     # the scenario's ports.sim and ports.obc_hil_base declare themselves by reference
-    sim_port: int = setting(hil.DEFAULT_SIM_PORT, "the sim's UDP port", lo=1, hi=hil.MAX_PORT)
+    sim_port: int = setting(hil.DEFAULT_SIM_PORT, "the sim's UDP port", lo=1,
+                            hi=address.MAX_PORT)
     obc_host: str = hil.DEFAULT_HOST
     obc_hil_base: int = setting(hil.DEFAULT_OBC_HIL_BASE, "UAV i listens for the sim on "
-                                "base + i (base <= 65535 - N)", lo=1, hi=hil.MAX_PORT)
+                                "base + i (base <= 65535 - N)", lo=1, hi=address.MAX_PORT)
     # per UAV, where its OBC runs (a swarm spread over hosts); empty: every OBC at obc_host
     obc_hosts: tuple[str, ...] = ()
-    link_feed: tuple[str, int] | None = None  # the radio network's feed; None = no radio
+    link_feed: tuple[str, int] | None = setting(
+        None, "the radio network's feed; None: no radio", elements=address.Address)
     link_nodes: int = setting(0, "radios in the network (UAVs first, then the ground "
                               "station); 0: no radio", lo=0)
     run_dir: str | None = None  # truth.csv (and live tlogs) go here

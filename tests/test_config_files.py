@@ -230,6 +230,15 @@ _REFUSED = [  # (the decoder, the data of a file p.json, its one line)
 
 
 _ENDPOINTS = {"sim": ["h", 1], "hil_bind": ["h", 2], "gcs_bind": ["h", 3]}
+_REFUSED += [  # a (host, port) pair's port, declared by wire.address.Address
+    (ObcProcessConfig.from_dict, {"config": _obc_data(),
+                                  "endpoints": {**_ENDPOINTS, "hil_bind": ["h", 70000]}},
+     "p.json: endpoints.hil_bind: ['h', 70000] is not allowed; expected [host, port in "
+     "[1, 65535]]"),
+    (SimConfig.from_dict, _sim_data(link_feed=["h", 0]),
+     "p.json: link_feed: ['h', 0] is not allowed; expected [host, port in [1, 65535]], or "
+     "null"),
+]
 _REFUSED += [  # the rules between fields (RULES)
     (ObcConfig.from_dict, _obc_data(sysid=3),
      "p.json: sysid: 3 is not allowed; expected 1..2 (n_uavs)"),

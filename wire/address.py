@@ -6,7 +6,21 @@ things. IPv6 literals keep their colons: the port is what follows the last one.
 
 from __future__ import annotations
 
-ALLOWED = "'host:port' with a port in 1..65535"
+from dataclasses import dataclass, field
+
+from wire import settings
+
+MAX_PORT = 65535  # of UDP and TCP
+ALLOWED = f"'host:port' with a port in 1..{MAX_PORT}"
+
+
+@dataclass(frozen=True)
+class Address:
+    """The elements of a (host, port) pair of a configuration file (``elements=Address``):
+    their declarations, which the file's reader checks."""
+
+    host: str = field(metadata=settings.about("host name or address"))
+    port: int = field(metadata=settings.about("UDP port", lo=1, hi=MAX_PORT))
 
 
 class AddressError(ValueError):
@@ -38,6 +52,6 @@ def parse_host_port(text: object, default_host: str | None = None) -> tuple[str,
     host, sep, port = text.rpartition(":")
     if not host and default_host is not None:
         host = default_host
-    if not sep or not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+    if not sep or not host or not port.isdigit() or not 1 <= int(port) <= MAX_PORT:
         raise AddressError(f"{text!r}: expected {ALLOWED}")
     return host, int(port)

@@ -73,7 +73,6 @@ MSG_ID_NAMED_VALUE_INT = mavlink.MAVLINK_MSG_ID_NAMED_VALUE_INT
 # Default UDP ports (a scenario's `ports:` section or the command line changes them; from 20
 # UAVs on, swarm.scenario.ports moves the sim, feed and HIL ports past the ground-station ports).
 DEFAULT_HOST = "127.0.0.1"
-MAX_PORT = 65535  # of UDP and TCP
 DEFAULT_SIM_PORT = 14560  # the sim's one socket, every OBC answers there
 DEFAULT_OBC_HIL_BASE = 14600  # UAV i listens for sim traffic on base + i
 DEFAULT_OBC_GCS_BASE = 14540  # UAV i serves ground stations on base + i (as PX4 SITL does)

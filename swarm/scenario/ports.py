@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 from sim.config import SimConfig
 from wire import hil
+from wire.address import MAX_PORT
 from wire.settings import like, setting
 
 FEED_OFFSET = hil.DEFAULT_LINK_FEED_PORT - hil.DEFAULT_SIM_PORT  # 30
@@ -70,9 +71,9 @@ class Ports:
     obc_hil_base: int = like(SimConfig, "obc_hil_base")
     obc_gcs_base: int = setting(hil.DEFAULT_OBC_GCS_BASE, "UAV i serves ground stations on "
                                 "base + i, as PX4 SITL does (base <= 65535 - N)", lo=1,
-                                hi=hil.MAX_PORT)
+                                hi=MAX_PORT)
     link_feed: int = setting(hil.DEFAULT_LINK_FEED_PORT, "the radio network's feed from the sim",
-                             lo=1, hi=hil.MAX_PORT)
+                             lo=1, hi=MAX_PORT)
     gcs_out: tuple[str, int] | None = setting(
         None, "`HOST:PORT`: the OBCs also send telemetry there (QGC's 127.0.0.1:14550)",
         default_doc="null")
@@ -101,9 +102,9 @@ class Ports:
         """Every bound port moved by `offset` (``--port-offset``); ValueError if one would
         leave 1..65535."""
         lo, hi = self.span(n)
-        if lo + offset < 1 or hi + offset > hil.MAX_PORT:
+        if lo + offset < 1 or hi + offset > MAX_PORT:
             raise ValueError(f"the ports of {n} UAVs span {lo}..{hi}, so the offset must be "
-                             f"in {1 - lo}..{hil.MAX_PORT - hi}")
+                             f"in {1 - lo}..{MAX_PORT - hi}")
         return dataclasses.replace(
             self, sim=self.sim + offset, obc_hil_base=self.obc_hil_base + offset,
             obc_gcs_base=self.obc_gcs_base + offset, link_feed=self.link_feed + offset)
@@ -140,9 +141,9 @@ def check(ports: Ports, n: int, explicit: set[str] | frozenset[str] = frozenset(
     one of them; the field named is one of `explicit` when a clash involves one."""
     blocks = ports.blocks(n)
     for b in blocks:
-        if b.last > hil.MAX_PORT:
+        if b.last > MAX_PORT:
             raise PortError(b.field, getattr(ports, b.field),
-                            f"ports up to {hil.MAX_PORT}: {b.describe()} for {n} UAVs; choose a "
+                            f"ports up to {MAX_PORT}: {b.describe()} for {n} UAVs; choose a "
                             f"lower ports.{b.field} (or leave it out)")
     for i, a in enumerate(blocks):
         for b in blocks[i + 1:]:
