@@ -8,15 +8,16 @@ it with :mod:`wire.configfile`; ``swarm sim --config FILE`` reads it back with
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from sim.sensor_config import SensorConfig
 from sim.wind import DRYDEN_LEVELS
-from wire import configfile, hil
-from wire.geo import DEFAULT_HOME
-from wire.settings import about, setting
+from wire import address, configfile, hil
+from wire.geo import DEFAULT_HOME, GeoOrigin
+from wire.settings import Rule, about, like, setting
 
 KIND = "sim"  # the `process` of its configuration file
 
@@ -32,14 +33,62 @@ class WindSettings:
                                      choices=tuple(DRYDEN_LEVELS), default_doc="null")
 
 
+def whole_steps(rate_hz: float, step_s: float, step_name: str) -> tuple[object, str] | None:
+    """A rate whose period is not a whole number of steps of `step_s` (at most one must fall
+    in a step: the sim samples on its steps and frames), as the value and what is allowed;
+    None: it is. `step_name`: the step in the words of the file (``sim.step``)."""
+    steps = 1.0 / (rate_hz * step_s)
+    if round(steps) < 1:
+        return rate_hz, (f"a rate at most 1/{step_name} = {1.0 / step_s:g} Hz, whose period is "
+                         "a whole multiple of it")
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        return rate_hz, f"a rate whose period is a whole multiple of {step_name} = {step_s:g} s"
+    return None
+
+
+def _of_frames(name: str) -> Rule:
+    return Rule(name, "its period is a whole number of frames (1 / `imu_rate_hz`)",
+                lambda v: whole_steps(v[name], 1.0 / v["imu_rate_hz"], "the frame 1/imu_rate_hz"))
+
+
+def _per_uav(name: str) -> Rule:
+    return Rule(name, "one entry per UAV (`n`)", lambda v: None if len(v[name]) == v["n"]
+                else (v[name], f"one entry per UAV ({v['n']})"))
+
+
+def _broken_hosts(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    if not v["obc_hosts"] or len(v["obc_hosts"]) == v["n"]:
+        return None
+    return list(v["obc_hosts"]), f"one host per UAV ({v['n']}), or none"
+
+
+def _shape(name: str, ok: Callable[[Any], bool], shape: str) -> Rule:
+    return Rule(name, shape, lambda v: None if ok(v[name]) else (v[name], shape))
+
+
 @dataclass(frozen=True)
 class SimConfig:
-    n: int
-    model: str  # "unicycle" or "sixdof"
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        Rule("obc_hosts", "one host per UAV (`n`), or none", _broken_hosts),
+        *(_per_uav(name) for name in ("initial", "sees_target", "altitude_m")),
+        _shape("target_en_m", lambda xy: len(xy) == 2, "[east_m, north_m]"),
+        _shape("initial", lambda rows: all(len(row) == 3 for row in rows),
+               "[east_m, north_m, heading_rad] per UAV"),
+        Rule("imu_rate_hz", "its period is a whole number of `step_s`",
+             lambda v: whole_steps(v["imu_rate_hz"], v["step_s"], "step_s")),
+        *(_of_frames(name) for name in ("gps_rate_hz", "vision_rate_hz", "truth_rate_hz")),
+    )
+
+    n: int = field(metadata=about("UAVs", lo=1, hi=hil.MAX_UAVS,
+                                  reason="the rig's MAVLink system ids"))
+    model: str = field(metadata=about("the vehicle model", choices=hil.MODELS))
     duration_s: float = field(metadata=about("simulated time", unit="s", lo=0.0,
                                              lo_open=True))
     initial: list[list[float]]  # per UAV: east_m, north_m, compass heading rad
-    speed_mps: float
+    # the scenario's agents.speed declares itself by reference (swarm.scenario.model.Agents)
+    speed_mps: float = field(metadata=about(
+        "cruise speed (the 6-DOF autopilot holds it as airspeed)", unit="m/s", lo=0.0,
+        hi=100.0, lo_open=True))
     altitude_m: tuple[float, ...]  # m above home, per UAV (a file's single number: every UAV)
     target_en_m: list[float]
     sees_target: list[bool]
@@ -56,27 +105,35 @@ class SimConfig:
     vision_range_m: float | None = setting(None, "the target sensor's range", unit="m", lo=0.0,
                                            lo_open=True, default_doc="null (unlimited)")
     vision_ranging: bool = setting(False, "the target sensor also measures the range")
-    home_lat_deg: float = DEFAULT_HOME.lat_deg
-    home_lon_deg: float = DEFAULT_HOME.lon_deg
-    home_alt_m: float = DEFAULT_HOME.alt_m
-    seed: int = 0
+    home_lat_deg: float = like(GeoOrigin, "lat_deg", default=DEFAULT_HOME.lat_deg)
+    home_lon_deg: float = like(GeoOrigin, "lon_deg", default=DEFAULT_HOME.lon_deg)
+    home_alt_m: float = like(GeoOrigin, "alt_m", default=DEFAULT_HOME.alt_m)
+    seed: int = setting(0, "noise seed (sensors, turbulence)", lo=0)  # the scenario's seed
     lockstep: bool = True
     speed_factor: float = setting(1.0, "realtime pacing: sim seconds per wall second", lo=0.0,
                                   lo_open=True)
     lockstep_timeout_s: float = setting(
         2.0, "wall time an OBC may take to answer a lockstep frame", unit="s", lo=0.01, hi=60.0)
-    first_frame_timeout_s: float = 20.0
-    host: str = "127.0.0.1"
-    sim_port: int = 14560
-    obc_host: str = "127.0.0.1"
-    obc_hil_base: int = 14600
+    first_frame_timeout_s: float = setting(
+        20.0, "wall time the OBCs may take to answer the first frame (they may still be "
+        "starting)", unit="s", lo=0.0, lo_open=True)
+    host: str = hil.DEFAULT_HOST
+    # the scenario's ports.sim and ports.obc_hil_base declare themselves by reference
+    sim_port: int = setting(hil.DEFAULT_SIM_PORT, "the sim's UDP port", lo=1,
+                            hi=address.MAX_PORT)
+    obc_host: str = hil.DEFAULT_HOST
+    obc_hil_base: int = setting(hil.DEFAULT_OBC_HIL_BASE, "UAV i listens for the sim on "
+                                "base + i (base <= 65535 - N)", lo=1, hi=address.MAX_PORT)
     # per UAV, where its OBC runs (a swarm spread over hosts); empty: every OBC at obc_host
     obc_hosts: tuple[str, ...] = ()
-    link_feed: tuple[str, int] | None = None  # the radio network's feed; None = no radio
-    link_nodes: int = 0  # radios in the network (UAVs first, then the ground station)
+    link_feed: tuple[str, int] | None = setting(
+        None, "the radio network's feed; None: no radio", elements=address.Address)
+    link_nodes: int = setting(0, "radios in the network (UAVs first, then the ground "
+                              "station); 0: no radio", lo=0)
     run_dir: str | None = None  # truth.csv (and live tlogs) go here
     tlog: bool = False  # live tlogs of the sim <-> OBC traffic (swarm tlog writes them later)
-    status_rate_hz: float = 2.0  # status lines on stdout, wall time
+    status_rate_hz: float = setting(2.0, "status lines on stdout per second of wall time",
+                                    unit="Hz", lo=0.0, lo_open=True)
     sensors: SensorConfig = field(default_factory=SensorConfig)
     airframe: str | None = None
     wind: WindSettings = field(default_factory=WindSettings)
@@ -104,27 +161,8 @@ class SimConfig:
         A file written when every UAV flew at one altitude says it as one number: it still
         reads, as that altitude for each UAV.
         """
-        cfg = configfile.decode(cls, _altitude_per_uav(data), source, where)
-        at = f"{where}." if where else ""
-        if cfg.model not in hil.MODELS:
-            raise configfile.bad_value(source, f"{at}model", cfg.model, " or ".join(hil.MODELS))
-        if not 1 <= cfg.n <= hil.MAX_UAVS:  # UAV i is system i; the sim is SIM_SYSID
-            raise configfile.bad_value(source, f"{at}n", cfg.n,
-                                       f"1..{hil.MAX_UAVS} UAVs (the rig's MAVLink system ids)")
-        if cfg.obc_hosts and len(cfg.obc_hosts) != cfg.n:
-            raise configfile.bad_value(source, f"{at}obc_hosts", list(cfg.obc_hosts),
-                                       f"one host per UAV ({cfg.n}), or none")
-        for name in ("initial", "sees_target", "altitude_m"):
-            if len(getattr(cfg, name)) != cfg.n:
-                raise configfile.bad_value(source, f"{at}{name}", getattr(cfg, name),
-                                           f"one entry per UAV ({cfg.n})")
-        if len(cfg.target_en_m) != 2:
-            raise configfile.bad_value(source, f"{at}target_en_m", cfg.target_en_m,
-                                       "[east_m, north_m]")
-        if any(len(row) != 3 for row in cfg.initial):
-            raise configfile.bad_value(source, f"{at}initial", cfg.initial,
-                                       "[east_m, north_m, heading_rad] per UAV")
-        return cfg  # the rates, step and time-outs: their declared ranges, checked by decode
+        # the fields' declarations and RULES, checked by decode
+        return configfile.decode(cls, _altitude_per_uav(data), source, where)
 
     @classmethod
     def load(cls, path: str | Path) -> SimConfig:

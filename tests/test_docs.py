@@ -13,6 +13,7 @@ import argparse
 import dataclasses
 import importlib
 import json
+import pkgutil
 import re
 import typing
 from pathlib import Path
@@ -20,6 +21,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+import swarm.scenario
 from link.config import LinkConfig
 from obc import formation
 from obc.autopilot import AUTOPILOT_PARAMS
@@ -30,8 +32,11 @@ from sim.config import WindSettings
 from swarm.bench import report as bench_report
 from swarm.cli import _command_names
 from swarm.runs import rundir
+from swarm.scenario import altitude_section
 from swarm.scenario import model as scenario
-from wire.settings import Declared, declared
+from swarm.sweep import boundary, schedule, sensitivity
+from swarm.sweep import spec as sweep_spec
+from wire.settings import Declared, declared, rules
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -238,8 +243,11 @@ def _number(x: float) -> str:
 
 def _shown_range(decl: Declared) -> str:
     s = decl.setting
-    if s.choices is not None:
-        return ", ".join(f"`{c}`" for c in s.choices)
+    if decl.elements:
+        return decl.shape()
+    options = s.options()
+    if options is not None:
+        return ", ".join(f"`{c}`" for c in options) + (f", or {s.others}" if s.others else "")
     return "-" if s.lo is None and s.hi is None else s.interval()
 
 
@@ -248,14 +256,15 @@ def _shown_meaning(decl: Declared) -> str:
     return decl.setting.doc + (f" (`{param}`)" if param else "")
 
 
-def _check_settings_table(rows: list[list[str]], cls: type, prefix: str = "") -> None:
-    """The rows (key, default, unit, range, meaning) are `cls`'s declarations, one each, in
-    the declarations' own words: a bound, unit or default changed in the code fails here."""
-    decls = declared(cls)
-    assert decls, cls  # something to compare
+def _check_settings_table(rows: list[list[str]], *classes: type, prefix: str = "") -> None:
+    """The rows (key, default, unit, range, meaning) are the declarations of `classes` (a
+    section's fields, and the keys its reader takes beside them), one each, in the
+    declarations' own words: a bound, unit or default changed in the code fails here."""
+    decls = [d for cls in classes for d in declared(cls)]
+    assert all(declared(cls) for cls in classes), classes  # something to compare
     table = {re.fullmatch(r"`(.+)`", cells[0]).group(1): cells for cells in rows}
     assert len(table) == len(rows), "a key listed twice"
-    assert set(table) == {prefix + d.key for d in decls}, cls.__name__
+    assert set(table) == {prefix + d.key for d in decls}, classes
     for d in decls:
         cells = table[prefix + d.key]
         want = [f"`{prefix}{d.key}`", _shown_default(d), d.setting.unit or "-",
@@ -273,8 +282,9 @@ def test_the_link_table_is_the_declarations() -> None:
 @pytest.mark.parametrize(("heading", "cls"), [
     ("Top-level keys", scenario.Scenario), ("`agents:`", scenario.Agents),
     ("`agents.initial.random:`", scenario.RandomStarts),
+    ("`agents.altitude:` as layers", altitude_section.Layers),
     ("`sim:`", scenario.SimSettings), ("`control:`", scenario.ControlSettings),
-    ("`wind:`", WindSettings), ("`ports:`", scenario.Ports),
+    ("`wind:`", (WindSettings, scenario.HorizontalWind)), ("`ports:`", scenario.Ports),
     ("`supervision:`", scenario.Supervision),
     ("`sensors:`", sensor_config.SensorConfig), ("`sensors.imu:`", sensor_config.ImuConfig),
     ("`sensors.mag:`", sensor_config.MagConfig), ("`sensors.baro:`", sensor_config.BaroConfig),
@@ -282,8 +292,45 @@ def test_the_link_table_is_the_declarations() -> None:
     ("`sensors.gps:`", sensor_config.GpsConfig),
     ("`signing:`", scenario.Signing),
 ])
-def test_the_scenario_key_tables_are_the_declarations(heading: str, cls: type) -> None:
-    _check_settings_table(_rows(_section(SCENARIOS_MD, heading)), cls)
+def test_the_scenario_key_tables_are_the_declarations(heading: str,
+                                                      cls: type | tuple[type, ...]) -> None:
+    _check_settings_table(_rows(_section(SCENARIOS_MD, heading)),
+                          *(cls if isinstance(cls, tuple) else (cls,)))
+
+
+def _scenario_classes() -> set[type]:
+    """The section classes, and every class of the scenario reader's modules (the keys a
+    reader takes beside a section's fields are declared there)."""
+    modules = [importlib.import_module(f"swarm.scenario.{m.name}")
+               for m in pkgutil.iter_modules(swarm.scenario.__path__)]
+    assert scenario in modules and altitude_section in modules
+    sections = {*typing.get_type_hints(scenario.Scenario).values(), scenario.Scenario}
+    sections |= {hint for c in set(sections) if dataclasses.is_dataclass(c)
+                 for hint in typing.get_type_hints(c).values()}  # the sensor models
+    sections |= {v for module in modules for v in vars(module).values()
+                 if isinstance(v, type) and v.__module__ == module.__name__}
+    return {c for c in sections if isinstance(c, type) and dataclasses.is_dataclass(c)}
+
+
+SWEEPS_MD = _text(DOCS / "sweeps.md")
+# the sweep file's declared classes: their tables' headings, their keys' prefixes in the rules
+_SWEEP_TABLES = (("Plain keys", sweep_spec.SweepSpec, ""),
+                 ("`runs: {until: ...}`", schedule.Until, "runs."),
+                 ("`vary.PATH: {boundary: ...}`", boundary.Boundary, "vary.PATH.boundary."),
+                 ("`analysis: {sensitivity: ...}`", sensitivity.Sensitivity,
+                  "analysis.sensitivity."))
+
+
+@pytest.mark.parametrize(("heading", "cls"), [(h, c) for h, c, _ in _SWEEP_TABLES])
+def test_the_sweep_key_tables_are_the_declarations(heading: str, cls: type) -> None:
+    _check_settings_table(_rows(_section(SWEEPS_MD, heading)), cls)
+
+
+def test_the_sweep_rules_table_is_the_declared_rules() -> None:
+    table = _rows(_section(SWEEPS_MD, "Rules between sweep keys"))
+    want = [[f"`{prefix}{rule.key}`", rule.text] for _, cls, prefix in _SWEEP_TABLES
+            for rule in rules(cls)]
+    assert len(want) == 3 and table == want
 
 
 def test_every_declared_section_has_its_table() -> None:
@@ -293,13 +340,30 @@ def test_every_declared_section_has_its_table() -> None:
              LinkConfig, scenario.Ports, scenario.RandomStarts, sensor_config.SensorConfig,
              sensor_config.ImuConfig, sensor_config.MagConfig, sensor_config.BaroConfig,
              sensor_config.PitotConfig, sensor_config.GpsConfig}
-    sections = {*typing.get_type_hints(scenario.Scenario).values(), scenario.Scenario,
-                scenario.RandomStarts}
-    sections |= {hint for c in set(sections) if dataclasses.is_dataclass(c)
-                 for hint in typing.get_type_hints(c).values()}  # the sensor models
-    declared_sections = {c for c in sections
-                         if isinstance(c, type) and dataclasses.is_dataclass(c) and declared(c)}
-    assert declared_sections == shown
+    shown |= {scenario.HorizontalWind, altitude_section.Layers}  # keys read beside a field
+    declared_sections = {c for c in _scenario_classes() if declared(c)}
+    # a list's elements (agents.initial's Start) are shown in the list's own row
+    elements = {d.setting.elements for c in declared_sections for d in declared(c)}
+    assert declared_sections - elements == shown
+
+
+# the sections whose classes declare rules between keys, and their prefixes in a file
+_RULED = ((scenario.Agents, "agents."), (scenario.SimSettings, "sim."),
+          (scenario.HorizontalWind, "wind."), (scenario.Scenario, ""))
+
+
+def _rule_rows() -> list[list[str]]:
+    return [[f"`{prefix}{rule.key}`", rule.text] for cls, prefix in _RULED
+            for rule in rules(cls)]
+
+
+def test_the_rules_table_is_the_declared_rules() -> None:
+    """Every rule between keys, in its declaration's words and order: a rule added, dropped or
+    reworded in the code fails here."""
+    table = _rows(_section(SCENARIOS_MD, "Rules between keys"))
+    assert len(table) >= 6 and table == _rule_rows()
+    with_rules = {c for c in _scenario_classes() if rules(c)}
+    assert with_rules == {cls for cls, _ in _RULED}
 
 
 def test_a_settings_table_that_differs_from_its_declaration_fails() -> None:

@@ -99,6 +99,27 @@ BAD = [
     ("placement", {"worker-a": []}, "placement.worker-a", "at least one"),
     ("placement", {"worker-a": "1,2"}, "placement.worker-a", "a list of UAV numbers"),
     ("placement", [1, 2], "placement", "a mapping"),
+    ("sim", {"home": [89.5, 8.0, 400.0]}, "sim.home[0]",
+     "89.5 is not allowed; expected a number in [-89, 89] deg (latitude)"),
+    ("sim", {"home": [47.0, -180.5, 400.0]}, "sim.home[1]", "[-180, 180] deg (longitude)"),
+    ("sim", {"home": [47.0, 8.0]}, "sim.home", "exactly 3 numbers"),
+    ("agents.initial", [[0, 0, 0], [1, 1, 361], [2, 2, 2]], "agents.initial[1][2]",
+     "361.0 is not allowed; expected a number in [-360, 360] deg (compass heading)"),
+    ("control", {"law": "no-such-law"}, "control.law",
+     "expected one of 'cyclic-pursuit', 'dcf', or package.module:Class (unknown control law"),
+    ("control", {"pursuit_rate_hz": 3.0}, "control.pursuit_rate_hz",
+     "3.0 is not allowed; expected a rate whose period is a whole multiple of the IMU period "
+     "1/sim.imu_rate_hz = 0.02 s"),
+    ("sim", {"vision_rate_hz": 100.0}, "sim.vision_rate_hz",
+     "expected a rate at most 1/the IMU period 1/sim.imu_rate_hz = 50 Hz, whose period is a "
+     "whole multiple of it"),
+    ("wind", {"speed": 50.5}, "wind.speed", "expected a number in [0, 50] m/s"),
+    ("wind", {"speed": 4, "from": 361}, "wind.from", "expected a number in [-360, 360] deg"),
+    ("wind", {"from": 90}, "wind.from",
+     "90.0 is not allowed; expected a direction together with wind.speed"),
+    ("wind", {"speed": 4, "steady": [1, 0, 0]}, "wind.speed",
+     "4.0 is not allowed; expected wind.speed and wind.from, or wind.steady's north and east, "
+     "not both"),
 ]
 
 
@@ -116,6 +137,17 @@ def test_bad_field_is_named(path, value, field, words):
     assert "\n" not in text
 
 
+@pytest.mark.parametrize(("wind", "steady"), [
+    ({"speed": 4}, (-4.0, 0.0, 0.0)),  # from the north (the declared default): moving south
+    ({"speed": 4, "from": 90, "steady": [0, 0, 0.5]}, (0.0, -4.0, 0.5)),  # down is kept
+    ({"speed": 2, "from": -135}, (math.sqrt(2), math.sqrt(2), 0.0)),
+    ({"steady": [1, 2, 0]}, (1.0, 2.0, 0.0)),
+])
+def test_wind_speed_and_from_become_steady_north_and_east(wind, steady):
+    got = scenario.from_mapping(mutated("wind", wind)).wind.steady_ned_mps
+    assert got == pytest.approx(steady, abs=1e-12)
+
+
 def test_placement_pins_uavs_by_worker_name_and_round_trips():
     data = mutated("placement", {"worker-a": [3, 1], 7: [2]})
     scn = scenario.from_mapping(data, "ok.yaml")
@@ -129,8 +161,9 @@ def test_k_above_omega_max_bound():
     data["agents"]["k"] = 0.1  # 0.1 > 0.5 / (2 pi) = 0.0796
     with pytest.raises(ConfigError) as info:
         scenario.from_mapping(data, "bad.yaml")
-    assert info.value.path == "agents.k"
-    assert "omega_max / (2 pi)" in str(info.value)
+    assert str(info.value) == ("bad.yaml: agents.k: 0.1 is not allowed; expected a gain in "
+                               "(0, 0.0795775] 1/s = (0, omega_max / (2 pi)] with omega_max = "
+                               "0.5 rad/s")
     data["agents"]["k"] = 0.5 / (2 * math.pi)
     assert scenario.from_mapping(data).agents.k == pytest.approx(0.0796, abs=1e-4)
 

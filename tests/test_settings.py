@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import pytest
 
@@ -29,6 +30,17 @@ class _Radio:
 
     def __post_init__(self) -> None:
         settings.check(self)
+
+
+@dataclass(frozen=True)
+class _Fix:
+    lat_deg: float = field(metadata=about("latitude", unit="deg", lo=-90.0, hi=90.0))
+    alt_m: float = field(metadata=about("altitude", unit="m"))
+
+
+@dataclass(frozen=True)
+class _Beacon:
+    at: tuple[float, float] = setting((1.0, 2.0), "where", elements=_Fix)
 
 
 @dataclass(frozen=True)
@@ -95,3 +107,88 @@ def test_a_setting_held_by_two_classes_is_declared_once() -> None:
     assert dataclasses.replace(copy.setting, key=None) == original.setting
     with pytest.raises(KeyError):
         like(_Radio, "note")
+
+
+def test_a_list_whose_elements_differ_holds_each_to_its_own_declaration() -> None:
+    (at,) = declared(_Beacon)
+    assert [e.name for e in at.elements] == ["lat_deg", "alt_m"]
+    assert at.shape() == "[lat_deg in [-90, 90], alt_m]" and at.allowed() == at.shape()
+    assert Section({"at": [-90, 5000]}, "b.yaml").take_declared(at) == (-90.0, 5000.0)
+    with pytest.raises(ConfigError) as info:
+        Section({"at": [91, 0]}, "b.yaml", "beacon").take_declared(at)
+    assert str(info.value) == ("b.yaml: beacon.at[0]: 91.0 is not allowed; expected a number "
+                               "in [-90, 90] deg (latitude)")
+    assert at.refuses((91.0, 0.0)) and at.refuses((0.0,)) and not at.refuses((90.0, -1e9))
+    with pytest.raises(configfile.ConfigFileError, match=r"at: \[91, 0\] is not allowed; "
+                       r"expected \[lat_deg in \[-90, 90\], alt_m\]"):
+        configfile.decode(_Beacon, {"at": [91, 0]}, "b.json")
+
+
+_SHIPPED = ["a", "b"]  # what a computed list of choices finds when a file is read
+
+
+def _why_not(value: str) -> str | None:
+    return None if value in _SHIPPED or value.startswith("x:") else f"no {value!r} here"
+
+
+@dataclass(frozen=True)
+class _Pick:
+    layered: tuple[float, ...] = field(metadata=about("resolved", file_default=100.0))
+    shipped: str = setting("a", "one shipped", choices_from=lambda: tuple(_SHIPPED))
+    named: str = setting("a", "a name or x:path", choices_from=lambda: tuple(_SHIPPED),
+                         others="x:path", accepts=_why_not)
+    every: tuple[bool, ...] = field(default=(), metadata=about("resolved", file_default="all"))
+
+
+def test_computed_choices_are_the_ones_found_when_the_file_is_read() -> None:
+    shipped = declared(_Pick)[1]
+    assert Section({"shipped": "b"}, "p.yaml").take_declared(shipped) == "b"
+    _SHIPPED.append("c")
+    try:
+        assert shipped.allowed() == "one of 'a', 'b', 'c'"
+        assert Section({"shipped": "c"}, "p.yaml").take_declared(shipped) == "c"
+    finally:
+        _SHIPPED.remove("c")
+    with pytest.raises(ConfigError) as info:
+        Section({"shipped": "c"}, "p.yaml").take_declared(shipped)
+    assert str(info.value) == "p.yaml: shipped: 'c' is not allowed; expected one of 'a', 'b'"
+    assert shipped.refuses("c") and not shipped.refuses("a")
+
+
+def test_a_setting_that_also_takes_other_values_checks_each_by_its_own_rule() -> None:
+    named = declared(_Pick)[2]
+    assert named.allowed() == "one of 'a', 'b', or x:path"
+    assert Section({"named": "x:y"}, "p.yaml").take_declared(named) == "x:y"
+    with pytest.raises(ConfigError) as info:
+        Section({"named": "z"}, "p.yaml").take_declared(named)
+    assert str(info.value) == ("p.yaml: named: 'z' is not allowed; expected one of 'a', 'b', "
+                               "or x:path (no 'z' here)")
+    assert named.refuses("z") and not named.refuses("x:y") and named.refuses(3)
+
+
+def test_a_default_the_reader_resolves_is_the_declarations() -> None:
+    decls = {d.name: d for d in declared(_Pick)}
+    assert decls["every"].default == ()  # the dataclass's own default comes first
+    assert decls["layered"].default == 100.0  # none: the file's default, as written
+
+
+@dataclass(frozen=True)
+class _Pair:
+    RULES: ClassVar[tuple[settings.Rule, ...]] = (settings.Rule(
+        "hi", "at least `lo`", lambda v: None if v["hi"] >= v["lo"] else (v["hi"], "more")),)
+
+    lo: float = setting(0.0, "low")
+    hi: float = setting(1.0, "high")
+
+
+def test_rules_are_declared_on_the_class_and_not_fields() -> None:
+    (rule,) = settings.rules(_Pair)
+    assert [d.name for d in declared(_Pair)] == ["lo", "hi"]  # the rules are no field
+    assert rule.broken({"lo": 0.0, "hi": 1.0}) is None
+    assert rule.broken({"lo": 2.0, "hi": 1.0}) == (1.0, "more")
+    assert settings.rules(_Radio) == ()
+    # a configuration file is held to them after its fields' ranges, its defaults included
+    with pytest.raises(configfile.ConfigFileError) as info:
+        configfile.decode(_Pair, {"lo": 2}, "p.json", "pair")
+    assert str(info.value) == "p.json: pair.hi: 1.0 is not allowed; expected more"
+    assert configfile.decode(_Pair, {"hi": 2}, "p.json") == _Pair(hi=2.0)

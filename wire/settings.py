@@ -9,7 +9,8 @@ drift apart. Here it is written once, as the field's metadata::
 and everything else reads it: the dataclass's own check (:func:`check`), the scenario reader
 (``swarm.scenario.schema.Section.take_declared``), the process configuration files
 (:mod:`wire.configfile`) and the documentation tests. So a bound, a unit or a file key cannot
-differ between the places that use it.
+differ between the places that use it. A condition between two settings (one rate's period a
+whole number of another's) is a :class:`Rule`, declared once on the class beside them.
 
 This module is in ``wire/``, the ground floor, because every layer declares settings; it imports
 only the standard library.
@@ -22,7 +23,7 @@ import functools
 import math
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, TypeGuard, TypeVar
 
@@ -45,10 +46,29 @@ class Setting:
     key: str | None = None  # its key in a scenario file, when that is not the field's name
     default_doc: str = ""  # the default in words, when it is not a plain value ("origin")
     param: str = ""  # the OBC parameter the value becomes (its range and meaning are its own)
+    reason: str = ""  # why the range is what it is, which messages say after it
+    # A fixed-length list whose elements differ (sim.home: latitude, longitude, altitude): the
+    # class whose declared fields are its elements, in order, each with its own bounds.
+    elements: type[Any] | None = None
+    # Choices known only when a file is read (the airframes shipped): computed then.
+    choices_from: Callable[[], tuple[str, ...]] | None = None
+    # A string setting that also takes values no list holds (a law's package.module:Class):
+    # those values in words, and the check of every value (why it is refused; None: taken).
+    others: str = ""
+    accepts: Callable[[str], str | None] | None = None
+    # The default as a file writes it, for a field the reader resolves and the dataclass holds
+    # without one (sees_target's "all": one flag per agent, true). None: it has none.
+    file_default: object = None
+
+    def options(self) -> tuple[str, ...] | None:
+        """The choices of a string setting, declared or computed now (None: any string)."""
+        return self.choices if self.choices_from is None else self.choices_from()
 
     def note(self) -> str:
         """What an error message adds after the range: where the range comes from."""
-        return f" (the OBC's {self.param}: {self.doc})" if self.param else ""
+        if self.param:
+            return f" (the OBC's {self.param}: {self.doc})"
+        return f" ({self.reason})" if self.reason else ""
 
     def interval(self) -> str:
         """The allowed range as written in messages and tables: ``(0, 1]``, ``[0, inf]``."""
@@ -61,6 +81,24 @@ class Setting:
         if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
             return False
         return self.hi is None or not (x > self.hi or (self.hi_open and x == self.hi))
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A condition between settings, declared once beside them: a section class lists its rules
+    as ``RULES``; the documents show `text`, the reader applies `broken`."""
+
+    key: str  # the key an error names, in the section's vocabulary (dotted below it)
+    text: str  # the rule in the documents' words
+    # the section's values by field name -> None, or (the value the error names, what would be
+    # allowed: the message's end)
+    broken: Callable[[Mapping[str, Any]], tuple[object, str] | None]
+
+
+def rules(cls: type[Any]) -> tuple[Rule, ...]:
+    """The rules section class `cls` declares (``RULES``; none: ())."""
+    found: tuple[Rule, ...] = getattr(cls, "RULES", ())
+    return found
 
 
 def interval(lo: float | None, hi: float | None, lo_open: bool = False,
@@ -77,33 +115,56 @@ def interval(lo: float | None, hi: float | None, lo_open: bool = False,
 
 def about(doc: str, *, unit: str = "", lo: float | None = None, hi: float | None = None,
           lo_open: bool = False, hi_open: bool = False, choices: tuple[str, ...] | None = None,
-          key: str | None = None, default_doc: str = "", param: str = ""
-          ) -> Mapping[str, Setting]:
+          key: str | None = None, default_doc: str = "", param: str = "", reason: str = "",
+          elements: type[Any] | None = None,
+          choices_from: Callable[[], tuple[str, ...]] | None = None, others: str = "",
+          accepts: Callable[[str], str | None] | None = None,
+          file_default: object = None) -> Mapping[str, Setting]:
     """The metadata of a declared field (for ``field(default_factory=..., metadata=...)``, or
     ``field(metadata=...)`` for a field without a default)."""
     return {METADATA_KEY: Setting(doc, unit, lo, hi, lo_open, hi_open, choices, key,
-                                   default_doc, param)}
+                                   default_doc, param, reason, elements, choices_from, others,
+                                   accepts, file_default)}
 
 
 def setting(default: T, doc: str, *, unit: str = "", lo: float | None = None,
             hi: float | None = None, lo_open: bool = False, hi_open: bool = False,
             choices: tuple[str, ...] | None = None, key: str | None = None,
-            default_doc: str = "", param: str = "") -> T:
+            default_doc: str = "", param: str = "", reason: str = "",
+            elements: type[Any] | None = None,
+            choices_from: Callable[[], tuple[str, ...]] | None = None, others: str = "",
+            accepts: Callable[[str], str | None] | None = None) -> T:
     """A dataclass field with `default` and its declaration (see :class:`Setting`)."""
     meta = about(doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
-                 choices=choices, key=key, default_doc=default_doc, param=param)
+                 choices=choices, key=key, default_doc=default_doc, param=param, reason=reason,
+                 elements=elements, choices_from=choices_from, others=others,
+                 accepts=accepts)
     return dataclasses.field(default=default, metadata=meta)
 
 
-def like(cls: type[Any], name: str, *, key: str | None = None) -> Any:
+def like(cls: type[Any], name: str, *, key: str | None = None,
+         default: object = dataclasses.MISSING) -> Any:
     """A field declared as field `name` of dataclass `cls` is (same default, unit, range and
     meaning), for a class that holds the same setting under its own name: the scenario's
     ``sim.step`` and the sim process's ``step_s`` are one setting, declared once.
-    `key`: the new field's key in a file (None: its own name)."""
+    `key`: the new field's key in a file (None: its own name); `default`: the new field's,
+    where `cls` has none (a process's home latitude, of the home point's required one)."""
+    original = _field(cls, name)
+    own = original.default if default is dataclasses.MISSING else default
+    return dataclasses.field(default=own, metadata=about_like(cls, name, key=key))
+
+
+def about_like(cls: type[Any], name: str, *, key: str | None = None) -> Mapping[str, Setting]:
+    """As :func:`like`, the metadata only: for ``field(metadata=...)`` of a field that has no
+    default (so that type checkers see none either: the scenario's ``agents.speed``)."""
+    setting_ = _field(cls, name).metadata[METADATA_KEY]
+    return {METADATA_KEY: dataclasses.replace(setting_, key=key)}
+
+
+def _field(cls: type[Any], name: str) -> dataclasses.Field[Any]:
     for f in dataclasses.fields(cls):
         if f.name == name and METADATA_KEY in f.metadata:
-            meta = {METADATA_KEY: dataclasses.replace(f.metadata[METADATA_KEY], key=key)}
-            return dataclasses.field(default=f.default, metadata=meta)
+            return f
     raise KeyError(f"{cls.__name__}.{name} is not a declared setting")
 
 
@@ -114,7 +175,7 @@ class Declared:
     name: str  # the dataclass field
     key: str  # its key in a scenario file
     hint: Any  # its resolved type hint
-    default: object  # dataclasses.MISSING when it has none
+    default: object  # the field's, else its file_default; dataclasses.MISSING: neither
     setting: Setting
 
     @functools.cached_property
@@ -130,18 +191,39 @@ class Declared:
             return others[0] if len(others) == 1 else self.hint
         return self.hint
 
+    @functools.cached_property
+    def elements(self) -> tuple[Declared, ...]:
+        """The declarations of a fixed-length list's elements (none: the list's own bounds
+        hold for each element)."""
+        cls = self.setting.elements
+        return () if cls is None else declared(cls)
+
+    def shape(self) -> str:
+        """The elements as messages and tables write them: ``[lat_deg in [-89, 89], lon_deg
+        in [-180, 180], alt_m]`` (an element's unit is in its name)."""
+        def one(e: Declared) -> str:
+            bounded = e.setting.lo is not None or e.setting.hi is not None
+            return e.name + (f" in {e.setting.interval()}" if bounded else "")
+
+        return "[" + ", ".join(one(e) for e in self.elements) + "]"
+
     def bounds(self) -> dict[str, Any]:
         """The bounds and unit as keyword arguments of the scenario reader's ``take_*``."""
         s = self.setting
         return {"lo": s.lo, "hi": s.hi, "lo_open": s.lo_open, "hi_open": s.hi_open,
                 "unit": s.unit}
 
-    def allowed(self) -> str:
-        """What the field takes, in the words of the error messages."""
+    def allowed(self, *, note: bool = True) -> str:
+        """What the field takes, in the words of the error messages; `note`: with where the
+        range comes from (:meth:`Setting.note`)."""
         s = self.setting
         kind = self.kind
-        if s.choices is not None:
-            text = "one of " + ", ".join(repr(c) for c in s.choices)
+        options = s.options()
+        if options is not None:
+            text = "one of " + ", ".join(repr(c) for c in options) + (
+                f", or {s.others}" if s.others else "")
+        elif self.elements:
+            text = self.shape()
         elif kind is bool:
             text = "true or false"
         elif kind is int:
@@ -155,7 +237,7 @@ class Declared:
                                                                    else "")
         else:  # a compound value (positions): its reader says what it takes
             text = f"a value of type {kind}"
-        return text + s.note()
+        return text + (", or null" if self.optional else "") + (s.note() if note else "")
 
     def refuses(self, value: object) -> bool:
         """Whether `value` (of the field's type) is outside what the declaration allows."""
@@ -165,10 +247,17 @@ class Declared:
         if kind is bool:
             return not isinstance(value, bool)
         if kind is str:
-            return not isinstance(value, str) or (s.choices is not None
-                                                  and value not in s.choices)
+            if not isinstance(value, str):
+                return True
+            if s.accepts is not None:  # it checks every value, one of the choices too
+                return s.accepts(value) is not None
+            options = s.options()
+            return options is not None and value not in options
         if kind in (int, float):
             return not _is_number(value) or not s.admits(float(value))
+        if isinstance(value, tuple) and self.elements:
+            return len(value) != len(self.elements) or any(
+                e.refuses(x) for e, x in zip(self.elements, value, strict=False))
         if isinstance(value, tuple) and (s.lo is not None or s.hi is not None):
             return not all(_is_number(x) and s.admits(float(x)) for x in value)
         return False
@@ -194,6 +283,8 @@ def _declared(cls: type[Any]) -> tuple[Declared, ...]:
         default: object = f.default
         if default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
             default = f.default_factory()
+        if default is dataclasses.MISSING and s.file_default is not None:
+            default = s.file_default
         out.append(Declared(f.name, s.key or f.name, hints[f.name], default, s))
     return tuple(out)
 

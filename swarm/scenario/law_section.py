@@ -1,6 +1,7 @@
 """The scenario's control law: ``control: {law: NAME, params: {PARAM: value}}``.
 
-``law`` selects a law (:mod:`obc.laws.registry`: a built-in, an installed entry point or
+``law`` (declared on :class:`obc.config.ObcConfig`, whose choices and check are the
+registry's) selects a law (:mod:`obc.laws.registry`: a built-in, an installed entry point or
 ``package.module:Class``); ``params`` sets any OBC parameter of that law, of the radio and
 telemetry rates and, for the 6-DOF model, of the autopilot, as one number for every UAV or a
 list of one number per UAV. Each value is checked against the parameter's declared range when
@@ -12,22 +13,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from obc.laws import registry
-from obc.laws.base import LawError
 from obc.params import ParamSpec
-from swarm.scenario.schema import ConfigError, Section
-
-
-def parse_law(sec: Section) -> str:
-    """The law's name, checked loadable (ConfigError listing the laws installed)."""
-    name = sec.take_str("law", registry.DEFAULT)
-    try:
-        registry.load(name)
-    except LawError as exc:
-        allowed = ", ".join(sorted(registry.installed()))
-        raise sec.error("law", name, f"one of {allowed}, or package.module:Class "
-                        f"({exc})") from None
-    return name
+from swarm.scenario.schema import ConfigError
 
 
 def parse_params(raw: object, source: str, where: str, specs: list[ParamSpec], n: int

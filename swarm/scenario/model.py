@@ -16,14 +16,16 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from link.config import LinkConfig
+from obc.config import ObcConfig
 from obc.laws import registry
 from obc.paramdefs import OBC_PARAMS, param_specs
-from sim.config import SimConfig, WindSettings
+from sim.airframe import available_airframes
+from sim.config import SimConfig, WindSettings, whole_steps
 from sim.sensor_config import SensorConfig
 from swarm.scenario.altitude_section import (
     DEFAULT_ALTITUDE_M,
@@ -31,13 +33,57 @@ from swarm.scenario.altitude_section import (
     altitude_to_yaml,
     parse_altitude,
 )
-from swarm.scenario.law_section import parse_law, parse_params
+from swarm.scenario.law_section import parse_params
 from swarm.scenario.link_section import parse_link_section
 from swarm.scenario.ports import PortError, Ports, layout
-from swarm.scenario.schema import ConfigError, Section, check_float_list, load_yaml
+from swarm.scenario.schema import (
+    ConfigError,
+    Section,
+    check_elements,
+    check_float_list,
+    load_yaml,
+)
 from wire import address, hil
-from wire.geo import DEFAULT_HOME
-from wire.settings import Setting, about, declared, like, setting
+from wire.geo import DEFAULT_HOME, GeoOrigin
+from wire.settings import (
+    Declared,
+    Rule,
+    Setting,
+    about,
+    about_like,
+    declared,
+    like,
+    setting,
+)
+
+# the scenario's word for the step of the rates sampled on the sensor frames (sim.config's rule)
+_IMU_PERIOD = "the IMU period 1/sim.imu_rate_hz"
+
+
+def _of_imu_period(name: str) -> Rule:
+    """The rule of a rate of the ``sim:`` section sampled on the IMU's frames."""
+    return Rule(name, "its period is a whole number of IMU periods (1 / `sim.imu_rate_hz`)",
+                lambda v: whole_steps(v[name], 1.0 / v["imu_rate_hz"], _IMU_PERIOD))
+
+
+def _broken_k(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    """The paper's Note 1: with a turn-rate bound, k * 2 pi <= omega_max."""
+    k, omega_max = v["k"], v["omega_max_radps"]
+    if omega_max is None or k <= omega_max / (2.0 * math.pi):
+        return None
+    return k, (f"a gain in (0, {omega_max / (2.0 * math.pi):.6g}] 1/s = "
+               f"(0, omega_max / (2 pi)] with omega_max = {omega_max:g} rad/s")
+
+
+@dataclass(frozen=True)
+class Start:
+    """The elements of one explicit start in ``agents.initial``: ``[east_m, north_m,
+    heading_deg]`` (their declarations; the starts are kept as plain triples)."""
+
+    east_m: float = field(metadata=about("east of the origin", unit="m"))
+    north_m: float = field(metadata=about("north of the origin", unit="m"))
+    heading_deg: float = field(metadata=about("compass heading", unit="deg", lo=-360.0,
+                                              hi=360.0))
 
 
 @dataclass(frozen=True)
@@ -78,26 +124,30 @@ class Agents:
     """The scenario's ``agents:`` section. The meanings, units and ranges of its keys are
     declared here (:mod:`wire.settings`); :func:`_agents` reads them by these declarations."""
 
-    speed_mps: float = field(metadata=about(
-        "cruise speed (the 6-DOF autopilot holds it as airspeed)", unit="m/s", lo=0.0,
-        hi=100.0, lo_open=True, key="speed"))
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        Rule("k", "at most `agents.omega_max` / (2 pi) when `omega_max` is given (the paper's "
+             "Note 1: the law's turn rate stays within the bound)", _broken_k),
+    )
+
+    speed_mps: float = field(metadata=about_like(SimConfig, "speed_mps", key="speed"))
     k: float = field(metadata=_required_param("PUR_K"))  # <= omega_max / (2 pi) if given
     rho: tuple[float, ...] = field(metadata=_required_param("PUR_RHO"))  # one per agent: n
     initial: tuple[tuple[float, float, float], ...] | RandomStarts = field(metadata=about(
         "one [east_m, north_m, heading_deg] per agent, or {random: {seed: S, half_width: W}}: "
-        "uniform in a square around the target, uniform headings"))
+        "uniform in a square around the target, uniform headings", elements=Start))
     sees_target: tuple[bool, ...] = field(metadata=about(
         "`all`, or a list of the agent numbers (1-based) that see the target",
-        default_doc="`all`"))
+        file_default="all"))
     altitude_m: tuple[float, ...] = field(metadata=about(  # swarm.scenario.altitude_section
         "above home: one for all, one per agent or layers {base: B, step: S} (agent i at "
         "B + (i - 1) S)", unit="m", lo=0.0, hi=MAX_ALTITUDE_M, key="altitude",
-        default_doc=f"{DEFAULT_ALTITUDE_M:g}"))
+        file_default=DEFAULT_ALTITUDE_M))
     omega_max_radps: float | None = _param("PUR_OMEGA_MAX", key="omega_max", zero_is_null=True)
     range_schedule_near_m: float | None = _param(  # rho_i * min(1, near / range), Sec. III
         "PUR_NEAR_M", key="range_schedule.near", zero_is_null=True)
     airframe: str = setting(  # choices: the files sim/airframes/NAME.yaml
-        "zagi", "sixdof: the 6-DOF airframe, zagi (15 m/s flying wing) or aerosonde (25 m/s)")
+        "zagi", "sixdof: the 6-DOF airframe, zagi (15 m/s flying wing) or aerosonde (25 m/s)",
+        choices_from=lambda: tuple(available_airframes()))
 
     @property
     def n(self) -> int:
@@ -111,6 +161,13 @@ class SimSettings:
     also a whole number of ``step`` (and of the IMU period, for the GPS, vision and record
     rates): :func:`_sim` checks that."""
 
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        Rule("imu_rate_hz", "its period is a whole number of `sim.step`s (one sensor frame "
+             "per so many physics steps)",
+             lambda v: whole_steps(v["imu_rate_hz"], v["step_s"], "sim.step")),
+        *(_of_imu_period(name) for name in ("record_rate_hz", "gps_rate_hz", "vision_rate_hz")),
+    )
+
     step_s: float = like(SimConfig, "step_s", key="step")
     record_rate_hz: float = like(SimConfig, "truth_rate_hz")
     vision_range_m: float | None = like(SimConfig, "vision_range_m", key="vision_range")
@@ -119,10 +176,9 @@ class SimSettings:
     gps_rate_hz: float = like(SimConfig, "gps_rate_hz")
     vision_rate_hz: float = like(SimConfig, "vision_rate_hz")
     lockstep_timeout_s: float = like(SimConfig, "lockstep_timeout_s", key="lockstep_timeout")
-    home: tuple[float, float, float] = setting(
+    home: tuple[float, float, float] = setting(  # its elements' bounds: the home point's
         (DEFAULT_HOME.lat_deg, DEFAULT_HOME.lon_deg, DEFAULT_HOME.alt_m),
-        "lat, lon (deg), altitude MSL (m) of the local origin; lat in [-89, 89], lon in "
-        "[-180, 180]")
+        "lat, lon (deg), altitude MSL (m) of the local origin", elements=GeoOrigin)
 
 
 @dataclass(frozen=True)
@@ -134,8 +190,7 @@ class ControlSettings:
     broadcast_rate_hz: float = _param("RAD_BCAST_HZ")
     neighbour_timeout_s: float = _param("PUR_NBR_TMO", key="neighbour_timeout")
     target_timeout_s: float = _param("PUR_TGT_TMO", key="target_timeout")
-    law: str = setting(registry.DEFAULT, "the control law: a built-in (cyclic-pursuit, dcf), an "
-                       "installed entry point (group swarm_hils.laws) or package.module:Class")
+    law: str = like(ObcConfig, "law")  # every OBC flies it
     # OBC parameters set by the scenario (swarm.scenario.law_section): name -> one value per UAV
     params: dict[str, tuple[float, ...]] = field(default_factory=dict, metadata=about(
         "OBC parameters of the law, radio or autopilot (docs/parameters.md): NAME: value for "
@@ -163,10 +218,54 @@ class Supervision:
         hi=600.0, key="hang_timeout")
 
 
+_STEADY = next(d.setting for d in declared(WindSettings) if d.name == "steady_ned_mps")
+
+
+def _broken_from(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    """A direction given (not None) without a speed."""
+    if v["from_deg"] is None or v["speed_mps"] is not None:
+        return None
+    return v["from_deg"], "a direction together with wind.speed"
+
+
+def _broken_speed(v: Mapping[str, Any]) -> tuple[object, str] | None:
+    """A speed given with steady's north or east: two horizontal winds."""
+    if v["speed_mps"] is None or not any(v["steady_ned_mps"][:2]):
+        return None
+    return v["speed_mps"], "wind.speed and wind.from, or wind.steady's north and east, not both"
+
+
+@dataclass(frozen=True)
+class HorizontalWind:
+    """The ``wind:`` keys read beside :class:`sim.config.WindSettings`: the horizontal wind as
+    a speed and a direction, so that a sweep can search the speed at which a formation breaks.
+    They are not kept: :func:`_wind` turns them into ``steady``'s north and east. Its rules
+    see ``steady_ned_mps`` too, and a ``from_deg`` of None when ``from`` is not given."""
+
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        Rule("from", "only with `wind.speed`", _broken_from),
+        Rule("speed", "not with a north or east `wind.steady`", _broken_speed),
+    )
+
+    speed_mps: float | None = setting(  # steady's bound and unit: the same air mass
+        None, "the horizontal wind's speed, instead of `steady`'s north and east",
+        unit=_STEADY.unit, lo=0.0, hi=_STEADY.hi, key="speed", default_doc="null")
+    from_deg: float = setting(
+        0.0, "the compass direction the wind blows from (0: from the north), with `speed`",
+        unit="deg", lo=-360.0, hi=360.0, key="from")
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A scenario file, read. Its top-level keys are declared here, each section's keys on the
     section's class (:mod:`wire.settings`)."""
+
+    RULES: ClassVar[tuple[Rule, ...]] = (  # a rule between sections
+        Rule("control.pursuit_rate_hz", "its period is a whole number of IMU periods "
+             "(1 / `sim.imu_rate_hz`)",
+             lambda v: whole_steps(v["control"].pursuit_rate_hz, 1.0 / v["sim"].imu_rate_hz,
+                                   _IMU_PERIOD)),
+    )
 
     name: str = field(metadata=about("the scenario's name (run directories and reports show it)"))
     duration_s: float = field(metadata=about("simulated time", unit="s", lo=0.0, lo_open=True,
@@ -174,7 +273,7 @@ class Scenario:
     agents: Agents
     model: str = setting("unicycle", "the vehicle model: unicycle, or sixdof (6-DOF airframes "
                          "flown by the PID autopilot)", choices=hil.MODELS)
-    seed: int = setting(0, "noise seed (sensors, turbulence)", lo=0)
+    seed: int = like(SimConfig, "seed")
     target_en_m: tuple[float, float] = setting((0.0, 0.0), "the target, local east/north",
                                                unit="m", key="target")
     sim: SimSettings = field(default_factory=SimSettings)
@@ -299,7 +398,7 @@ def from_mapping(data: object, source: str = "<memory>") -> Scenario:
     agents = _agents(top.take_section("agents", required=True))
     sim = _sim(top.take_section("sim"))
     control_sec = top.take_section("control")
-    control = _control(control_sec, sim)
+    control = _control(control_sec, sim, top)
     link = parse_link_section(top.take_raw("link", None), source, "link", nodes=agents.n + 1)
     ports = _ports(top.take_section("ports"), agents.n)
     supervision = _supervision(top.take_section("supervision"))
@@ -344,16 +443,12 @@ def _agents(sec: Section) -> Agents:
     speed = sec.take_declared(decl["speed_mps"])
     omega_max = sec.take_declared(decl["omega_max_radps"])
     k_value = sec.take_declared(decl["k"])
-    if omega_max is not None and k_value > omega_max / (2.0 * math.pi):
-        # The bound of the paper's Note 1 gets its own message: it is the one users hit.
-        raise sec.error("k", k_value,
-                        f"a gain in (0, {omega_max / (2.0 * math.pi):.6g}] 1/s = "
-                        f"(0, omega_max / (2 pi)] with omega_max = {omega_max:g} rad/s")
+    sec.check_rules(Agents, {"k": k_value, "omega_max_radps": omega_max})  # before the rest
     rho = sec.take_declared(decl["rho"], min_length=2)
     n = len(rho)
     initial = sec.take_with(decl["initial"].key, _MISSING_INITIAL,
-                            lambda v, where: _initial(v, where, n, sec.source))
-    sees = sec.take_with(decl["sees_target"].key, "all",
+                            lambda v, where: _initial(v, where, n, sec.source, decl["initial"]))
+    sees = sec.take_with(decl["sees_target"].key, decl["sees_target"].default,
                          lambda v, where: _sees(v, where, n, sec.source))
     near = None
     section, _, near_key = decl["range_schedule_near_m"].key.partition(".")
@@ -364,11 +459,10 @@ def _agents(sec: Section) -> Agents:
                                         default=dataclasses.MISSING)
         near = schedule.take_declared(near_decl)
         schedule.finish()
-    altitude = sec.take_with(decl["altitude_m"].key, DEFAULT_ALTITUDE_M,
-                             lambda v, where: parse_altitude(v, sec.source, where, n))
-    from sim.airframe import available_airframes
-
-    airframe = sec.take_str("airframe", Agents.airframe, choices=tuple(available_airframes()))
+    altitude = sec.take_with(decl["altitude_m"].key, decl["altitude_m"].default,
+                             lambda v, where: parse_altitude(v, sec.source, where, n,
+                                                             decl["altitude_m"]))
+    airframe = sec.take_declared(decl["airframe"])
     sec.finish()
     return Agents(speed, k_value, rho, initial, sees, altitude, omega_max, near,
                   airframe)
@@ -377,7 +471,7 @@ def _agents(sec: Section) -> Agents:
 _MISSING_INITIAL = object()
 
 
-def _initial(value: object, where: str, n: int, source: str
+def _initial(value: object, where: str, n: int, source: str, decl: Declared
              ) -> tuple[tuple[float, float, float], ...] | RandomStarts:
     if value is _MISSING_INITIAL:
         raise ConfigError(source, where, "(missing)",
@@ -399,9 +493,8 @@ def _initial(value: object, where: str, n: int, source: str
                           f"exactly {n} initial states, one per agent (rho has {n} entries)")
     states = []
     for i, row in enumerate(value):
-        e, nn, h = check_float_list(row, source, f"{where}[{i}]", length=3)
-        if not -360.0 <= h <= 360.0:
-            raise ConfigError(source, f"{where}[{i}][2]", h, "a heading in [-360, 360] deg")
+        e, nn, h = check_float_list(row, source, f"{where}[{i}]", length=len(decl.elements))
+        check_elements((e, nn, h), decl, source, f"{where}[{i}]")
         states.append((e, nn, h))
     return tuple(states)
 
@@ -423,25 +516,17 @@ def _sees(value: object, where: str, n: int, source: str) -> tuple[bool, ...]:
 def _sim(sec: Section) -> SimSettings:
     values = {d.name: sec.take_declared(d) for d in declared(SimSettings)}
     sec.finish()
-    step, imu = values["step_s"], values["imu_rate_hz"]
-    _check_divides(sec, "imu_rate_hz", imu, step, "sim.step")
-    for name in ("record_rate_hz", "gps_rate_hz", "vision_rate_hz"):
-        _check_divides(sec, name, values[name], 1.0 / imu, "the IMU period 1/sim.imu_rate_hz")
-    home = values["home"]
-    if not -89.0 <= home[0] <= 89.0:
-        raise sec.error("home", list(home), "[lat_deg in [-89, 89], lon_deg, alt_m]")
-    if not -180.0 <= home[1] <= 180.0:
-        raise sec.error("home", list(home), "[lat_deg, lon_deg in [-180, 180], alt_m]")
+    sec.check_rules(SimSettings, values)
     return SimSettings(**values)
 
 
-def _control(sec: Section, sim: SimSettings) -> ControlSettings:
+def _control(sec: Section, sim: SimSettings, top: Section) -> ControlSettings:
     values = {d.name: sec.take_declared(d) for d in declared(ControlSettings)
               if d.name not in ("law", "params")}
-    _check_divides(sec, "pursuit_rate_hz", values["pursuit_rate_hz"], 1.0 / sim.imu_rate_hz,
-                   "the IMU period 1/sim.imu_rate_hz")
-    law = parse_law(sec)
-    return ControlSettings(**values, law=law)  # params: once the agents are known
+    control = ControlSettings(**values)  # its law: read below; its params: with the agents
+    top.check_rules(Scenario, {"sim": sim, "control": control})  # before the law loads
+    (law,) = (sec.take_declared(d) for d in declared(ControlSettings) if d.name == "law")
+    return dataclasses.replace(control, law=law)  # params: once the agents are known
 
 
 def _ports(sec: Section, n: int) -> Ports:
@@ -569,19 +654,14 @@ def _autopilot(sec: Section) -> dict[str, float]:
 
 def _wind(sec: Section) -> WindSettings:
     steady_decl, turbulence_decl = declared(WindSettings)
+    speed_decl, from_decl = declared(HorizontalWind)
     steady = list(sec.take_declared(steady_decl))
-    # `speed` and `from` (the compass direction it blows from): the horizontal wind as two
-    # numbers, so that a sweep can search the speed at which a formation breaks.
-    speed = sec.take_float("speed", None, lo=0.0, hi=steady_decl.setting.hi,
-                           unit=steady_decl.setting.unit)
-    from_deg = sec.take_float("from", 0.0 if speed is not None else None, lo=-360.0, hi=360.0,
-                              unit="deg, compass: where the wind blows from")
-    if from_deg is not None and speed is None:
-        raise sec.error("from", from_deg, "a direction together with wind.speed")
+    speed = sec.take_declared(speed_decl)
+    given_from = sec.has(from_decl.key)
+    from_deg = sec.take_declared(from_decl)
+    sec.check_rules(HorizontalWind, {"steady_ned_mps": steady, "speed_mps": speed,
+                                     "from_deg": from_deg if given_from else None})
     if speed is not None:
-        if any(steady[:2]):
-            raise sec.error("speed", speed, "wind.speed and wind.from, or wind.steady's north "
-                            "and east, not both")
         towards = math.radians(from_deg + 180.0)  # the air moves away from where it blows from
         steady = [round(speed * math.cos(towards), 12), round(speed * math.sin(towards), 12),
                   steady[2]]
@@ -602,14 +682,3 @@ def link_to_dict(cfg: LinkConfig) -> dict[str, object]:
         else:
             out[f.name] = value
     return out
-
-
-def _check_divides(sec: Section, key: str, rate_hz: float, step_s: float, step_name: str) -> None:
-    """A rate's period must be a whole number of physics steps (so at most one per step)."""
-    steps = 1.0 / (rate_hz * step_s)
-    if round(steps) < 1:
-        raise sec.error(key, rate_hz, f"a rate at most 1/{step_name} = {1.0 / step_s:g} Hz, "
-                        "whose period is a whole multiple of it")
-    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-        raise sec.error(key, rate_hz,
-                        f"a rate whose period is a whole multiple of {step_name} = {step_s:g} s")

@@ -19,12 +19,13 @@ import dataclasses
 import ipaddress
 from dataclasses import dataclass
 
+from sim.config import SimConfig
 from wire import hil
-from wire.settings import setting
+from wire.address import MAX_PORT
+from wire.settings import like, setting
 
 FEED_OFFSET = hil.DEFAULT_LINK_FEED_PORT - hil.DEFAULT_SIM_PORT  # 30
 HIL_OFFSET = hil.DEFAULT_OBC_HIL_BASE - hil.DEFAULT_SIM_PORT  # 40
-MAX_PORT = 65535
 FIELDS = ("sim", "link_feed", "obc_hil_base", "obc_gcs_base")
 
 
@@ -66,11 +67,11 @@ class Ports:
 
     host: str = setting(hil.DEFAULT_HOST, "the address every process binds (0.0.0.0: listen "
                         "on the network)")
-    sim: int = setting(hil.DEFAULT_SIM_PORT, "the sim's UDP port", lo=1, hi=MAX_PORT)
-    obc_hil_base: int = setting(hil.DEFAULT_OBC_HIL_BASE, "UAV i listens for the sim on "
-                                "base + i (base <= 65535 - N)", lo=1, hi=MAX_PORT)
+    sim: int = like(SimConfig, "sim_port")  # the sim process's own settings
+    obc_hil_base: int = like(SimConfig, "obc_hil_base")
     obc_gcs_base: int = setting(hil.DEFAULT_OBC_GCS_BASE, "UAV i serves ground stations on "
-                                "base + i, as PX4 SITL does (base <= 65535 - N)", lo=1, hi=MAX_PORT)
+                                "base + i, as PX4 SITL does (base <= 65535 - N)", lo=1,
+                                hi=MAX_PORT)
     link_feed: int = setting(hil.DEFAULT_LINK_FEED_PORT, "the radio network's feed from the sim",
                              lo=1, hi=MAX_PORT)
     gcs_out: tuple[str, int] | None = setting(

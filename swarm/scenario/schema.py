@@ -5,7 +5,8 @@ through :class:`Section`: each ``take_*`` call removes one key, checks its type 
 raises :class:`ConfigError` naming the file, the dotted field path, the bad value and what is
 allowed. :meth:`Section.take_declared` reads a key as its dataclass field declares it
 (:mod:`wire.settings`: type, default, unit, range), which is how the sections whose keys are
-fields are read. :meth:`Section.finish` rejects whatever keys are left, so a typo never passes
+fields are read, and :meth:`Section.check_rules` applies the rules declared between them.
+:meth:`Section.finish` rejects whatever keys are left, so a typo never passes
 silently.
 """
 
@@ -20,7 +21,7 @@ from typing import Any, TypeVar, cast
 
 import yaml
 
-from wire.settings import Declared, interval
+from wire.settings import Declared, interval, rules
 
 T = TypeVar("T")
 
@@ -233,7 +234,14 @@ class Section:
         if kind is bool:
             return self.take_bool(decl.key, default)
         if kind is str:
-            return self.take_str(decl.key, default, choices=s.choices)
+            if s.accepts is None:
+                return self.take_str(decl.key, default, choices=s.options())
+            value = self.take_str(decl.key, default)
+            reason = s.accepts(value)
+            if reason is not None:
+                # without the note: take_declared adds it to every message
+                raise self.error(decl.key, value, f"{decl.allowed(note=False)} ({reason})")
+            return value
         if kind is int:
             return self.take_int(decl.key, default, lo=_whole(s.lo), hi=_whole(s.hi),
                                  unit=s.unit)
@@ -243,8 +251,10 @@ class Section:
         if typing.get_origin(kind) is tuple and args and set(args) <= {float, ...}:
             listed = MISSING if default is MISSING else list(cast(tuple[float, ...], default))
             length = None if ... in args else len(args)
-            return tuple(self.take_float_list(decl.key, listed, length=length,
-                                              min_length=min_length, **decl.bounds()))
+            values = self.take_float_list(decl.key, listed, length=length,
+                                          min_length=min_length, **decl.bounds())
+            check_elements(values, decl, self.source, self.where(decl.key))
+            return tuple(values)
         raise TypeError(f"{decl.name}: a {kind} setting has its own reader")
 
     def take_section(self, key: str, *, required: bool = False) -> Section:
@@ -260,6 +270,14 @@ class Section:
     def take_with(self, key: str, default: object, parse: Callable[[object, str], T]) -> T:
         """Apply `parse(value, path)` to the value at `key` (or to `default`)."""
         return parse(self._take(key, default), self.where(key))
+
+    def check_rules(self, cls: type, values: Mapping[str, Any]) -> None:
+        """The first of `cls`'s declared rules (:class:`wire.settings.Rule`) that `values`
+        (the section's, by field name) break, as the error naming its key."""
+        for rule in rules(cls):
+            broken = rule.broken(values)
+            if broken is not None:
+                raise self.error(rule.key, *broken)
 
     def finish(self) -> None:
         """Reject every key nobody asked for."""
@@ -319,3 +337,12 @@ def check_float_list(
                     hi_open=hi_open, unit=unit)
         for i, v in enumerate(value)
     ]
+
+
+def check_elements(values: Sequence[float], decl: Declared, source: str, where: str) -> None:
+    """Each element of a fixed-length list within its own declared bounds (``decl.elements``:
+    ``sim.home``'s latitude, an initial state's heading); the error names the element."""
+    for i, (element, x) in enumerate(zip(decl.elements, values, strict=False)):
+        if element.refuses(x):
+            raise ConfigError(source, f"{where}[{i}]", x,
+                              f"{element.allowed()} ({element.setting.doc})")
