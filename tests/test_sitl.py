@@ -86,9 +86,21 @@ def test_lockstep_run_reproduces_table1(tmp_path, name, duration):
         assert radio["delivered"] > duration, radio
     jr = read_journal(out / "journal" / "uav-1.journal")
     assert jr.stopped is None
+    for plot in ("trajectory.png", "radius.png"):  # a run draws its plots unless told not to
+        assert (out / plot).stat().st_size > 10_000
     radio_in = sum(len(r.payload) for r in jr.records
                    if r.kind == Kind.INPUT and r.channel == Channel.RADIO)
     assert radio_in > 1000 * duration / 100
+
+
+def test_no_plots_leaves_the_plots_to_swarm_report(tmp_path):
+    out, s = _run(tmp_path, "paper-fig6-three", "--duration", "5", "--no-plots")
+    assert s["duration_s"] == 5.0 and (out / "summary.json").exists()
+    plots = [out / "trajectory.png", out / "radius.png"]
+    assert not any(p.exists() for p in plots)
+    report = swarm("report", str(out), timeout=120)
+    assert report.returncode == 0, report.stderr[-2000:]
+    assert all(p.stat().st_size > 10_000 for p in plots)
 
 
 def test_realtime_run_settles_to_the_same_formation(tmp_path):
@@ -96,7 +108,7 @@ def test_realtime_run_settles_to_the_same_formation(tmp_path):
     # the sim's priority (answers come late and the transient can end in another winding)
     # 600 s: Table I's d = 4 case settles within 410 s (swarm simulate)
     out, s = _run(tmp_path, "paper-table1-d4", "--realtime", "--speed", "10",
-                  "--duration", "600")
+                  "--duration", "600", "--no-plots")
     d, seps, radius = TABLE1["paper-table1-d4"]
     m = s["measured"]
     assert s["mode"] == "realtime x10"
@@ -111,8 +123,8 @@ def test_realtime_faster_than_the_machine_can_says_so_and_still_completes(tmp_pa
     """x500: a 20 ms frame every 0.04 ms of wall time, more than any machine keeps up with."""
     scn = scenario_copy(tmp_path, "paper-fig6-three")
     out = tmp_path / "run"
-    proc = swarm("run", str(scn), "--out", str(out), "--quiet", "--realtime", "--speed", "500",
-                 "--duration", "20", timeout=300)
+    proc = swarm("run", str(scn), "--out", str(out), "--quiet", "--no-plots", "--realtime",
+                 "--speed", "500", "--duration", "20", timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert_no_process_left(out)
     sim = json.loads((out / "summary.json").read_text())["sim"]
@@ -140,7 +152,7 @@ def _modes(journal_path: Path) -> Counter:
 
 def test_blind_agents_follow_their_neighbour(tmp_path):
     duration = 600  # Fig. 5(b)'s gains settle within 430 s (swarm simulate)
-    out, s = _run(tmp_path, "paper-fig5b-limited", "--duration", str(duration))
+    out, s = _run(tmp_path, "paper-fig5b-limited", "--duration", str(duration), "--no-plots")
     m = s["measured"]
     assert m["settled"] and m["d"] == 3
     assert_allclose(m["separations_deg"], s["analytic"]["separations_deg"], atol=1.0)
@@ -158,7 +170,8 @@ def test_blind_agents_follow_their_neighbour(tmp_path):
 def test_silent_neighbours_fall_back_to_the_target(tmp_path):
     # Radios that reach 1 m hear nobody: every UAV pursues the target alone (rho = 0), which
     # settles on the circle V / (k pi / 2) (phi_it = pi / 2 at equilibrium).
-    out, s = _run(tmp_path, "paper-fig6-three", "--duration", "300", **{"link.range_m": 1.0})
+    out, s = _run(tmp_path, "paper-fig6-three", "--duration", "300", "--no-plots",
+                  **{"link.range_m": 1.0})
     for uav in (1, 2, 3):
         modes = _modes(out / "journal" / f"uav-{uav}.journal")
         assert set(modes) == {"target-only"}, modes
@@ -171,7 +184,7 @@ def test_killed_obc_is_restarted_and_the_run_completes(tmp_path):
     scn = scenario_copy(tmp_path, "paper-fig6-three")
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "swarm.cli", "run", str(scn), "--out",
-                             str(out), "--quiet", "--duration", "600"], cwd=ROOT,
+                             str(out), "--quiet", "--no-plots", "--duration", "600"], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120

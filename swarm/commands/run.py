@@ -31,6 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port-offset", type=int, default=0,
                    help="move every UDP port of the scenario by N (two swarms side by side)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--no-plots", dest="plots", action="store_false",
+                   help="no trajectory.png and radius.png (about a second less per run; "
+                        "`swarm report RUN` draws them later)")
     p.add_argument("--scheduler", metavar="tcp://HOST:8786",
                    help="run the processes on the workers of this Dask cluster: the sim and "
                    "the radio network on one, the OBCs spread over the others "
@@ -72,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     scn = scenario.load(args.scenario)
     out = args.out or rundir.default_dir(scn, "run")
     opts = launcher.RunOptions(lockstep=not args.realtime, speed_factor=speed,
-                               duration_s=args.duration, quiet=args.quiet,
+                               duration_s=args.duration, quiet=args.quiet, plots=args.plots,
                                port_offset=args.port_offset, tlog=args.tlog,
                                scheduler=args.scheduler, hil_via=args.hil_via,
                                radio_via=args.radio_via)

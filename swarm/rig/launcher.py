@@ -452,7 +452,7 @@ def finish(sup: Supervisor, wall_s: float, steal_share: float | None = None) -> 
     if sup.core.sim_result is not None:
         sup._write(out / rundir.SIM_RESULT_FILE, json.dumps(sup.core.sim_result, indent=2))
     try:
-        summary = rundir.summarize(out, sup.scn)
+        summary = rundir.summarize(out, sup.scn, plots=sup.opts.plots)
     except rundir.RunDirError as exc:
         if sup.core.write_failed is not None:
             raise _stopped(sup) from None

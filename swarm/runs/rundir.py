@@ -92,11 +92,12 @@ def law_prediction(scn: Scenario) -> report.LawPrediction | None:
 def write_summary(out: Path, scn: Scenario, traj: Trajectory,
                   extra: SummaryExtra | None = None,
                   mode_timelines: list[modes.Timeline] | None = None, *,
-                  modes_by_design: bool = True) -> Summary:
+                  modes_by_design: bool = True, plots: bool = True) -> Summary:
     """summary.json and the plots from a trajectory; returns the summary. RunDirWriteError
     (with the summary) when one of them cannot be written.
 
     `extra`: more blocks of the summary (``provenance`` defaults to this process's).
+    `plots`: also draw trajectory.png and radius.png (a second or so: matplotlib).
     `mode_timelines`: each UAV's pursuit modes (from its journals); None: the in-process
     model's, by design (:func:`swarm.runs.modes.by_design`), or unknown with `modes_by_design`
     false (no mode shares, no mode check).
@@ -113,6 +114,8 @@ def write_summary(out: Path, scn: Scenario, traj: Trajectory,
     target = out / SUMMARY_FILE
     try:
         _atomically(target, lambda p: Path(p).write_text(text, encoding="utf-8"))
+        if not plots:
+            return s
         target = out / TRAJECTORY_PLOT
         _atomically(target, lambda p: report.plot_trajectories(traj, scn.target_en_m, s, p))
         target = out / RADIUS_PLOT
@@ -135,8 +138,9 @@ def _run_info(path: Path) -> RunInfo | None:
     return info if isinstance(info, dict) else None
 
 
-def summarize(out: Path, scn: Scenario) -> Summary:
-    """summary.json and the plots from a run directory's logs (also of a killed run)."""
+def summarize(out: Path, scn: Scenario, *, plots: bool = True) -> Summary:
+    """summary.json and (with `plots`) the plots from a run directory's logs (also of a
+    killed run)."""
     from swarm.runs.trajectory import TruthFileError, read_truth
 
     try:
@@ -187,7 +191,7 @@ def summarize(out: Path, scn: Scenario) -> Summary:
     extra["radio_plan"] = radio_plan(scn).to_dict()
     # without journals the shares are unknown (None), not "all pursuit"
     return write_summary(out, scn, traj, extra, modes.from_journals(out, scn.n),
-                         modes_by_design=False)
+                         modes_by_design=False, plots=plots)
 
 
 def journal_integrity(out: Path) -> dict[str, Journal]:

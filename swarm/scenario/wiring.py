@@ -45,6 +45,7 @@ class RunOptions:
     sim_host: str | None = None  # where the OBCs find the sim (None: ports.host)
     obc_host: str | None = None  # where the sim finds the OBCs (None: ports.host)
     quiet: bool = False  # swarm run: no progress line
+    plots: bool = True  # swarm run: trajectory.png and radius.png (swarm report draws them later)
     scheduler: str | None = None  # swarm run: the Dask scheduler whose workers run the rig
     # Where the sim and the OBCs send their HIL datagrams instead of to one another: a relay
     # or proxy at this address listening on the same ports (the sim's, each OBC's HIL port)

@@ -100,7 +100,7 @@ def fly_rig_into(run: RunSpec, out: Path) -> None:
                 shutil.rmtree(out)
             proc = subprocess.run(
                 [sys.executable, "-m", "swarm.cli", "run", str(scn_file), "--out", str(out),
-                 "--quiet"], capture_output=True, text=True, timeout=RIG_TIMEOUT_S,
+                 "--quiet", "--no-plots"], capture_output=True, text=True, timeout=RIG_TIMEOUT_S,
                 env=dict(os.environ, MPLBACKEND="Agg"), check=False,
                 preexec_fn=die_with_parent)  # a worker killed takes its run with it
         lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
