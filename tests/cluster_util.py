@@ -46,7 +46,7 @@ def launch_spread_lockstep(hosts: Hosts, scenario: Path, out: Path, scheduler: s
     its sim process has started (the launcher's log in the failure when it does not)."""
     launcher = hosts.popen("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
                                      "--lockstep", "--duration", "1500", "--out", str(out),
-                                     "--quiet", "--scheduler", scheduler],
+                                     "--quiet", "--no-plots", "--scheduler", scheduler],
                            log=log, env=env, cwd=ROOT)
     deadline = time.monotonic() + 120
     while not any(e["event"] == "started" and e["process"] == "sim" for e in run_events(out)):

@@ -67,7 +67,8 @@ class Rig:
         self.out = out
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "swarm.cli", "run", str(scenario), *mode, "--out", str(out),
-             "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             "--quiet", "--no-plots"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            text=True)
         self.output = ""
 
     def wait_started(self, timeout_s: float = 60.0) -> dict[str, Any]:

@@ -233,7 +233,7 @@ def test_sixdof_autopilots_hold_each_uavs_layer_in_the_rig(tmp_path) -> None:
     path = scenario_copy(tmp_path, "paper-fig7-sixdof", **{"agents.altitude":
                                                            {"base": 100, "step": 10}})
     out = tmp_path / "run"
-    proc = swarm("run", str(path), "--out", str(out), "--quiet", "--duration", "90",
+    proc = swarm("run", str(path), "--out", str(out), "--quiet", "--no-plots", "--duration", "90",
                  timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert_no_process_left(out)

@@ -116,7 +116,8 @@ def test_bad_datagrams_are_counted_and_change_nothing(tmp_path: Path) -> None:
     scn = scenario_copy(tmp_path, "paper-fig6-three", duration=DURATION_S)
     ports = yaml.safe_load(scn.read_text())["ports"]
     clean = tmp_path / "clean"
-    proc = swarm("run", str(scn), "--lockstep", "--out", str(clean), "--quiet", timeout=300)
+    proc = swarm("run", str(scn), "--lockstep", "--out", str(clean), "--quiet", "--no-plots",
+                 timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert_no_process_left(clean)
 

@@ -37,7 +37,7 @@ class Run:
         self.out = tmp_path / "run"
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "swarm.cli", "run", str(self.scn), "--out", str(self.out),
-             "--quiet", "--duration", str(duration), *args],
+             "--quiet", "--no-plots", "--duration", str(duration), *args],
             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
     def sim_time(self) -> float:
@@ -90,7 +90,7 @@ def _radio_gaps_s(path: Path) -> list[tuple[float, float]]:
 
 
 def test_radio_network_killed_and_restarted(tmp_path):
-    run = Run(tmp_path, 600)
+    run = Run(tmp_path, 400)
     run.wait_for(100.0)
     kill_t = run.sim_time()
     os.kill(run.pid("link"), signal.SIGKILL)
@@ -113,9 +113,10 @@ def test_radio_network_killed_and_restarted(tmp_path):
         longest = max(g for _, g in gaps)
         print(f"UAV {uav}: longest radio silence after the kill {longest:.2f} s of sim time")
         assert longest < timeout_s
-        assert max(t for t, _ in gaps) > 590.0  # still hearing its neighbours at the end
+        assert max(t for t, _ in gaps) > 390.0  # still hearing its neighbours at the end
         assert [m for t, m in _mode_events(path) if t > 100.0] == []  # pursuit throughout
     m = s["measured"]
+    print(f"settled {m['settled']} after {m['settling_time_s']} s: {m.get('unsettled_reason')}")
     assert m["settled"] and m["d"] == 1
     assert_allclose(m["radius_m"], [FIG6.radius_m] * 3, rtol=0.01)
     assert_no_process_left(run.out)

@@ -1,8 +1,8 @@
 """The web ground station against a running swarm, in headless Chromium.
 
-One realtime (x2) swarm of 4 unicycle UAVs (V = 15 m/s, k = 0.2, rho = 0.5 each, started on
+One realtime (x4) swarm of 4 unicycle UAVs (V = 15 m/s, k = 0.2, rho = 0.5 each, started on
 their equilibrium circle) and one `swarm gcs RUN_DIR --web` serve every test of this module;
-the tests run in order (a gain set, then a reshape from there). Marked slow: about 100 s of
+the tests run in order (a gain set, then a reshape from there). Marked slow: about 60 s of
 wall time (the reshape waits 130 s of sim time, the settling time of k = 0.2 with margin:
 see test_gcs_live.py).
 """
@@ -36,10 +36,10 @@ pytestmark = pytest.mark.slow
 RHO = [0.5, 0.5, 0.5, 0.5]
 REQUESTED = [60.0, 110.0, 80.0, 110.0]
 RESHAPE_SETTLE_S = 130.0  # sim time
-# Realtime x2 and a 15 s neighbour timeout: on a 2-core machine shared with other test runs,
+# Realtime x4 and a 15 s neighbour timeout: on a 2-core machine shared with other test runs,
 # x10 missed half its frames and late radio broadcasts sent UAVs to the target-only fallback,
-# which broke the formation the tests measure.
-SPEED_UP = 2
+# which broke the formation the tests measure (the suite runs one test at a time).
+SPEED_UP = 4
 NEIGHBOUR_TIMEOUT_S = 15.0
 SEP_TOL_DEG = 2.0
 

@@ -54,7 +54,7 @@ def test_dcf_flown_by_the_obcs_settles_into_its_predicted_formation(
     out = tmp_path / "dcf"
     path = _with_free_ports(scenario_file, tmp_path / scenario_file.name)
     proc = _swarm("run", str(path), "--lockstep", "--duration", duration, "--out",
-                  str(out), "--quiet")
+                  str(out), "--quiet", "--no-plots")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["law"]["name"] == "dcf" and s["analytic"]["law"] == "dcf"
@@ -78,7 +78,7 @@ def test_a_law_that_raises_holds_its_last_command_and_is_recorded(tmp_path: Path
                             control={"law": "raising_law:RaisingLaw"})
     out = tmp_path / "run"
     proc = _swarm("run", str(path), "--lockstep", "--duration", "80", "--out", str(out),
-                  "--quiet")
+                  "--quiet", "--no-plots")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     for uav in (1, 2, 3):
         jr = journal.read(out / "journal" / f"uav-{uav}.journal")

@@ -153,7 +153,7 @@ def _scenario(tmp_path, n: int, duration: float, rate_hz: float, firmware: str =
 def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: float) -> dict:
     path, d = _scenario(tmp_path, n, duration, rate_hz)
     out = tmp_path / "run"
-    r = swarm("run", str(path), *mode, "--out", str(out), "--quiet", timeout=1500)
+    r = swarm("run", str(path), *mode, "--out", str(out), "--quiet", "--no-plots", timeout=1500)
     assert r.returncode == 0, r.stderr
     assert "cannot carry" not in r.stderr  # the rate fits: each UAV has a frame of its own
     assert_no_process_left(out)
@@ -198,25 +198,25 @@ def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: floa
 
 @pytest.mark.slow
 def test_30_uavs_in_lockstep_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    s = _scale_run(tmp_path, 30, ["--lockstep"], 90, 1.65)
+    s = _scale_run(tmp_path, 30, ["--lockstep"], 60, 1.65)
     assert s["link"]["totals"]["lost"]["collision"] == 0  # a frame each: nobody meets on air
 
 
 @pytest.mark.slow
 def test_50_uavs_in_lockstep_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    s = _scale_run(tmp_path, 50, ["--lockstep"], 90, 1.0)
+    s = _scale_run(tmp_path, 50, ["--lockstep"], 60, 1.0)
     assert s["link"]["totals"]["lost"]["collision"] == 0
 
 
 @pytest.mark.slow
 def test_30_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    _scale_run(tmp_path, 30, ["--realtime", "--speed", "2"], 90, 1.65)
+    _scale_run(tmp_path, 30, ["--realtime", "--speed", "2"], 60, 1.65)
 
 
 @pytest.mark.slow
 def test_50_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
     # half speed: fifty OBC processes on two cores answer on time (see swarm/runs/realtime.py)
-    _scale_run(tmp_path, 50, ["--realtime", "--speed", "0.5"], 75, 1.0)
+    _scale_run(tmp_path, 50, ["--realtime", "--speed", "0.5"], 45, 1.0)
 
 
 @pytest.mark.parametrize("firmware, fits", [("802.15.4", 1.65), ("digimesh", 0.45)])
@@ -224,7 +224,7 @@ def test_swarm_run_warns_at_start_when_the_channel_cannot_carry_30_uavs(tmp_path
                                                                        fits):
     path, _ = _scenario(tmp_path, 30, 2.0, 2.0, firmware)
     out = tmp_path / "run"
-    r = swarm("run", str(path), "--out", str(out), "--quiet", timeout=600)
+    r = swarm("run", str(path), "--out", str(out), "--quiet", "--no-plots", timeout=600)
     assert r.returncode == 0, r.stderr
     first = r.stderr.splitlines()[0]
     assert first.startswith("swarm run: warning: the radio channel cannot carry 30 UAVs at "

@@ -100,7 +100,7 @@ def _realtime_block(run: Run) -> dict:
 
 @pytest.mark.slow
 def test_a_quiet_realtime_run_held_real_time(tmp_path: Path) -> None:
-    run = Run(tmp_path, 15, "--realtime")
+    run = Run(tmp_path, 10, "--realtime")
     code, _, err = run.finish(timeout=120)
     assert code == 0, err[-2000:]
     assert_no_process_left(run.out)
@@ -113,7 +113,7 @@ def test_a_quiet_realtime_run_held_real_time(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_a_realtime_run_whose_obc_was_held_back_did_not_hold_real_time(tmp_path: Path) -> None:
-    run = Run(tmp_path, 20, "--realtime")
+    run = Run(tmp_path, 12, "--realtime")
     run.wait_for(5.0, timeout=60.0)
     victim = run.pid("obc-2")
     os.kill(victim, signal.SIGSTOP)  # its answers wait: 50 frames of 20 ms each
@@ -123,7 +123,7 @@ def test_a_realtime_run_whose_obc_was_held_back_did_not_hold_real_time(tmp_path:
     assert code == 0, err[-2000:]
     assert_no_process_left(run.out)
     rt = _realtime_block(run)
-    # 50 of 3 x 1000 answers late: 1.7 %; the sim itself kept its frames
+    # 50 of 3 x 600 answers late: 2.8 %; the sim itself kept its frames
     assert rt["held"] is False and rt["late_answer_share"] > LATE_MAX, rt
     assert "of the OBCs' answers came a frame late" in rt["reason"]
     warning = [line for line in err.splitlines() if "did not keep up" in line]

@@ -27,7 +27,7 @@ FRAMES = 1000  # 20 s at 50 Hz
 def run_once(tmp: Path, scenario: Path, name: str) -> Path:
     out = tmp / name
     proc = swarm("run", str(scenario), "--lockstep", "--duration", str(DURATION_S), "--out",
-                 str(out), "--quiet", timeout=300)
+                 str(out), "--quiet", "--no-plots", timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert_no_process_left(out)
     proc = swarm("tlog", str(out), timeout=120)  # the tlogs, from the journals

@@ -70,7 +70,7 @@ def test_default_ports_fly_n_uavs(tmp_path: Path, n: int) -> None:
     offset = free_offset(ports, n)
     out = tmp_path / "run"
     proc = swarm("run", str(path), "--lockstep", "--duration", str(DURATION_S), "--quiet",
-                 "--port-offset", str(offset), "--out", str(out), timeout=400)
+                 "--no-plots", "--port-offset", str(offset), "--out", str(out), timeout=400)
     try:
         assert proc.returncode == 0, proc.stdout + proc.stderr
         ends = json.loads((out / "endpoints.json").read_text())

@@ -288,7 +288,7 @@ def test_the_table1_swarm_over_three_hosts_equals_the_run_on_one(tmp_path: Path)
         t0 = time.monotonic()
         proc = hosts.run("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
                                    "--lockstep", "--duration", str(DURATION_S), "--out",
-                                   str(spread), "--quiet", "--scheduler", scheduler],
+                                   str(spread), "--quiet", "--no-plots", "--scheduler", scheduler],
                          timeout=300, cwd=ROOT, env=env)
         spread_wall_s = time.monotonic() - t0
         assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -315,7 +315,7 @@ def test_the_table1_swarm_over_three_hosts_equals_the_run_on_one(tmp_path: Path)
     t0 = time.monotonic()
     local = tmp_path / "local"
     proc = swarm("run", str(scenario), "--lockstep", "--duration", str(DURATION_S), "--out",
-                 str(local), "--quiet", timeout=300)
+                 str(local), "--quiet", "--no-plots", timeout=300)
     local_wall_s = time.monotonic() - t0
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (spread / "truth.csv").read_bytes() == (local / "truth.csv").read_bytes()
@@ -344,7 +344,8 @@ def test_a_killed_worker_s_obcs_restart_on_the_other(tmp_path: Path) -> None:
         scheduler, workers = start_cluster(hosts, tmp_path, env)
         launcher = hosts.popen("sched", [sys.executable, "-m", "swarm.cli", "run", str(scenario),
                                          "--lockstep", "--duration", str(DURATION_S), "--out",
-                                         str(out), "--quiet", "--scheduler", scheduler],
+                                         str(out), "--quiet", "--no-plots", "--scheduler",
+                                         scheduler],
                                log=tmp_path / "launcher.log", env=env, cwd=ROOT)
         first = out / "journal" / "uav-1.journal"
         deadline = time.monotonic() + 120

@@ -225,7 +225,7 @@ def test_the_table1_swarm_through_a_delaying_reordering_relay_equals_the_run_on_
         t0 = time.monotonic()
         proc = hosts.run("sched", [sys.executable, "-m", "swarm.cli", "run", str(path),
                                    "--lockstep", "--duration", str(DURATION_S), "--out",
-                                   str(spread), "--quiet", "--scheduler", scheduler,
+                                   str(spread), "--quiet", "--no-plots", "--scheduler", scheduler,
                                    "--hil-via", via, "--radio-via", via], timeout=400,
                          cwd=ROOT, env=env)
         spread_wall_s = time.monotonic() - t0
@@ -261,7 +261,7 @@ def test_the_table1_swarm_through_a_delaying_reordering_relay_equals_the_run_on_
     t0 = time.monotonic()
     local = tmp_path / "local"
     proc = swarm("run", str(path), "--lockstep", "--duration", str(DURATION_S), "--out",
-                 str(local), "--quiet", timeout=300)
+                 str(local), "--quiet", "--no-plots", timeout=300)
     local_wall_s = time.monotonic() - t0
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (spread / "truth.csv").read_bytes() == (local / "truth.csv").read_bytes()

@@ -46,8 +46,8 @@ def test_thirty_uavs_in_realtime_over_three_hosts_keep_the_frame_schedule(tmp_pa
     try:
         scheduler, _ = start_cluster(hosts, tmp_path, env)
         proc = hosts.run("sched", [sys.executable, "-m", "swarm.cli", "run", str(path),
-                                   "--realtime", "--out", str(out), "--quiet", "--scheduler",
-                                   scheduler], timeout=600, cwd=ROOT, env=env)
+                                   "--realtime", "--out", str(out), "--quiet", "--no-plots",
+                                   "--scheduler", scheduler], timeout=600, cwd=ROOT, env=env)
         assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     finally:
         hosts.__exit__(None, None, None)

@@ -24,8 +24,8 @@ TABLE1_D3 = formation.equilibrium([0.1, 0.2, 0.5, 0.6, 0.4, 0.3, 0.8], 3, 15.0, 
 def _run(tmp_path, name, duration, **changes):
     scn = scenario_copy(tmp_path, name, **changes)
     out = tmp_path / "run"
-    proc = swarm("run", str(scn), "--out", str(out), "--quiet", "--duration", str(duration),
-                 timeout=900)
+    proc = swarm("run", str(scn), "--out", str(out), "--quiet", "--no-plots", "--duration",
+                 str(duration), timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert_no_process_left(out)
     s = json.loads((out / "summary.json").read_text())
@@ -37,7 +37,7 @@ def _run(tmp_path, name, duration, **changes):
 
 
 def test_three_vehicle_case_settles_on_the_analytic_circle(tmp_path):
-    s = _run(tmp_path, "paper-fig7-sixdof", 800)
+    s = _run(tmp_path, "paper-fig7-sixdof", 500)  # it settles after 100 s
     m = s["measured"]
     assert s["model"] == "sixdof" and m["settled"] and m["d"] == 1
     assert_allclose(m["radius_m"], [FIG6.radius_m] * 3, rtol=0.02)
@@ -45,7 +45,7 @@ def test_three_vehicle_case_settles_on_the_analytic_circle(tmp_path):
 
 
 def test_seven_vehicle_table1_case_settles(tmp_path):
-    s = _run(tmp_path, "paper-table1-sixdof", 1100)  # it settles after 690 s
+    s = _run(tmp_path, "paper-table1-sixdof", 900)  # it settles after 713 s
     m = s["measured"]
     assert m["settled"] and m["d"] == 3
     assert_allclose(m["radius_m"], [TABLE1_D3.radius_m] * 7, rtol=0.02)
@@ -60,7 +60,7 @@ def test_formation_holds_in_light_turbulence(tmp_path):
           f"settled {m['settled']} after {m['settling_time_s']} s")
     # Dryden low-altitude light gusts are 1.06 m/s (7 % of the airspeed) correlated over
     # L / V = 13 s: the ground track wanders by metres between corrections, so the formation
-    # breathes (std 5-7 m and 8-9 deg over 150 s, measured) around the paper's
+    # breathes (std 5-7 m and 8-9 deg over the summary's window, measured) around the paper's
     # equilibrium, which its means keep, and it never loses its winding.
     assert m["d"] == 1
     assert_allclose(m["radius_m"], [FIG6.radius_m] * 3, rtol=0.06)
