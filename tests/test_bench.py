@@ -103,7 +103,7 @@ def test_quick_json_has_every_key_with_positive_finite_numbers(tmp_path: Path) -
     _positive(doc["obc_rss_mb"], "obc_rss_mb")
     assert doc["obc_rss_mb"] < 1000
     sweep = doc["sweep"]
-    assert sweep["runs"] == doc["plan"]["sweep_runs"] == 40
+    assert sweep["runs"] == doc["plan"]["sweep_runs"] == 12
     for k in ("sweep_unicycle_runs_per_s", "simulate_runs_per_s", "simulate_fn_runs_per_s",
               "process_pool_runs_per_s", "speedup_vs_simulate"):
         _positive(sweep[k], f"sweep {k}")

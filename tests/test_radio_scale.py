@@ -26,10 +26,14 @@ from link.config import LinkConfig
 from link.network import Network
 from obc import formation
 from swarm.rig.freeports import free_udp_block
+from swarm.runs.report import WINDOW_MIN_S
 from tests.sitl_util import assert_no_process_left, scenario_copy, swarm
 
 FRAME_S = 0.02
 PERIOD_S = 0.5
+# The summary judges the trailing window (swarm/runs/report.py); the first seconds, when a UAV
+# has not yet heard its neighbour, and the transient they start are before it
+RUN_S = WINDOW_MIN_S + 12.0
 # An OBC answer a frame late moves its broadcast into another UAV's frame. On this 2-core
 # machine 50 realtime OBCs at full speed answer 1.1-3.5 % late when nothing else runs, enough
 # collisions to break the formation in three of five runs; at half speed none is late and none
@@ -180,7 +184,9 @@ def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: floa
               if share.get("pursuit", 0.0) < 1.0 - 2.5 / duration]
     if max(m["fallback_share"]) > 1.5 / duration:
         wrong.append(f"fallback share {max(m['fallback_share'])}")
-    if "UAV" in (m.get("unsettled_reason") or ""):  # no fallback in the window
+    # No fallback in the summary's trailing window. A run shorter than the window is judged
+    # whole, first seconds included, by the two shares above.
+    if duration > WINDOW_MIN_S and "UAV" in (m.get("unsettled_reason") or ""):
         wrong.append(m["unsettled_reason"])
     # the formation is the analytic one within the usual bounds (the run is too short to
     # call settled at these radii: one orbit of a 300 m circle takes 126 s)
@@ -198,25 +204,25 @@ def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: floa
 
 @pytest.mark.slow
 def test_30_uavs_in_lockstep_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    s = _scale_run(tmp_path, 30, ["--lockstep"], 60, 1.65)
+    s = _scale_run(tmp_path, 30, ["--lockstep"], RUN_S, 1.65)
     assert s["link"]["totals"]["lost"]["collision"] == 0  # a frame each: nobody meets on air
 
 
 @pytest.mark.slow
 def test_50_uavs_in_lockstep_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    s = _scale_run(tmp_path, 50, ["--lockstep"], 60, 1.0)
+    s = _scale_run(tmp_path, 50, ["--lockstep"], RUN_S, 1.0)
     assert s["link"]["totals"]["lost"]["collision"] == 0
 
 
 @pytest.mark.slow
 def test_30_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    _scale_run(tmp_path, 30, ["--realtime", "--speed", "2"], 60, 1.65)
+    _scale_run(tmp_path, 30, ["--realtime", "--speed", "2"], RUN_S, 1.65)
 
 
 @pytest.mark.slow
 def test_50_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
     # half speed: fifty OBC processes on two cores answer on time (see swarm/runs/realtime.py)
-    _scale_run(tmp_path, 50, ["--realtime", "--speed", "0.5"], 45, 1.0)
+    _scale_run(tmp_path, 50, ["--realtime", "--speed", "0.5"], RUN_S, 1.0)
 
 
 @pytest.mark.parametrize("firmware, fits", [("802.15.4", 1.65), ("digimesh", 0.45)])

@@ -42,9 +42,12 @@ def _run(tmp_path: Path, name: str, *args: str, timeout: float = 900, **changes:
     proc = swarm("run", str(scn), "--out", str(out), "--quiet", *args, timeout=timeout)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert_no_process_left(out)
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def _write_tlogs(out: Path) -> None:
     tlogs = swarm("tlog", str(out), timeout=300)  # from the journals
     assert tlogs.returncode == 0, tlogs.stderr[-2000:]
-    return out, json.loads((out / "summary.json").read_text())
 
 
 def _tlog_counts(path: Path) -> Counter:
@@ -72,6 +75,7 @@ def test_lockstep_run_reproduces_table1(tmp_path, name, duration):
     assert all(p["exit_code"] == 0 for p in procs.values()), procs
 
     # Traffic crossed UDP: every frame answered, at the configured rates in every tlog.
+    _write_tlogs(out)
     assert s["sim"]["counters"]["frames"] == duration * 50
     assert s["sim"]["counters"]["timeouts"] == 0
     counts = _tlog_counts(out / "tlog" / "uav-1.tlog")
@@ -106,17 +110,17 @@ def test_no_plots_leaves_the_plots_to_swarm_report(tmp_path):
 def test_realtime_run_settles_to_the_same_formation(tmp_path):
     # x10: at x20 this 2-core machine is at its limit with 7 OBCs and the radio network at
     # the sim's priority (answers come late and the transient can end in another winding)
-    # 600 s: Table I's d = 4 case settles within 410 s (swarm simulate)
+    # 540 s: Table I's d = 4 case settles within 425 s (swarm simulate), then the 60 s window
     out, s = _run(tmp_path, "paper-table1-d4", "--realtime", "--speed", "10",
-                  "--duration", "600", "--no-plots")
+                  "--duration", "540", "--no-plots")
     d, seps, radius = TABLE1["paper-table1-d4"]
     m = s["measured"]
     assert s["mode"] == "realtime x10"
     assert m["d"] == d
     assert_allclose(m["separations_deg"], seps, atol=3.0)
     assert_allclose(m["radius_m"], [radius] * 7, rtol=0.03)
-    # Paced: 600 s at 10x is 60 s of wall time, give or take start-up.
-    assert 58 < s["sim"]["wall_s"] < 75
+    # Paced: 540 s at 10x is 54 s of wall time, give or take start-up.
+    assert 52 < s["sim"]["wall_s"] < 69
 
 
 def test_realtime_faster_than_the_machine_can_says_so_and_still_completes(tmp_path):
@@ -156,6 +160,7 @@ def test_blind_agents_follow_their_neighbour(tmp_path):
     m = s["measured"]
     assert m["settled"] and m["d"] == 3
     assert_allclose(m["separations_deg"], s["analytic"]["separations_deg"], atol=1.0)
+    _write_tlogs(out)
     for uav in range(1, 8):
         counts = _tlog_counts(out / "tlog" / f"uav-{uav}.tlog")
         modes = _modes(out / "journal" / f"uav-{uav}.journal")
@@ -184,7 +189,7 @@ def test_killed_obc_is_restarted_and_the_run_completes(tmp_path):
     scn = scenario_copy(tmp_path, "paper-fig6-three")
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "swarm.cli", "run", str(scn), "--out",
-                             str(out), "--quiet", "--no-plots", "--duration", "600"], cwd=ROOT,
+                             str(out), "--quiet", "--no-plots", "--duration", "400"], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
@@ -208,7 +213,7 @@ def test_killed_obc_is_restarted_and_the_run_completes(tmp_path):
     events = [(e["event"], e.get("process")) for e in s["supervision"]["events"]]
     assert ("exited", "obc-2") in events and ("restarted", "obc-2") in events
     assert s["supervision"]["restarts"] == {"obc-2": 1}
-    assert s["sim"]["t"] == pytest.approx(600.0)
+    assert s["sim"]["t"] == pytest.approx(400.0)
     # The old journal is intact up to the kill; the new one continues.
     old = read_journal(out / "journal" / "uav-2.journal")
     new = read_journal(out / "journal" / "uav-2.r1.journal")
