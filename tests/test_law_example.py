@@ -36,7 +36,7 @@ ENTRY_POINT = "lyapunov-standoff"
 RHO = [0.5, 0.5, 0.5]  # the starts: the paper's equilibrium circle of these gains, d = 1
 R0_M = formation.equilibrium(RHO, 1, SPEED_MPS, 0.2).radius_m  # 57.30 m
 R1_M = 100.0  # the radius a ground station sets while it flies
-T_SET_S, T_END_S = 20.0, 110.0  # sim time; realtime x5: 22 s of wall time
+T_SET_S, T_END_S = 20.0, 110.0  # sim time; realtime x10: 11 s of wall time
 
 
 @pytest.fixture
@@ -165,7 +165,7 @@ def test_installed_it_is_listed_flown_tuned_live_and_replayed(tmp_path: Path) ->
 def _fly_tune_replay(tmp_path: Path) -> None:
     scn = circle_scenario(tmp_path, RHO, duration_s=T_END_S, name="standoff",
                           control={"law": ENTRY_POINT, "params": {"EX_RADIUS": round(R0_M, 3)}})
-    rig = Rig(scn, tmp_path / "run", "--realtime", "--speed", "5")
+    rig = Rig(scn, tmp_path / "run", "--realtime", "--speed", "10")
     try:
         rig.wait_started()
         rig.wait_sim_time(T_SET_S)

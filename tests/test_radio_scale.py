@@ -31,9 +31,11 @@ from tests.sitl_util import assert_no_process_left, scenario_copy, swarm
 
 FRAME_S = 0.02
 PERIOD_S = 0.5
-# The summary judges the trailing window (swarm/runs/report.py); the first seconds, when a UAV
-# has not yet heard its neighbour, and the transient they start are before it
-RUN_S = WINDOW_MIN_S + 12.0
+# Sim time flown. At N = 30 (radius 134 m) the first seconds, when a UAV has not yet heard its
+# neighbour, leave the radii 2.7 % out at 45 s and 1.4 % at 64 s: the run is longer than the
+# summary's trailing window (swarm/runs/report.py) by them. At N = 50 (radius 302 m) a 45 s
+# run, judged whole, has radii 297-308 m and separations within 1.3 deg of the analytic ones.
+RUN_S = {30: WINDOW_MIN_S + 12.0, 50: 45.0}
 # An OBC answer a frame late moves its broadcast into another UAV's frame. On this 2-core
 # machine 50 realtime OBCs at full speed answer 1.1-3.5 % late when nothing else runs, enough
 # collisions to break the formation in three of five runs; at half speed none is late and none
@@ -204,25 +206,25 @@ def _scale_run(tmp_path, n: int, mode: list[str], duration: float, rate_hz: floa
 
 @pytest.mark.slow
 def test_30_uavs_in_lockstep_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    s = _scale_run(tmp_path, 30, ["--lockstep"], RUN_S, 1.65)
+    s = _scale_run(tmp_path, 30, ["--lockstep"], RUN_S[30], 1.65)
     assert s["link"]["totals"]["lost"]["collision"] == 0  # a frame each: nobody meets on air
 
 
 @pytest.mark.slow
 def test_50_uavs_in_lockstep_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    s = _scale_run(tmp_path, 50, ["--lockstep"], RUN_S, 1.0)
+    s = _scale_run(tmp_path, 50, ["--lockstep"], RUN_S[50], 1.0)
     assert s["link"]["totals"]["lost"]["collision"] == 0
 
 
 @pytest.mark.slow
 def test_30_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
-    _scale_run(tmp_path, 30, ["--realtime", "--speed", "2"], RUN_S, 1.65)
+    _scale_run(tmp_path, 30, ["--realtime", "--speed", "2"], RUN_S[30], 1.65)
 
 
 @pytest.mark.slow
 def test_50_uavs_in_realtime_at_the_rate_that_fits_hold_their_formation(tmp_path):
     # half speed: fifty OBC processes on two cores answer on time (see swarm/runs/realtime.py)
-    _scale_run(tmp_path, 50, ["--realtime", "--speed", "0.5"], RUN_S, 1.0)
+    _scale_run(tmp_path, 50, ["--realtime", "--speed", "0.5"], RUN_S[50], 1.0)
 
 
 @pytest.mark.parametrize("firmware, fits", [("802.15.4", 1.65), ("digimesh", 0.45)])
