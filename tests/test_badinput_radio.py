@@ -31,7 +31,9 @@ from swarm.rig import golden
 from swarm.runs import replay
 
 GOLDEN = Path(__file__).resolve().parent / "golden" / golden.GOLDEN_NAME
-DURATION_S = 30.0
+# truth.csv, which sim_time() reads, is flushed every 0.2 s of wall time: at 60x real time the
+# sim time read lags by up to 12 s, so the run goes on well past the fuzz's last round
+DURATION_S = 45.0
 FUZZ_FROM_S, FUZZ_UNTIL_S = 3.0, 18.0
 MAX_ROUNDS = 300
 
