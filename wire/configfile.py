@@ -142,10 +142,10 @@ def decode(cls: type[T], data: object, source: str, where: str = "") -> T:
     except (ValueError, TypeError) as exc:  # the dataclass's own checks
         raise ConfigFileError(source, where, str(exc)) from None
     whole = {f.name: getattr(obj, f.name) for f in dataclasses.fields(cls)}  # defaults too
-    for rule in settings.rules(cls):  # the rules between its fields
-        broken = rule.broken(whole)
-        if broken is not None:
-            raise bad_value(source, _join(where, rule.key), *broken)
+    broken = settings.first_broken(cls, whole)  # the rules between its fields
+    if broken is not None:
+        key, value, allowed = broken
+        raise bad_value(source, _join(where, key), value, allowed)
     return obj
 
 

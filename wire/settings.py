@@ -101,6 +101,17 @@ def rules(cls: type[Any]) -> tuple[Rule, ...]:
     return found
 
 
+def first_broken(cls: type[Any], values: Mapping[str, Any]
+                 ) -> tuple[str, object, str] | None:
+    """The first of `cls`'s rules that `values` (by field name) break, as (its key, the value
+    the error names, what would be allowed); None when they keep every one."""
+    for rule in rules(cls):
+        broken = rule.broken(values)
+        if broken is not None:
+            return (rule.key, *broken)
+    return None
+
+
 def interval(lo: float | None, hi: float | None, lo_open: bool = False,
              hi_open: bool = False) -> str:
     """A range as text; integers are written whole (a seed's 2**63 - 1 is not 9.22337e+18)."""

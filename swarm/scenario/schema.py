@@ -21,7 +21,7 @@ from typing import Any, TypeVar, cast
 
 import yaml
 
-from wire.settings import Declared, interval, rules
+from wire.settings import Declared, first_broken, interval
 
 T = TypeVar("T")
 
@@ -274,10 +274,9 @@ class Section:
     def check_rules(self, cls: type, values: Mapping[str, Any]) -> None:
         """The first of `cls`'s declared rules (:class:`wire.settings.Rule`) that `values`
         (the section's, by field name) break, as the error naming its key."""
-        for rule in rules(cls):
-            broken = rule.broken(values)
-            if broken is not None:
-                raise self.error(rule.key, *broken)
+        broken = first_broken(cls, values)
+        if broken is not None:
+            raise self.error(*broken)
 
     def finish(self) -> None:
         """Reject every key nobody asked for."""
