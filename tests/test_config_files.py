@@ -130,6 +130,8 @@ def test_bad_configuration_files_are_refused_naming_file_field_and_value(
           "system ids)"]),
         (variant("c.json", lambda d: d["endpoints"].update(sim=["127.0.0.1"])),
          ["c.json", "endpoints.sim", "[a string, an integer]"]),
+        (variant("i.json", lambda d: d["endpoints"].update(sim=["", 14560])),
+         ["i.json", "endpoints.sim: ['', 14560] is not allowed", "[host, port in [1, 65535]]"]),
         (variant("d.json", lambda d: d["config"]["param_defaults"].update(PUR_K="fast")),
          ["d.json", "config.param_defaults.PUR_K", '"fast"', "a number"]),
         (variant("e.json", lambda d: d.update(wings=2)), ["e.json", "wings", "unknown field"]),

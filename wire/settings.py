@@ -258,7 +258,7 @@ class Declared:
         if kind is bool:
             return not isinstance(value, bool)
         if kind is str:
-            if not isinstance(value, str):
+            if not isinstance(value, str) or not value:
                 return True
             if s.accepts is not None:  # it checks every value, one of the choices too
                 return s.accepts(value) is not None
