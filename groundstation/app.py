@@ -23,16 +23,14 @@ import shutil
 import sys
 from collections import deque
 from collections.abc import Iterator
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, Any
 
 from groundstation import actions
 from groundstation.actions import Action
+from groundstation.links import RadioLink, UdpLink
 from groundstation.paramclient import ParamOp
 from groundstation.station import GroundStation
 from groundstation.view import screen
-
-if TYPE_CHECKING:
-    from groundstation.links import UdpLink
 from obc.formation import FormationError
 
 MESSAGES_KEPT = 12
@@ -146,8 +144,8 @@ class TerminalApp:
     def render(self) -> list[str]:
         st = self.station
         now = st.now()
-        load = next((link.load for link in st.links if hasattr(link, "load")), None)
-        udp = next((link for link in st.links if link.name == "udp"), None)
+        load = next((link.load for link in st.links if isinstance(link, RadioLink)), None)
+        udp = next((link for link in st.links if isinstance(link, UdpLink)), None)
         udp_rate = None
         if udp is not None:
             udp_rate = self._udp_rate(udp, now)

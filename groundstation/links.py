@@ -102,6 +102,10 @@ class UdpLink:
     def flush(self, now_s: float) -> None:
         """Nothing waits on UDP."""
 
+    @property
+    def queued(self) -> int:
+        return 0  # every datagram goes when it is sent
+
     def close(self) -> None:
         self._sock.close()
 
@@ -179,3 +183,6 @@ class RadioLink:
 
     def close(self) -> None:
         self.radio.close()
+
+
+Link = UdpLink | RadioLink  # what a GroundStation pumps

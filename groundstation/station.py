@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from groundstation.links import Link
 from groundstation.paramclient import ParamClient, ParamOp
 from groundstation.swarmstate import SwarmState
 from wire.hil import mavlink
@@ -29,7 +30,7 @@ def gcs_heartbeat() -> Any:
 
 
 class GroundStation:
-    def __init__(self, links: list[Any], state: SwarmState, *, command_link: Any | None = None,
+    def __init__(self, links: list[Link], state: SwarmState, *, command_link: Link | None = None,
                  clock: Callable[[], float] = time.monotonic) -> None:
         if not links:
             raise ValueError("a ground station needs at least one link")
@@ -58,7 +59,7 @@ class GroundStation:
                 link.send(hb, None, now)
             self._next_heartbeat = now + HEARTBEAT_PERIOD_S
         wait = max(0.0, min(timeout_s, self._next_heartbeat - now))
-        if any(getattr(link, "queued", 0) for link in self.links):
+        if any(link.queued for link in self.links):
             wait = min(wait, PACED_WAKE_S)  # a paced radio has packets waiting
         extra = list(extra)
         for f in extra:

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, NotRequired, TypedDict
 
 from groundstation import actions, reshape
+from groundstation.links import RadioLink, UdpLink
 from groundstation.paramclient import FetchParams, ParamOp, SetParam
 from groundstation.station import GroundStation
 from groundstation.swarmstate import mode_name
@@ -261,22 +262,22 @@ class LiveFace:
 
     # -- load -------------------------------------------------------------------------------
     def _load(self, now: float) -> tuple[dict[str, Any] | None, str, float | None]:
-        radio = next((ln for ln in self.station.links if hasattr(ln, "load")), None)
+        radio = next((ln for ln in self.station.links if isinstance(ln, RadioLink)), None)
         if radio is not None:
             rate = radio.load.bytes_per_s(now)
             busy = 100 * radio.load.occupancy(now)
             return ({"label": "radio", "bytes_per_s": round(rate, 1),
                      "busy_pct": round(busy, 2)}, "radio channel busy (%)", busy)
-        udp = next((ln for ln in self.station.links if ln.name == "udp"), None)
+        udp = next((ln for ln in self.station.links if isinstance(ln, UdpLink)), None)
         if udp is None:
             return None, "", None
         if self._rate_mark is None or now - self._rate_mark[0] >= 1.0:
             if self._rate_mark is not None:
                 self._rate = (udp.bytes_in - self._rate_mark[1]) / (now - self._rate_mark[0])
             self._rate_mark = (now, udp.bytes_in)
-        rate = self._rate
-        return ({"label": "udp", "bytes_per_s": None if rate is None else round(rate, 1),
-                 "busy_pct": None}, "telemetry in on UDP (B/s)", rate)
+        udp_rate = self._rate
+        return ({"label": "udp", "bytes_per_s": None if udp_rate is None else round(udp_rate, 1),
+                 "busy_pct": None}, "telemetry in on UDP (B/s)", udp_rate)
 
 
 def supervision_text(ev: dict[str, Any]) -> str:

@@ -435,7 +435,6 @@ class RemoteChild(Child):
     def start(self) -> None:
         assert self.rig is not None and self.spec is not None
         self.log_base = self.log_path.stat().st_size if self.log_path.exists() else 0
-        self.started_wall = time.monotonic()
         self.rig.submit(self)
 
     @property

@@ -23,7 +23,6 @@ import signal
 import struct
 import subprocess
 import sys
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -100,7 +99,6 @@ class Child:
     log_path: Path
     proc: subprocess.Popen[bytes] | None = None
     log: IO[str] | None = None
-    started_wall: float = 0.0
     batch: bool = False
     group_nice: bool = False  # with batch: its autogroup niced too
     short_slice: bool = False
@@ -115,7 +113,6 @@ class Child:
             bufsize=0,
             preexec_fn=self._preexec(),
             env=dict(os.environ, PYTHONUNBUFFERED="1"))
-        self.started_wall = time.monotonic()
 
     def _preexec(self) -> Callable[[], None]:
         return preexec_for(self.batch, self.group_nice, self.short_slice)
