@@ -144,8 +144,9 @@ class TerminalApp:
     def render(self) -> list[str]:
         st = self.station
         now = st.now()
-        load = next((link.load for link in st.links if isinstance(link, RadioLink)), None)
-        udp = next((link for link in st.links if isinstance(link, UdpLink)), None)
+        radio = st.link_of(RadioLink)
+        load = None if radio is None else radio.load
+        udp = st.link_of(UdpLink)
         udp_rate = None
         if udp is not None:
             udp_rate = self._udp_rate(udp, now)

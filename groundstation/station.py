@@ -13,12 +13,14 @@ from __future__ import annotations
 import selectors
 import time
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Any, TypeVar
 
 from groundstation.links import Link
 from groundstation.paramclient import ParamClient, ParamOp
 from groundstation.swarmstate import SwarmState
 from wire.hil import mavlink
+
+L = TypeVar("L", bound=Link)
 
 HEARTBEAT_PERIOD_S = 1.0
 PACED_WAKE_S = 0.01
@@ -46,6 +48,10 @@ class GroundStation:
 
     def now(self) -> float:
         return self.clock()
+
+    def link_of(self, kind: type[L]) -> L | None:
+        """The first link of class `kind` (a RadioLink, a UdpLink), if it has one."""
+        return next((ln for ln in self.links if isinstance(ln, kind)), None)
 
     def pump(self, timeout_s: float, extra: Iterable[Any] = ()) -> list[Any]:
         """Wait up to `timeout_s` for traffic, then handle everything that is due.

@@ -262,13 +262,13 @@ class LiveFace:
 
     # -- load -------------------------------------------------------------------------------
     def _load(self, now: float) -> tuple[dict[str, Any] | None, str, float | None]:
-        radio = next((ln for ln in self.station.links if isinstance(ln, RadioLink)), None)
+        radio = self.station.link_of(RadioLink)
         if radio is not None:
             rate = radio.load.bytes_per_s(now)
             busy = 100 * radio.load.occupancy(now)
             return ({"label": "radio", "bytes_per_s": round(rate, 1),
                      "busy_pct": round(busy, 2)}, "radio channel busy (%)", busy)
-        udp = next((ln for ln in self.station.links if isinstance(ln, UdpLink)), None)
+        udp = self.station.link_of(UdpLink)
         if udp is None:
             return None, "", None
         if self._rate_mark is None or now - self._rate_mark[0] >= 1.0:
